@@ -16,6 +16,7 @@
 
 pub mod env;
 pub mod error;
+pub mod nets;
 pub mod obs;
 pub mod rng;
 pub mod sim;

@@ -1,0 +1,3 @@
+//! `tjunction-app`: the interactive sandbox viewer.
+
+fn main() {}

@@ -1,0 +1,75 @@
+//! Writing and reading checkpoint files: safetensors weights plus a JSON
+//! manifest beside them, each written atomically (temporary file, then
+//! rename) so a killed run never leaves a half-written checkpoint.
+
+use anyhow::{Context, Result};
+use candle_nn::VarMap;
+use std::path::{Path, PathBuf};
+use tjunction_core::nets::checkpoint;
+use tjunction_core::nets::manifest::Manifest;
+
+/// Where the shipped checkpoints live, relative to the workspace root.
+pub const DEFAULT_DIR: &str = "policies/checkpoints";
+
+/// Paths of checkpoint `name` in `dir`: (weights, manifest).
+pub fn paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
+    (dir.join(format!("{name}.safetensors")), dir.join(format!("{name}.json")))
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("out")
+    ));
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+/// Saves the variables of `varmap` and their manifest as checkpoint `name`.
+pub fn save(dir: &Path, varmap: &VarMap, manifest: &Manifest) -> Result<()> {
+    let (w, m) = paths(dir, &manifest.name);
+    let bytes = checkpoint::to_bytes(varmap).context("serialising the weights")?;
+    write_atomic(&w, &bytes)?;
+    write_atomic(&m, manifest.to_json().as_bytes())?;
+    Ok(())
+}
+
+/// Reads checkpoint `name`: its manifest and weight bytes.
+pub fn read(dir: &Path, name: &str) -> Result<(Manifest, Vec<u8>)> {
+    let (w, m) = paths(dir, name);
+    let text = std::fs::read_to_string(&m).with_context(|| format!("reading manifest {}", m.display()))?;
+    let manifest = Manifest::from_json(&text).with_context(|| format!("parsing manifest {}", m.display()))?;
+    let bytes = std::fs::read(&w).with_context(|| format!("reading weights {}", w.display()))?;
+    Ok((manifest, bytes))
+}
+
+/// Whether checkpoint `name` exists in `dir` (both files).
+pub fn exists(dir: &Path, name: &str) -> bool {
+    let (w, m) = paths(dir, name);
+    w.is_file() && m.is_file()
+}
+
+/// The git revision of the working tree, or "unknown".
+pub fn git_rev() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// The command line of this process, for manifests.
+pub fn command_line() -> String {
+    let mut args: Vec<String> = std::env::args().collect();
+    if let Some(first) = args.first_mut() {
+        *first = "tjunction-policies".into();
+    }
+    args.join(" ")
+}

@@ -1,0 +1,3 @@
+//! `tjunction-policies`: trains and evaluates tjunction's drivers.
+
+fn main() {}
