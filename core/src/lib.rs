@@ -14,6 +14,7 @@
 //! no threads, clocks or files, and transcendental functions come from
 //! `libm`, so a seed gives the same episode bit for bit on every platform.
 
+pub mod agents;
 pub mod env;
 pub mod error;
 pub mod nets;

@@ -1,0 +1,87 @@
+//! The `Policy` interface through which the trainer's evaluator, the app
+//! and the browser drive agents, and its built-in implementations.
+//!
+//! A policy acts for one role (the ego, or the social cars with an external
+//! driver) in a batch of worlds at once, so learned policies can run one
+//! batched forward pass. Recurrent state is kept per environment (and per
+//! slot), and reset when a world starts a new episode or a slot gets a new
+//! car.
+
+pub mod builtin;
+
+use crate::sim::World;
+use thiserror::Error;
+
+pub use builtin::{ConstantPolicy, RandomPolicy};
+
+/// Which agents a policy drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Role {
+    /// The ego (one action per world).
+    Ego,
+    /// Every social car with an external driver (12 actions per world,
+    /// slot k + 1 at index k; entries of other slots are left at 0).
+    Social,
+}
+
+impl Role {
+    /// Actions per world for this role.
+    pub fn actions_per_world(self) -> usize {
+        match self {
+            Role::Ego => 1,
+            Role::Social => crate::sim::MAX_SOCIAL,
+        }
+    }
+}
+
+/// Why a policy could not act or be built.
+#[derive(Debug, Error)]
+pub enum AgentError {
+    /// The output buffer has the wrong length.
+    #[error("action buffer has length {got}, expected {expected}")]
+    BadLength {
+        /// Its length.
+        got: usize,
+        /// The length needed.
+        expected: usize,
+    },
+    /// A checkpoint could not be loaded.
+    #[error("cannot load checkpoint `{name}`: {reason}")]
+    Load {
+        /// Checkpoint name.
+        name: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// An error in the network.
+    #[error("network error: {0}")]
+    Net(String),
+    /// An error from the simulator.
+    #[error(transparent)]
+    Sim(#[from] crate::error::SimError),
+}
+
+/// Something that chooses actions.
+pub trait Policy: Send {
+    /// A short human-readable name.
+    fn name(&self) -> &str;
+
+    /// The role this policy plays.
+    fn role(&self) -> Role;
+
+    /// Chooses actions for every agent of its role in each of `worlds`;
+    /// `out` has `worlds.len() × role.actions_per_world()` entries.
+    fn act(&mut self, worlds: &[World], out: &mut [u8]) -> Result<(), AgentError>;
+
+    /// The action probabilities behind the last action of `slot` in world
+    /// `env` (slot 0 for the ego), if the policy has them.
+    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; 3]> {
+        None
+    }
+}
+
+/// Checks an action buffer's length for a role.
+pub fn check_out(role: Role, worlds: usize, out: &[u8]) -> Result<(), AgentError> {
+    let expected = worlds * role.actions_per_world();
+    if out.len() == expected { Ok(()) } else { Err(AgentError::BadLength { got: out.len(), expected }) }
+}
