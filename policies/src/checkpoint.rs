@@ -13,7 +13,10 @@ pub const DEFAULT_DIR: &str = "policies/checkpoints";
 
 /// Paths of checkpoint `name` in `dir`: (weights, manifest).
 pub fn paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
-    (dir.join(format!("{name}.safetensors")), dir.join(format!("{name}.json")))
+    (
+        dir.join(format!("{name}.safetensors")),
+        dir.join(format!("{name}.json")),
+    )
 }
 
 /// Writes `bytes` to `path` atomically.

@@ -25,7 +25,11 @@ impl ConstantPolicy {
             }));
         }
         let speed = crate::sim::ACTION_SPEEDS[action as usize];
-        Ok(Self { role, action, name: format!("constant {speed} m/s") })
+        Ok(Self {
+            role,
+            action,
+            name: format!("constant {speed} m/s"),
+        })
     }
 }
 
@@ -36,7 +40,11 @@ fn fill(role: Role, worlds: &[World], out: &mut [u8], mut pick: impl FnMut() -> 
             for (w, acts) in worlds.iter().zip(out.chunks_exact_mut(MAX_SOCIAL)) {
                 for (k, a) in acts.iter_mut().enumerate() {
                     let slot = k + 1;
-                    *a = if w.is_present(slot) && w.driver(slot) == Driver::External { pick() } else { 0 };
+                    *a = if w.is_present(slot) && w.driver(slot) == Driver::External {
+                        pick()
+                    } else {
+                        0
+                    };
                 }
             }
         }
@@ -76,7 +84,10 @@ pub struct RandomPolicy {
 impl RandomPolicy {
     /// A random policy seeded with `seed`.
     pub fn new(role: Role, seed: u64) -> Self {
-        Self { role, rng: Rng::new(seed) }
+        Self {
+            role,
+            rng: Rng::new(seed),
+        }
     }
 }
 
@@ -111,11 +122,19 @@ mod tests {
         let w = World::new(ScenarioConfig::default(), 1).unwrap();
         let worlds = vec![w.clone(), w];
         let mut out = [9u8; 2];
-        ConstantPolicy::new(Role::Ego, 2).unwrap().act(&worlds, &mut out).unwrap();
+        ConstantPolicy::new(Role::Ego, 2)
+            .unwrap()
+            .act(&worlds, &mut out)
+            .unwrap();
         assert_eq!(out, [2, 2]);
         assert!(ConstantPolicy::new(Role::Ego, 3).is_err());
         let mut bad = [0u8; 3];
-        assert!(ConstantPolicy::new(Role::Ego, 1).unwrap().act(&worlds, &mut bad).is_err());
+        assert!(
+            ConstantPolicy::new(Role::Ego, 1)
+                .unwrap()
+                .act(&worlds, &mut bad)
+                .is_err()
+        );
         // IDM-driven cars get 0: no external drivers in the default scenario.
         let mut social = [7u8; 24];
         RandomPolicy::new(Role::Social, 3).act(&worlds, &mut social).unwrap();

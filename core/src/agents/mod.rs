@@ -83,5 +83,12 @@ pub trait Policy: Send {
 /// Checks an action buffer's length for a role.
 pub fn check_out(role: Role, worlds: usize, out: &[u8]) -> Result<(), AgentError> {
     let expected = worlds * role.actions_per_world();
-    if out.len() == expected { Ok(()) } else { Err(AgentError::BadLength { got: out.len(), expected }) }
+    if out.len() == expected {
+        Ok(())
+    } else {
+        Err(AgentError::BadLength {
+            got: out.len(),
+            expected,
+        })
+    }
 }

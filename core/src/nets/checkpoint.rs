@@ -41,7 +41,10 @@ pub enum CheckpointError {
 
 /// Serialises every variable of `varmap` as safetensors bytes (f32).
 pub fn to_bytes(varmap: &VarMap) -> Result<Vec<u8>, CheckpointError> {
-    let data = varmap.data().lock().map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
     let mut tensors: Vec<(String, Tensor)> = Vec::with_capacity(data.len());
     for (name, var) in data.iter() {
         tensors.push((name.clone(), var.as_tensor().to_dtype(DType::F32)?));
@@ -57,7 +60,10 @@ pub fn read_tensors(bytes: &[u8], device: &Device) -> Result<HashMap<String, Ten
     let mut out = HashMap::new();
     for (name, view) in st.tensors() {
         if view.dtype() != safetensors::Dtype::F32 {
-            return Err(CheckpointError::Corrupt(format!("tensor `{name}` has dtype {:?}, expected F32", view.dtype())));
+            return Err(CheckpointError::Corrupt(format!(
+                "tensor `{name}` has dtype {:?}, expected F32",
+                view.dtype()
+            )));
         }
         let t = Tensor::from_raw_buffer(view.data(), DType::F32, view.shape(), device)?;
         out.insert(name, t);
@@ -69,7 +75,10 @@ pub fn read_tensors(bytes: &[u8], device: &Device) -> Result<HashMap<String, Ten
 /// requiring exactly the same set of names and shapes and finite values.
 /// Nothing is changed unless every check passes.
 pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
-    let data = varmap.data().lock().map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
     let device = data.values().next().map(|v| v.device().clone()).unwrap_or(Device::Cpu);
     let tensors = read_tensors(bytes, &device)?;
     let mut names: Vec<&String> = tensors.keys().collect();
@@ -84,9 +93,15 @@ pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
     model_names.sort();
     for name in model_names {
         let var = &data[name];
-        let t = tensors.get(name).ok_or_else(|| CheckpointError::Missing(name.clone()))?;
+        let t = tensors
+            .get(name)
+            .ok_or_else(|| CheckpointError::Missing(name.clone()))?;
         if t.dims() != var.dims() {
-            return Err(CheckpointError::Shape { name: name.clone(), expected: var.dims().to_vec(), got: t.dims().to_vec() });
+            return Err(CheckpointError::Shape {
+                name: name.clone(),
+                expected: var.dims().to_vec(),
+                got: t.dims().to_vec(),
+            });
         }
         let finite = t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite());
         if !finite {
@@ -118,10 +133,19 @@ mod tests {
         let b = VarMap::new();
         let _ = model(&b, 4);
         // Different random init before loading.
-        let before = b.data().lock().unwrap()["layer.weight"].as_tensor().to_vec2::<f32>().unwrap();
+        let before = b.data().lock().unwrap()["layer.weight"]
+            .as_tensor()
+            .to_vec2::<f32>()
+            .unwrap();
         load_into(&b, &bytes).unwrap();
-        let wa = a.data().lock().unwrap()["layer.weight"].as_tensor().to_vec2::<f32>().unwrap();
-        let wb = b.data().lock().unwrap()["layer.weight"].as_tensor().to_vec2::<f32>().unwrap();
+        let wa = a.data().lock().unwrap()["layer.weight"]
+            .as_tensor()
+            .to_vec2::<f32>()
+            .unwrap();
+        let wb = b.data().lock().unwrap()["layer.weight"]
+            .as_tensor()
+            .to_vec2::<f32>()
+            .unwrap();
         assert_ne!(before, wa);
         assert_eq!(wa, wb);
     }
@@ -140,12 +164,18 @@ mod tests {
         let c = VarMap::new();
         let vb = VarBuilder::from_varmap(&c, DType::F32, &Device::Cpu);
         let _ = vb.get_with_hints((2,), "other", Init::Const(0.0)).unwrap();
-        assert!(matches!(load_into(&c, &bytes).unwrap_err(), CheckpointError::Unexpected(_)));
+        assert!(matches!(
+            load_into(&c, &bytes).unwrap_err(),
+            CheckpointError::Unexpected(_)
+        ));
 
         let err = load_into(&b, b"definitely not safetensors").unwrap_err();
         assert!(matches!(err, CheckpointError::Corrupt(_)), "{err}");
         let mut truncated = bytes.clone();
         truncated.truncate(bytes.len() / 2);
-        assert!(matches!(load_into(&a, &truncated).unwrap_err(), CheckpointError::Corrupt(_)));
+        assert!(matches!(
+            load_into(&a, &truncated).unwrap_err(),
+            CheckpointError::Corrupt(_)
+        ));
     }
 }
