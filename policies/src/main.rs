@@ -1,3 +1,38 @@
 //! `tjunction-policies`: trains and evaluates tjunction's drivers.
+//!
+//! `cargo run --release -p tjunction-policies -- SUBCOMMAND --help`
 
-fn main() {}
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use tjunction_policies::{bench, cli_eval, train_ego};
+
+// Candle allocates a fresh buffer per op; glibc's allocator hands large ones
+// back to the kernel on free, so every op paid page faults (40% of an update
+// in a profile). mimalloc keeps them.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+#[derive(Parser, Debug)]
+#[command(name = "tjunction-policies", about = "Train and evaluate tjunction's drivers", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Train an ego driver with PPO.
+    TrainEgo(train_ego::TrainEgoArgs),
+    /// Evaluate an ego driver over seeded episodes.
+    Eval(cli_eval::EvalArgs),
+    /// Measure the trainer's throughput.
+    BenchTrain(bench::BenchTrainArgs),
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::TrainEgo(a) => train_ego::train_ego(&a),
+        Command::Eval(a) => cli_eval::run(&a),
+        Command::BenchTrain(a) => bench::bench_train(&a),
+    }
+}

@@ -8,11 +8,17 @@
 //! car.
 
 pub mod builtin;
+pub mod learned_ego;
+pub mod loader;
+pub mod trait_tracker;
 
 use crate::sim::World;
 use thiserror::Error;
 
 pub use builtin::{ConstantPolicy, RandomPolicy};
+pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
+pub use loader::load_policy;
+pub use trait_tracker::TraitTracker;
 
 /// Which agents a policy drives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -115,6 +115,42 @@ pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
     Ok(())
 }
 
+/// Loads `bytes` into the variables of `varmap` whose names start with
+/// `prefix` (the file's names lack the prefix), for example a separately
+/// trained VAE into the `vae.` part of an ego model. The file and that part
+/// of the model must hold exactly the same names and shapes.
+pub fn load_prefixed(varmap: &VarMap, prefix: &str, bytes: &[u8]) -> Result<(), CheckpointError> {
+    let data = varmap.data().lock().map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
+    let device = data.values().next().map(|v| v.device().clone()).unwrap_or(Device::Cpu);
+    let tensors = read_tensors(bytes, &device)?;
+    let mut names: Vec<&String> = tensors.keys().collect();
+    names.sort();
+    for name in names {
+        if !data.contains_key(&format!("{prefix}{name}")) {
+            return Err(CheckpointError::Unexpected(name.clone()));
+        }
+    }
+    let mut checked = Vec::new();
+    let mut model_names: Vec<&String> = data.keys().filter(|k| k.starts_with(prefix)).collect();
+    model_names.sort();
+    for full in model_names {
+        let name = &full[prefix.len()..];
+        let var = &data[full];
+        let t = tensors.get(name).ok_or_else(|| CheckpointError::Missing(name.to_string()))?;
+        if t.dims() != var.dims() {
+            return Err(CheckpointError::Shape { name: name.into(), expected: var.dims().to_vec(), got: t.dims().to_vec() });
+        }
+        if !t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite()) {
+            return Err(CheckpointError::NonFinite(name.into()));
+        }
+        checked.push((var, t.clone()));
+    }
+    for (var, t) in checked {
+        var.set(&t)?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,6 +1,18 @@
 //! Neural networks in candle: the models of `method.md` §4–5, built from a
 //! `VarBuilder`, and checkpoint loading from bytes with checks.
+//!
+//! - [`graph_encoder`]: per-node encoder and masked aggregation to the observer.
+//! - [`fused_agg`]: the fused masked max/mean aggregation op (custom forward and backward).
+//! - [`gru`]: the recurrent core, with the input projection hoisted out of time.
+//! - [`policy_net`]: encoder + GRU + policy/value heads (single, β-conditioned, per-guide).
+//! - [`vae`]: the trait-inference VAE over 20-step histories.
+//! - [`checkpoint`], [`manifest`]: safetensors bytes with checks, and their JSON manifests.
 
 pub mod checkpoint;
+pub mod fused_agg;
+pub mod graph_encoder;
+pub mod gru;
+pub mod inputs;
 pub mod manifest;
+pub mod policy_net;
 pub mod vae;

@@ -1,0 +1,202 @@
+//! The learned ego driver: a [`PolicyNet`] over the ego's graph observation
+//! whose social nodes carry latent traits from a frozen [`Vae`] (or zeros,
+//! for an ego trained without trait inference). The VAE's weights travel in
+//! the same checkpoint under `vae.`, the policy's under `policy.`.
+
+use super::trait_tracker::TraitTracker;
+use super::{AgentError, Policy, Role, check_out};
+use crate::nets::checkpoint;
+use crate::nets::inputs::{LATENT_DIM, ego_inputs};
+use crate::nets::policy_net::{PolicyNet, PolicyNetConfig};
+use crate::nets::vae::{Vae, VaeConfig};
+use crate::obs::{EGO_OBS_DIM, ego::write_ego_obs};
+use crate::rng::Rng;
+use crate::sim::{MAX_SOCIAL, N_ACTIONS, World};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+
+/// Everything needed to rebuild an ego model (stored in its manifest).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EgoModelConfig {
+    /// The policy network.
+    pub policy: PolicyNetConfig,
+    /// The trait VAE, if the ego infers traits.
+    pub vae: Option<VaeConfig>,
+    /// Steps between trait refreshes (the original: 20).
+    pub refresh_every: u32,
+}
+
+/// The ego's networks.
+#[derive(Clone, Debug)]
+pub struct EgoModel {
+    /// Policy and value.
+    pub policy: PolicyNet,
+    /// Trait inference.
+    pub vae: Option<Vae>,
+}
+
+impl EgoModel {
+    /// Builds the model under `vb` (`policy.*`, `vae.*`).
+    pub fn new(cfg: &EgoModelConfig, vb: VarBuilder) -> candle_core::Result<Self> {
+        let policy = PolicyNet::new(&cfg.policy, vb.pp("policy"))?;
+        let vae = cfg.vae.as_ref().map(|c| Vae::new(c.clone(), vb.pp("vae"))).transpose()?;
+        Ok(Self { policy, vae })
+    }
+}
+
+/// How a learned policy turns probabilities into actions.
+#[derive(Clone, Debug)]
+pub enum Sampling {
+    /// The most likely action (evaluation, the app).
+    Greedy,
+    /// A draw from the policy, with its own seeded generator.
+    Sample(Rng),
+}
+
+impl Sampling {
+    /// Picks an action from probabilities.
+    pub fn pick(&mut self, p: &[f32]) -> u8 {
+        match self {
+            Sampling::Greedy => {
+                let mut best = 0;
+                for (i, v) in p.iter().enumerate() {
+                    if *v > p[best] {
+                        best = i;
+                    }
+                }
+                best as u8
+            }
+            Sampling::Sample(rng) => {
+                let u = rng.uniform() as f32;
+                let mut acc = 0.0;
+                for (i, v) in p.iter().enumerate() {
+                    acc += v;
+                    if u < acc {
+                        return i as u8;
+                    }
+                }
+                (p.len() - 1) as u8
+            }
+        }
+    }
+}
+
+/// A learned ego acting in a batch of worlds.
+#[derive(Debug)]
+pub struct LearnedEgo {
+    name: String,
+    cfg: EgoModelConfig,
+    model: EgoModel,
+    device: Device,
+    sampling: Sampling,
+    tracker: TraitTracker,
+    hidden: Vec<f32>,
+    probs: Vec<[f32; 3]>,
+    obs: Vec<f32>,
+}
+
+fn net_err(e: candle_core::Error) -> AgentError {
+    AgentError::Net(e.to_string())
+}
+
+impl LearnedEgo {
+    /// Loads an ego from checkpoint bytes, checking every tensor.
+    pub fn from_bytes(name: &str, cfg: EgoModelConfig, bytes: &[u8], sampling: Sampling) -> Result<Self, AgentError> {
+        let device = Device::Cpu;
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+        let model = EgoModel::new(&cfg, vb).map_err(|e| AgentError::Load { name: name.into(), reason: e.to_string() })?;
+        checkpoint::load_into(&varmap, bytes).map_err(|e| AgentError::Load { name: name.into(), reason: e.to_string() })?;
+        Ok(Self::from_model(name, cfg, model, sampling))
+    }
+
+    /// Wraps an already built model (for example the trainer's, for evaluation).
+    pub fn from_model(name: &str, cfg: EgoModelConfig, model: EgoModel, sampling: Sampling) -> Self {
+        let refresh = cfg.refresh_every;
+        Self {
+            name: name.into(),
+            cfg,
+            model,
+            device: Device::Cpu,
+            sampling,
+            tracker: TraitTracker::new(0, refresh),
+            hidden: Vec::new(),
+            probs: Vec::new(),
+            obs: Vec::new(),
+        }
+    }
+
+    /// The model's configuration.
+    pub fn config(&self) -> &EgoModelConfig {
+        &self.cfg
+    }
+
+    /// The inferred latent traits of world `env` (`[12 × LATENT_DIM]`).
+    pub fn latents(&self, env: usize) -> Option<&[f32]> {
+        (env < self.probs.len()).then(|| self.tracker.latents_of(env))
+    }
+
+    /// Whether this ego infers traits.
+    pub fn infers_traits(&self) -> bool {
+        self.model.vae.is_some()
+    }
+
+    fn resize(&mut self, n: usize) {
+        if self.probs.len() != n {
+            let h = self.model.policy.hidden();
+            self.tracker = TraitTracker::new(n, self.cfg.refresh_every);
+            self.hidden = vec![0.0; n * h];
+            self.probs = vec![[1.0 / 3.0; 3]; n];
+            self.obs = vec![0.0; n * EGO_OBS_DIM];
+        }
+    }
+}
+
+impl Policy for LearnedEgo {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn role(&self) -> Role {
+        Role::Ego
+    }
+
+    fn act(&mut self, worlds: &[World], out: &mut [u8]) -> Result<(), AgentError> {
+        check_out(Role::Ego, worlds.len(), out)?;
+        let n = worlds.len();
+        if n == 0 {
+            return Ok(());
+        }
+        self.resize(n);
+        let h = self.model.policy.hidden();
+        for (e, w) in worlds.iter().enumerate() {
+            if w.step_count() == 0 {
+                self.hidden[e * h..(e + 1) * h].fill(0.0);
+            }
+            write_ego_obs(w, &mut self.obs[e * EGO_OBS_DIM..(e + 1) * EGO_OBS_DIM])?;
+        }
+        self.tracker.update(worlds, self.model.vae.as_ref(), &self.device)?;
+        let dev = &self.device;
+        let rows = Tensor::from_slice(&self.obs, (n, EGO_OBS_DIM), dev).map_err(net_err)?;
+        let z = Tensor::from_slice(self.tracker.latents(), (n, MAX_SOCIAL * LATENT_DIM), dev).map_err(net_err)?;
+        let h0 = Tensor::from_slice(&self.hidden, (n, h), dev).map_err(net_err)?;
+        let inp = ego_inputs(&rows, &z).map_err(net_err)?;
+        let o = self.model.policy.step(&inp, &h0).map_err(net_err)?;
+        let probs = candle_nn::ops::softmax_last_dim(&o.logits).map_err(net_err)?;
+        let probs = probs.to_vec2::<f32>().map_err(net_err)?;
+        self.hidden = o.hidden.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(net_err)?;
+        for (e, p) in probs.iter().enumerate() {
+            if p.len() != N_ACTIONS || p.iter().any(|v| !v.is_finite()) {
+                return Err(AgentError::Net("policy produced non-finite probabilities".into()));
+            }
+            self.probs[e] = [p[0], p[1], p[2]];
+            out[e] = self.sampling.pick(p);
+        }
+        Ok(())
+    }
+
+    fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
+        (slot == 0).then(|| self.probs.get(env).copied()).flatten()
+    }
+}

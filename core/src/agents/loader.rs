@@ -1,0 +1,24 @@
+//! Builds a [`Policy`] from a checkpoint's manifest and weight bytes: the
+//! manifest's `kind` and `model` say what to rebuild, and every tensor is
+//! checked on load. Used by the evaluator, the app and the browser.
+
+use super::learned_ego::{EgoModelConfig, LearnedEgo, Sampling};
+use super::{AgentError, Policy, Role};
+use crate::nets::manifest::Manifest;
+
+/// Checkpoint kinds of ego drivers.
+pub const EGO_KINDS: &[&str] = &["ego"];
+
+/// Loads the policy of checkpoint `manifest` for `role` (greedy actions).
+pub fn load_policy(manifest: &Manifest, bytes: &[u8], role: Role) -> Result<Box<dyn Policy>, AgentError> {
+    let err = |reason: String| AgentError::Load { name: manifest.name.clone(), reason };
+    match (manifest.kind.as_str(), role) {
+        ("ego", Role::Ego) => {
+            let cfg: EgoModelConfig = serde_json::from_value(manifest.model.clone())
+                .map_err(|e| err(format!("bad model description in the manifest: {e}")))?;
+            Ok(Box::new(LearnedEgo::from_bytes(&manifest.name, cfg, bytes, Sampling::Greedy)?))
+        }
+        ("ego", Role::Social) => Err(err("it is an ego driver, not a social driver".into())),
+        (kind, _) => Err(err(format!("unknown checkpoint kind `{kind}`"))),
+    }
+}

@@ -1,0 +1,180 @@
+//! A fused candle op for the hot part of the graph encoder: from node
+//! messages `src [R, N, H]`, the observer's term `dst [R, H]` and the
+//! presence mask `mask [R, N]`, it computes `m = relu(src + dst)` on present
+//! nodes and returns `[max_n m, Σ_n m / N]` as `[R, 2H]`, with a hand-written
+//! backward (gradient-checked in the tests).
+//!
+//! Composed from candle's generic ops this took ~10 broadcast/reduce kernels
+//! and their backward passes, about 80% of a PPO update; fused it is one pass
+//! over the data forward and one backward.
+
+use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
+
+struct MaskedMaxMean;
+
+fn contiguous<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
+    let data = s.as_slice::<f32>()?;
+    match l.contiguous_offsets() {
+        Some((a, b)) => Ok(&data[a..b]),
+        None => candle_core::bail!("masked aggregation: `{what}` must be contiguous"),
+    }
+}
+
+impl CustomOp3 for MaskedMaxMean {
+    fn name(&self) -> &'static str {
+        "masked-max-mean"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (r, n, h) = l1.shape().dims3()?;
+        if l2.shape().dims() != [r, h] || l3.shape().dims() != [r, n] {
+            candle_core::bail!("masked aggregation: shapes {:?} {:?} {:?}", l1.shape(), l2.shape(), l3.shape());
+        }
+        let (src, dst, mask) = (contiguous(s1, l1, "src")?, contiguous(s2, l2, "dst")?, contiguous(s3, l3, "mask")?);
+        let mut out = vec![0f32; r * 2 * h];
+        let inv_n = 1.0 / n as f32;
+        for i in 0..r {
+            let d = &dst[i * h..(i + 1) * h];
+            let (mx, rest) = out[i * 2 * h..(i + 1) * 2 * h].split_at_mut(h);
+            for j in 0..n {
+                if mask[i * n + j] <= 0.0 {
+                    continue;
+                }
+                let s = &src[(i * n + j) * h..(i * n + j + 1) * h];
+                for k in 0..h {
+                    let v = (s[k] + d[k]).max(0.0);
+                    mx[k] = mx[k].max(v);
+                    rest[k] += v;
+                }
+            }
+            rest.iter_mut().for_each(|v| *v *= inv_n);
+        }
+        Ok((CpuStorage::F32(out), Shape::from((r, 2 * h))))
+    }
+
+    fn bwd(
+        &self,
+        src: &Tensor,
+        dst: &Tensor,
+        mask: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (r, n, h) = src.dims3()?;
+        let s = src.flatten_all()?.to_vec1::<f32>()?;
+        let d = dst.flatten_all()?.to_vec1::<f32>()?;
+        let m = mask.flatten_all()?.to_vec1::<f32>()?;
+        let g = grad.flatten_all()?.to_vec1::<f32>()?;
+        let mut gs = vec![0f32; r * n * h];
+        let mut gd = vec![0f32; r * h];
+        let inv_n = 1.0 / n as f32;
+        let mut best = vec![0f32; h];
+        let mut arg = vec![usize::MAX; h];
+        for i in 0..r {
+            best.fill(0.0);
+            arg.fill(usize::MAX);
+            let di = &d[i * h..(i + 1) * h];
+            // The max's gradient goes to the first present node attaining it
+            // (none when the max is 0, where the ReLU is flat).
+            for j in 0..n {
+                if m[i * n + j] <= 0.0 {
+                    continue;
+                }
+                let sj = &s[(i * n + j) * h..(i * n + j + 1) * h];
+                for k in 0..h {
+                    let v = sj[k] + di[k];
+                    if v > best[k] {
+                        best[k] = v;
+                        arg[k] = j;
+                    }
+                }
+            }
+            let gmax = &g[i * 2 * h..i * 2 * h + h];
+            let gmean = &g[i * 2 * h + h..(i + 1) * 2 * h];
+            for j in 0..n {
+                if m[i * n + j] <= 0.0 {
+                    continue;
+                }
+                let base = (i * n + j) * h;
+                for k in 0..h {
+                    if s[base + k] + di[k] > 0.0 {
+                        let mut v = gmean[k] * inv_n;
+                        if arg[k] == j {
+                            v += gmax[k];
+                        }
+                        gs[base + k] = v;
+                        gd[i * h + k] += v;
+                    }
+                }
+            }
+        }
+        let dev = src.device();
+        Ok((Some(Tensor::from_vec(gs, (r, n, h), dev)?), Some(Tensor::from_vec(gd, (r, h), dev)?), None))
+    }
+}
+
+/// `[max_n relu(src + dst)·mask, Σ_n relu(src + dst)·mask / N]` → `[R, 2H]`.
+pub fn masked_max_mean(src: &Tensor, dst: &Tensor, mask: &Tensor) -> Result<Tensor> {
+    src.contiguous()?.apply_op3(&dst.contiguous()?, &mask.contiguous()?, MaskedMaxMean)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{D, Device, Var};
+
+    /// The same function composed from candle's generic ops.
+    fn reference(src: &Tensor, dst: &Tensor, mask: &Tensor) -> Tensor {
+        let n = src.dim(1).unwrap();
+        let msg = src.broadcast_add(&dst.unsqueeze(1).unwrap()).unwrap().relu().unwrap();
+        let msg = msg.broadcast_mul(&mask.unsqueeze(D::Minus1).unwrap()).unwrap();
+        let max = msg.max(1).unwrap();
+        let mean = (msg.sum(1).unwrap() / n as f64).unwrap();
+        Tensor::cat(&[max, mean], D::Minus1).unwrap()
+    }
+
+    #[test]
+    fn forward_matches_composed_ops_and_gradients_match_finite_differences() {
+        let dev = Device::Cpu;
+        let src = Var::from_tensor(&Tensor::randn(0f32, 1.0, (3, 4, 5), &dev).unwrap()).unwrap();
+        let dst = Var::from_tensor(&Tensor::randn(0f32, 1.0, (3, 5), &dev).unwrap()).unwrap();
+        let mask = Tensor::new(&[[1f32, 0., 1., 1.], [0., 0., 0., 0.], [1., 1., 1., 1.]], &dev).unwrap();
+        let w = Tensor::randn(0f32, 1.0, (3, 10), &dev).unwrap();
+        let fused = masked_max_mean(src.as_tensor(), dst.as_tensor(), &mask).unwrap();
+        let refd = reference(src.as_tensor(), dst.as_tensor(), &mask);
+        let diff = (&fused - &refd).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(diff < 1e-6, "{diff}");
+        // Gradients of a weighted sum, fused vs composed.
+        let loss = |t: Tensor| (t * &w).unwrap().sum_all().unwrap();
+        let gf = loss(fused).backward().unwrap();
+        let gr = loss(refd).backward().unwrap();
+        for v in [&src, &dst] {
+            let a = gf.get(v.as_tensor()).unwrap();
+            let b = gr.get(v.as_tensor()).unwrap();
+            let d = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(d < 1e-5, "gradient mismatch {d}");
+        }
+        // And against finite differences on a few entries of src.
+        let base = src.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let analytic = gf.get(src.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let eps = 1e-3f32;
+        for idx in [0usize, 7, 13, 42, 59] {
+            let eval = |delta: f32| {
+                let mut x = base.clone();
+                x[idx] += delta;
+                let t = Tensor::from_vec(x, (3, 4, 5), &dev).unwrap();
+                loss(masked_max_mean(&t, dst.as_tensor(), &mask).unwrap()).to_scalar::<f32>().unwrap()
+            };
+            let numeric = (eval(eps) - eval(-eps)) / (2.0 * eps);
+            assert!((numeric - analytic[idx]).abs() < 1e-2, "entry {idx}: {numeric} vs {}", analytic[idx]);
+        }
+    }
+}

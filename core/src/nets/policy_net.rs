@@ -1,0 +1,284 @@
+//! The recurrent graph policy of `method.md` §4 (paper Fig. 3): graph
+//! encoder → GRU over time → policy and value heads. One struct serves the
+//! ego and the social agents; the meta-policy variant appends its own β to
+//! the GRU output before the heads, and the guide variant has one pair of
+//! heads per guide preference.
+
+use super::graph_encoder::{GraphEncoder, GraphShape};
+use super::gru::Gru;
+use candle_core::{D, Module, Result, Tensor};
+use candle_nn::{Init, Linear, VarBuilder, linear};
+
+/// Which heads the network has.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum HeadKind {
+    /// One policy head and one value head.
+    Single,
+    /// One pair of heads whose input also carries the agent's β.
+    BetaConditioned,
+    /// One pair of heads per guide preference, selected per row.
+    PerBeta {
+        /// The guide preferences, in head order.
+        betas: Vec<f64>,
+    },
+}
+
+/// Hyper-parameters of a [`PolicyNet`]; stored in checkpoint manifests.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PolicyNetConfig {
+    /// Input shapes.
+    pub graph: GraphShape,
+    /// Hidden units of the encoder's messages, the GRU and the heads.
+    pub hidden: usize,
+    /// Hidden units of the per-node MLP (node-level tensors are the largest
+    /// of the network, `[rows × nodes × node_hidden]`, so this is kept small).
+    pub node_hidden: usize,
+    /// Number of discrete actions.
+    pub actions: usize,
+    /// Head layout.
+    pub heads: HeadKind,
+}
+
+#[derive(Clone, Debug)]
+struct HeadPair {
+    pi1: Linear,
+    pi2: Linear,
+    v1: Linear,
+    v2: Linear,
+}
+
+impl HeadPair {
+    fn new(input: usize, hidden: usize, actions: usize, vb: VarBuilder) -> Result<Self> {
+        // A near-zero last policy layer starts PPO from a near-uniform policy.
+        let pi2_w = vb.pp("pi2").get_with_hints((actions, hidden), "weight", Init::Randn { mean: 0.0, stdev: 0.01 })?;
+        let pi2_b = vb.pp("pi2").get_with_hints(actions, "bias", Init::Const(0.0))?;
+        Ok(Self {
+            pi1: linear(input, hidden, vb.pp("pi1"))?,
+            pi2: Linear::new(pi2_w, Some(pi2_b)),
+            v1: linear(input, hidden, vb.pp("v1"))?,
+            v2: linear(hidden, 1, vb.pp("v2"))?,
+        })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
+        let logits = self.pi2.forward(&self.pi1.forward(x)?.tanh()?)?;
+        let value = self.v2.forward(&self.v1.forward(x)?.tanh()?)?.squeeze(D::Minus1)?;
+        Ok((logits, value))
+    }
+}
+
+/// Graph encoder + GRU + heads.
+#[derive(Clone, Debug)]
+pub struct PolicyNet {
+    cfg: PolicyNetConfig,
+    encoder: GraphEncoder,
+    gru: Gru,
+    heads: Vec<HeadPair>,
+}
+
+/// One batch of agent inputs (`R` rows).
+#[derive(Clone, Debug)]
+pub struct NetInputs {
+    /// `[R, self_dim]`.
+    pub self_feats: Tensor,
+    /// `[R, nodes, node_dim]`.
+    pub nodes: Tensor,
+    /// `[R, nodes]`, 1 where a neighbour is present.
+    pub mask: Tensor,
+    /// `[R, 1]`: the agent's β (for [`HeadKind::BetaConditioned`]), or a
+    /// one-hot `[R, heads]` selecting the head (for [`HeadKind::PerBeta`]).
+    pub cond: Option<Tensor>,
+}
+
+/// What the network outputs for `R` rows.
+#[derive(Clone, Debug)]
+pub struct NetOutputs {
+    /// Action logits `[R, actions]`.
+    pub logits: Tensor,
+    /// State values `[R]`.
+    pub values: Tensor,
+    /// Recurrent state after the last step `[B, H]`.
+    pub hidden: Tensor,
+}
+
+impl PolicyNet {
+    /// Builds the network; every variable lives under `vb`.
+    pub fn new(cfg: &PolicyNetConfig, vb: VarBuilder) -> Result<Self> {
+        let h = cfg.hidden;
+        let encoder = GraphEncoder::new(cfg.graph, cfg.node_hidden, h, vb.pp("encoder"))?;
+        let gru = Gru::new(encoder.out_dim(), h, vb.pp("gru"))?;
+        let heads = match &cfg.heads {
+            HeadKind::Single => vec![HeadPair::new(h, h, cfg.actions, vb.pp("head"))?],
+            HeadKind::BetaConditioned => vec![HeadPair::new(h + 1, h, cfg.actions, vb.pp("head"))?],
+            HeadKind::PerBeta { betas } => (0..betas.len())
+                .map(|k| HeadPair::new(h, h, cfg.actions, vb.pp(format!("head{k}"))))
+                .collect::<Result<_>>()?,
+        };
+        Ok(Self { cfg: cfg.clone(), encoder, gru, heads })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PolicyNetConfig {
+        &self.cfg
+    }
+
+    /// Hidden size of the recurrent state.
+    pub fn hidden(&self) -> usize {
+        self.cfg.hidden
+    }
+
+    fn heads(&self, out: &Tensor, cond: Option<&Tensor>) -> Result<(Tensor, Tensor)> {
+        match (&self.cfg.heads, cond) {
+            (HeadKind::Single, _) => self.heads[0].forward(out),
+            (HeadKind::BetaConditioned, Some(beta)) => self.heads[0].forward(&Tensor::cat(&[out, beta], D::Minus1)?),
+            (HeadKind::PerBeta { .. }, Some(onehot)) => {
+                // Every head on every row, then pick each row's head.
+                let mut logits = Vec::with_capacity(self.heads.len());
+                let mut values = Vec::with_capacity(self.heads.len());
+                for (k, head) in self.heads.iter().enumerate() {
+                    let (l, v) = head.forward(out)?;
+                    let w = onehot.narrow(D::Minus1, k, 1)?;
+                    logits.push(l.broadcast_mul(&w)?);
+                    values.push((v * w.squeeze(D::Minus1)?)?);
+                }
+                Ok((Tensor::stack(&logits, 0)?.sum(0)?, Tensor::stack(&values, 0)?.sum(0)?))
+            }
+            _ => candle_core::bail!("this policy's heads need a conditioning input (β or head one-hot)"),
+        }
+    }
+
+    /// Logits and values of every head for `[R, H]` GRU outputs (guides: used
+    /// for the KL regulariser of the meta-policy).
+    pub fn all_head_logits(&self, gru_out: &Tensor) -> Result<Vec<Tensor>> {
+        self.heads.iter().map(|h| Ok(h.forward(gru_out)?.0)).collect()
+    }
+
+    /// One recurrent step for `B` agents with state `h` (`[B, H]`).
+    pub fn step(&self, inp: &NetInputs, h: &Tensor) -> Result<NetOutputs> {
+        let x = self.encoder.forward(&inp.self_feats, &inp.nodes, &inp.mask)?;
+        let h = self.gru.step(&x, h)?;
+        let (logits, values) = self.heads(&h, inp.cond.as_ref())?;
+        Ok(NetOutputs { logits, values, hidden: h })
+    }
+
+    /// A time-major sequence of `T` steps of `B` agents (`R = T·B` rows,
+    /// row `t·B + b`); `keep [R, 1]` is 0 where an agent's episode starts at
+    /// that step. Returns outputs for every row and the last state.
+    pub fn unroll(&self, inp: &NetInputs, keep: &Tensor, h0: &Tensor, t_len: usize) -> Result<NetOutputs> {
+        let (out, _) = self.unroll_features(inp, keep, h0, t_len)?;
+        let (all, last) = out;
+        let (logits, values) = self.heads(&all, inp.cond.as_ref())?;
+        Ok(NetOutputs { logits, values, hidden: last })
+    }
+
+    /// Like [`unroll`](Self::unroll) but returns the raw GRU outputs
+    /// `([R, H], last state)` and the encoder output.
+    #[allow(clippy::type_complexity)]
+    pub fn unroll_features(
+        &self,
+        inp: &NetInputs,
+        keep: &Tensor,
+        h0: &Tensor,
+        t_len: usize,
+    ) -> Result<((Tensor, Tensor), Tensor)> {
+        let x = self.encoder.forward(&inp.self_feats, &inp.nodes, &inp.mask)?;
+        let xi = self.gru.project_input(&x)?;
+        Ok((self.gru.unroll(&xi, keep, h0, t_len)?, x))
+    }
+
+    /// Heads applied to GRU outputs (for callers of `unroll_features`).
+    pub fn heads_on(&self, gru_out: &Tensor, cond: Option<&Tensor>) -> Result<(Tensor, Tensor)> {
+        self.heads(gru_out, cond)
+    }
+
+    /// Multiply-accumulate FLOPs of one forward step per row (for roofline
+    /// reports): 2 × the multiply-adds of every matmul.
+    pub fn flops_per_row(&self) -> f64 {
+        let g = self.cfg.graph;
+        let h = self.cfg.hidden as f64;
+        let n = g.nodes as f64;
+        let nh = self.cfg.node_hidden as f64;
+        let enc = g.self_dim as f64 * h + n * g.node_dim as f64 * nh + n * nh * h + h * h;
+        let gru = 3.0 * h * 3.0 * h + h * 3.0 * h;
+        let head_in = match self.cfg.heads {
+            HeadKind::BetaConditioned => h + 1.0,
+            _ => h,
+        };
+        let heads = self.heads.len() as f64 * (2.0 * head_in * h + h * self.cfg.actions as f64 + h);
+        2.0 * (enc + gru + heads)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{DType, Device};
+    use candle_nn::VarMap;
+
+    fn cfg(heads: HeadKind) -> PolicyNetConfig {
+        PolicyNetConfig { graph: GraphShape { self_dim: 4, node_dim: 6, nodes: 12 }, hidden: 16, node_hidden: 8, actions: 3, heads }
+    }
+
+    fn inputs(r: usize, cond: Option<Tensor>) -> NetInputs {
+        let dev = Device::Cpu;
+        NetInputs {
+            self_feats: Tensor::randn(0f32, 1.0, (r, 4), &dev).unwrap(),
+            nodes: Tensor::randn(0f32, 1.0, (r, 12, 6), &dev).unwrap(),
+            mask: Tensor::ones((r, 12), DType::F32, &dev).unwrap(),
+            cond,
+        }
+    }
+
+    #[test]
+    fn unroll_and_step_agree() {
+        let dev = Device::Cpu;
+        let vm = VarMap::new();
+        let net = PolicyNet::new(&cfg(HeadKind::Single), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let (t_len, b) = (3, 2);
+        let inp = inputs(t_len * b, None);
+        let keep = Tensor::ones((t_len * b, 1), DType::F32, &dev).unwrap();
+        let h0 = Tensor::zeros((b, 16), DType::F32, &dev).unwrap();
+        let all = net.unroll(&inp, &keep, &h0, t_len).unwrap();
+        let mut h = h0;
+        for t in 0..t_len {
+            let rows = |x: &Tensor| x.narrow(0, t * b, b).unwrap();
+            let step_inp = NetInputs {
+                self_feats: rows(&inp.self_feats),
+                nodes: rows(&inp.nodes),
+                mask: rows(&inp.mask),
+                cond: None,
+            };
+            let out = net.step(&step_inp, &h).unwrap();
+            let d = (out.logits - rows(&all.logits)).unwrap().abs().unwrap().max_all().unwrap();
+            assert!(d.to_scalar::<f32>().unwrap() < 1e-5);
+            h = out.hidden;
+        }
+        assert_eq!(all.logits.dims(), &[6, 3]);
+        assert_eq!(all.values.dims(), &[6]);
+    }
+
+    #[test]
+    fn conditioned_heads_need_and_use_their_input() {
+        let dev = Device::Cpu;
+        let vm = VarMap::new();
+        let net =
+            PolicyNet::new(&cfg(HeadKind::BetaConditioned), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let h0 = Tensor::zeros((2, 16), DType::F32, &dev).unwrap();
+        assert!(net.step(&inputs(2, None), &h0).is_err());
+        let beta = Tensor::new(&[[1f32], [-1.]], &dev).unwrap();
+        let out = net.step(&inputs(2, Some(beta)), &h0).unwrap();
+        assert_eq!(out.logits.dims(), &[2, 3]);
+
+        let vm = VarMap::new();
+        let guides = HeadKind::PerBeta { betas: vec![-1.0, 0.0, 1.0] };
+        let net = PolicyNet::new(&cfg(guides), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let onehot = Tensor::new(&[[1f32, 0., 0.], [0., 0., 1.]], &dev).unwrap();
+        let inp = inputs(2, Some(onehot));
+        let out = net.step(&inp, &h0).unwrap();
+        let all = net.all_head_logits(&out.hidden).unwrap();
+        let pick = |k: usize, row: usize| all[k].get(row).unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(out.logits.get(0).unwrap().to_vec1::<f32>().unwrap(), pick(0, 0));
+        assert_eq!(out.logits.get(1).unwrap().to_vec1::<f32>().unwrap(), pick(2, 1));
+    }
+}

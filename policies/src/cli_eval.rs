@@ -1,0 +1,69 @@
+//! `eval`: an ego driver (a checkpoint or a built-in policy) against a
+//! social set over seeded episodes, as a table or JSON.
+
+use crate::checkpoint;
+use crate::eval::{self, EVAL_SEED_BASE};
+use anyhow::{Context, Result, bail};
+use indicatif::ProgressBar;
+use std::path::PathBuf;
+use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
+use tjunction_core::sim::ScenarioConfig;
+
+/// Options of `eval`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct EvalArgs {
+    /// Ego: a checkpoint name, or `wait`, `fast`, `random`.
+    #[arg(long)]
+    pub ego: String,
+    /// Social set: `idm`.
+    #[arg(long, default_value = "idm")]
+    pub social: String,
+    /// Episodes.
+    #[arg(long, default_value_t = 500)]
+    pub episodes: usize,
+    /// Base seed (default: the evaluation base, which training never uses).
+    #[arg(long, default_value_t = EVAL_SEED_BASE)]
+    pub seed: u64,
+    /// P(conservative) of spawned IDM cars.
+    #[arg(long, default_value_t = 0.75)]
+    pub con_prob: f64,
+    /// Checkpoint directory.
+    #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
+    pub checkpoints: PathBuf,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Builds an ego policy from a name.
+pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dyn Policy>> {
+    Ok(match name {
+        "wait" => Box::new(ConstantPolicy::new(Role::Ego, 0)?),
+        "fast" => Box::new(ConstantPolicy::new(Role::Ego, 2)?),
+        "random" => Box::new(RandomPolicy::new(Role::Ego, seed)),
+        _ => {
+            let (manifest, bytes) = checkpoint::read(dir, name)
+                .with_context(|| format!("ego `{name}` is neither a built-in policy nor a checkpoint in {}", dir.display()))?;
+            load_policy(&manifest, &bytes, Role::Ego)?
+        }
+    })
+}
+
+/// Runs `eval`.
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let cfg = ScenarioConfig { con_prob: args.con_prob, ..ScenarioConfig::default() };
+    cfg.validate().context("scenario")?;
+    let mut ego = ego_policy(&args.ego, &args.checkpoints, args.seed)?;
+    if args.social != "idm" {
+        bail!("unknown social set `{}` (available: idm)", args.social);
+    }
+    let bar = if args.json { ProgressBar::hidden() } else { ProgressBar::new(args.episodes as u64) };
+    let r = eval::evaluate(&cfg, ego.as_mut(), None, args.episodes, args.seed, 50, |d| bar.set_position(d as u64))?;
+    bar.finish_and_clear();
+    if args.json {
+        println!("{}", serde_json::json!({ "ego": args.ego, "social": args.social, "result": r }));
+    } else {
+        println!("{}", r.table(&args.ego, &args.social));
+    }
+    Ok(())
+}

@@ -1,0 +1,156 @@
+//! Evaluation of an ego driver: `N` seeded episodes (seeds derived from a
+//! base that training never uses) against a social set, with success,
+//! collision (off-road counts) and timeout rates, 95% Wilson intervals and
+//! the mean time to goal.
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use tjunction_core::agents::Policy;
+use tjunction_core::rng::derive_seed;
+use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
+
+/// The base of every evaluation seed; training streams use other bases.
+pub const EVAL_SEED_BASE: u64 = 0x5EED_0E7A_1000_0000;
+
+/// A rate with its 95% interval.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Rate {
+    /// Fraction of episodes.
+    pub p: f64,
+    /// Lower end of the 95% Wilson interval.
+    pub lo: f64,
+    /// Upper end.
+    pub hi: f64,
+}
+
+impl Rate {
+    /// The Wilson score interval of `k` out of `n`.
+    pub fn wilson(k: usize, n: usize) -> Self {
+        if n == 0 {
+            return Self { p: 0.0, lo: 0.0, hi: 1.0 };
+        }
+        let (k, n, z) = (k as f64, n as f64, 1.96f64);
+        let p = k / n;
+        let den = 1.0 + z * z / n;
+        let c = (p + z * z / (2.0 * n)) / den;
+        let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / den;
+        Self { p, lo: (c - h).max(0.0), hi: (c + h).min(1.0) }
+    }
+}
+
+/// Result of an evaluation.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalResult {
+    /// Episodes run.
+    pub episodes: usize,
+    /// Base seed (episode k uses `derive_seed(seed, k)`).
+    pub seed: u64,
+    /// Success rate.
+    pub success: Rate,
+    /// Collision rate (off-road included).
+    pub collision: Rate,
+    /// Timeout rate.
+    pub timeout: Rate,
+    /// Mean time to goal over successful episodes (s).
+    pub mean_time_to_goal_s: f64,
+}
+
+impl EvalResult {
+    /// A printable table; its last line is `success: X collision: Y timeout: Z`.
+    pub fn table(&self, ego: &str, social: &str) -> String {
+        let row = |name: &str, r: &Rate| format!("{name:<10} {:>7.3}   [{:.3}, {:.3}]\n", r.p, r.lo, r.hi);
+        let mut s = format!("ego {ego} vs {social}: {} episodes, seed {:#x}\n", self.episodes, self.seed);
+        s += "outcome       rate   95% interval\n";
+        s += &row("success", &self.success);
+        s += &row("collision", &self.collision);
+        s += &row("timeout", &self.timeout);
+        s += &format!("mean time to goal: {:.2} s\n", self.mean_time_to_goal_s);
+        s += &format!("success: {:.3} collision: {:.3} timeout: {:.3}", self.success.p, self.collision.p, self.timeout.p);
+        s
+    }
+}
+
+/// Runs `episodes` seeded episodes of `cfg` with `ego` (and `social` for
+/// cars with external drivers), `parallel` worlds at a time.
+pub fn evaluate(
+    cfg: &ScenarioConfig,
+    ego: &mut dyn Policy,
+    mut social: Option<&mut dyn Policy>,
+    episodes: usize,
+    seed: u64,
+    parallel: usize,
+    mut progress: impl FnMut(usize),
+) -> Result<EvalResult> {
+    anyhow::ensure!(episodes > 0, "need at least one episode");
+    let n = parallel.clamp(1, episodes);
+    let mut worlds: Vec<World> = (0..n)
+        .map(|k| World::new(cfg.clone(), derive_seed(seed, k as u64)))
+        .collect::<tjunction_core::Result<_>>()
+        .context("building the evaluation worlds")?;
+    let mut next = n;
+    let mut running = vec![true; n];
+    let (mut success, mut collision, mut timeout, mut goal_steps, mut done) = (0, 0, 0, 0u64, 0);
+    let mut ego_actions = vec![0u8; n];
+    let mut social_actions = vec![0u8; n * MAX_SOCIAL];
+    while running.iter().any(|r| *r) {
+        ego.act(&worlds, &mut ego_actions)?;
+        if let Some(s) = social.as_deref_mut() {
+            s.act(&worlds, &mut social_actions)?;
+        }
+        for e in 0..n {
+            if !running[e] {
+                continue;
+            }
+            let acts = &social_actions[e * MAX_SOCIAL..(e + 1) * MAX_SOCIAL];
+            let outcome = worlds[e].step(ego_actions[e], acts)?.outcome;
+            if let Some(o) = outcome {
+                done += 1;
+                progress(done);
+                match o {
+                    Outcome::Success => {
+                        success += 1;
+                        goal_steps += worlds[e].step_count() as u64;
+                    }
+                    Outcome::Collision | Outcome::OffRoad => collision += 1,
+                    Outcome::Timeout => timeout += 1,
+                }
+                if next < episodes {
+                    worlds[e].reset(derive_seed(seed, next as u64));
+                    next += 1;
+                } else {
+                    running[e] = false;
+                }
+            }
+        }
+    }
+    let dt = cfg.dt;
+    Ok(EvalResult {
+        episodes,
+        seed,
+        success: Rate::wilson(success, episodes),
+        collision: Rate::wilson(collision, episodes),
+        timeout: Rate::wilson(timeout, episodes),
+        mean_time_to_goal_s: if success > 0 { goal_steps as f64 * dt / success as f64 } else { f64::NAN },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tjunction_core::agents::{ConstantPolicy, Role};
+
+    #[test]
+    fn wilson_interval_contains_the_rate() {
+        let r = Rate::wilson(45, 50);
+        assert!(r.lo < 0.9 && 0.9 < r.hi && r.hi <= 1.0);
+        assert_eq!(Rate::wilson(0, 10).lo, 0.0);
+    }
+
+    #[test]
+    fn waiting_ego_times_out_everywhere() {
+        let mut ego = ConstantPolicy::new(Role::Ego, 0).unwrap();
+        let r = evaluate(&ScenarioConfig::default(), &mut ego, None, 6, 1, 3, |_| {}).unwrap();
+        assert_eq!(r.timeout.p, 1.0);
+        assert!(r.table("wait", "idm").ends_with("success: 0.000 collision: 0.000 timeout: 1.000"));
+    }
+}

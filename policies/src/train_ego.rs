@@ -1,0 +1,480 @@
+//! `train-ego`: PPO for the ego driver (`method.md` §6 step 1 and, with a
+//! social mix, steps 6–7), with the frozen trait VAE feeding latent traits
+//! per social car. Checkpoints are written atomically every few updates
+//! with the optimiser state, so a killed run resumes where it stopped.
+
+use crate::adam::Adam;
+use crate::checkpoint;
+use crate::eval::{self, EVAL_SEED_BASE};
+use crate::plot::{self, CsvLog, Series};
+use crate::ppo::{self, PpoConfig, UpdateStats};
+use crate::rollout::Rollout;
+use anyhow::{Context, Result, bail};
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{VarBuilder, VarMap};
+use indicatif::{ProgressBar, ProgressStyle};
+use plotters::style::full_palette::{BLUE, GREEN_700, RED};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tjunction_core::agents::{EgoModel, EgoModelConfig, LearnedEgo, Sampling, TraitTracker};
+use tjunction_core::env::BatchEnv;
+use tjunction_core::nets::checkpoint as ckpt;
+use tjunction_core::nets::inputs::{LATENT_DIM, ego_config, ego_inputs};
+use tjunction_core::nets::manifest::Manifest;
+use tjunction_core::nets::policy_net::PolicyNet;
+use tjunction_core::nets::vae::VaeConfig;
+use tjunction_core::obs::EGO_OBS_DIM;
+use tjunction_core::rng::{Rng, derive_seed};
+use tjunction_core::sim::{MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig};
+
+/// Options of `train-ego`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainEgoArgs {
+    /// Checkpoint name to write.
+    #[arg(long, default_value = "ego_liu2022")]
+    pub name: String,
+    /// Checkpoint directory.
+    #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
+    pub checkpoints: PathBuf,
+    /// Report directory (training curves).
+    #[arg(long, default_value = "policies/reports")]
+    pub reports: PathBuf,
+    /// Trait VAE checkpoint to use, frozen; `none` trains an ego without trait inference.
+    #[arg(long, default_value = "vae")]
+    pub vae: String,
+    /// Environment samples (ego steps) to train for.
+    #[arg(long, default_value_t = 4_000_000)]
+    pub samples: u64,
+    /// Parallel environments.
+    #[arg(long, default_value_t = 64)]
+    pub envs: usize,
+    /// Rollout length (steps per environment per update).
+    #[arg(long, default_value_t = 32)]
+    pub steps: usize,
+    /// Hidden units.
+    #[arg(long, default_value_t = 64)]
+    pub hidden: usize,
+    /// Initial learning rate (decays linearly to 0).
+    #[arg(long, default_value_t = 3e-4)]
+    pub lr: f64,
+    /// P(conservative) of spawned IDM cars.
+    #[arg(long, default_value_t = 0.75)]
+    pub con_prob: f64,
+    /// Training seed.
+    #[arg(long, default_value_t = 50)]
+    pub seed: u64,
+    /// PPO epochs per update.
+    #[arg(long, default_value_t = 5)]
+    pub epochs: usize,
+    /// PPO minibatches per epoch.
+    #[arg(long, default_value_t = 2)]
+    pub minibatches: usize,
+    /// Entropy bonus.
+    #[arg(long, default_value_t = 0.01)]
+    pub entropy: f32,
+    /// Updates between checkpoints.
+    #[arg(long, default_value_t = 25)]
+    pub checkpoint_every: usize,
+    /// Episodes of the final evaluation (0: skip).
+    #[arg(long, default_value_t = 500)]
+    pub eval_episodes: usize,
+    /// Start from scratch even if a resume state exists.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// State saved beside a checkpoint to resume training.
+#[derive(serde::Serialize, serde::Deserialize, Debug, Clone)]
+struct ResumeMeta {
+    updates: u64,
+    samples: u64,
+    wall_time_s: f64,
+    adam_t: u64,
+}
+
+/// The ego trainer's model and optimiser.
+pub struct EgoTrainer {
+    /// Model description.
+    pub cfg: EgoModelConfig,
+    /// All variables (`policy.*` trained, `vae.*` frozen).
+    pub varmap: VarMap,
+    /// The model on `varmap`.
+    pub model: EgoModel,
+    /// Trained variables, sorted by name.
+    pub vars: Vec<Var>,
+    /// Optimiser.
+    pub opt: Adam,
+}
+
+impl EgoTrainer {
+    /// A fresh model; loads the VAE weights when `vae` is given.
+    pub fn new(hidden: usize, vae: Option<(VaeConfig, Vec<u8>)>, lr: f64) -> Result<Self> {
+        let cfg = EgoModelConfig { policy: ego_config(hidden), vae: vae.as_ref().map(|v| v.0.clone()), refresh_every: 20 };
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let model = EgoModel::new(&cfg, vb)?;
+        if let Some((_, bytes)) = &vae {
+            ckpt::load_prefixed(&varmap, "vae.", bytes).context("loading the VAE weights")?;
+        }
+        let vars = trainable(&varmap, "policy.")?;
+        let opt = Adam::new(&vars, lr, 1e-5)?;
+        Ok(Self { cfg, varmap, model, vars, opt })
+    }
+
+    /// A copy of the policy on detached tensors, for rollouts (no autograd graph).
+    pub fn rollout_net(&self) -> Result<PolicyNet> {
+        detached_net(&self.varmap, &self.cfg.policy, "policy")
+    }
+}
+
+/// The variables under `prefix`, sorted by name.
+pub fn trainable(varmap: &VarMap, prefix: &str) -> Result<Vec<Var>> {
+    let data = varmap.data().lock().map_err(|_| anyhow::anyhow!("variable map lock poisoned"))?;
+    let mut named: Vec<(&String, &Var)> = data.iter().filter(|(k, _)| k.starts_with(prefix)).collect();
+    named.sort_by(|a, b| a.0.cmp(b.0));
+    Ok(named.into_iter().map(|(_, v)| v.clone()).collect())
+}
+
+/// A network on detached copies of the variables under `prefix`.
+pub fn detached_net(
+    varmap: &VarMap,
+    cfg: &tjunction_core::nets::policy_net::PolicyNetConfig,
+    prefix: &str,
+) -> Result<PolicyNet> {
+    let data = varmap.data().lock().map_err(|_| anyhow::anyhow!("variable map lock poisoned"))?;
+    let map: HashMap<String, Tensor> = data.iter().map(|(k, v)| (k.clone(), v.as_tensor().detach())).collect();
+    drop(data);
+    let vb = VarBuilder::from_tensors(map, DType::F32, &Device::Cpu);
+    Ok(PolicyNet::new(cfg, vb.pp(prefix))?)
+}
+
+/// Collects ego rollouts from a batch of worlds.
+pub struct EgoCollector {
+    /// The worlds.
+    pub env: BatchEnv,
+    tracker: TraitTracker,
+    hidden: Vec<f32>,
+    rng: Rng,
+    social: Vec<u8>,
+    /// Episodes ended since the last drain: (outcome, steps, return).
+    pub finished: Vec<(Outcome, u32, f64)>,
+    /// Time spent stepping worlds and writing observations (s).
+    pub sim_s: f64,
+    /// Time spent in policy inference (s).
+    pub infer_s: f64,
+}
+
+impl EgoCollector {
+    /// `envs` worlds of `cfg` seeded from `seed`.
+    pub fn new(cfg: ScenarioConfig, envs: usize, hidden: usize, seed: u64) -> Result<Self> {
+        Ok(Self {
+            env: BatchEnv::new(cfg, envs, seed)?,
+            tracker: TraitTracker::new(envs, 20),
+            hidden: vec![0.0; envs * hidden],
+            rng: Rng::new(derive_seed(seed, 0xAC710)),
+            social: vec![0; envs * MAX_SOCIAL],
+            finished: Vec::new(),
+            sim_s: 0.0,
+            infer_s: 0.0,
+        })
+    }
+
+    /// Fills `r` with `r.t_len` steps of every world.
+    pub fn collect(&mut self, net: &PolicyNet, model: &EgoModel, r: &mut Rollout) -> Result<()> {
+        let dev = Device::Cpu;
+        let b = self.env.len();
+        let h = net.hidden();
+        r.h0.copy_from_slice(&self.hidden);
+        let mut actions = vec![0u8; b];
+        for t in 0..r.t_len {
+            let t0 = Instant::now();
+            self.env.write_ego_obs(r.obs_at(t))?;
+            self.tracker.update(self.env.worlds(), model.vae.as_ref(), &dev)?;
+            r.extra_at(t).copy_from_slice(self.tracker.latents());
+            for (e, w) in self.env.worlds().iter().enumerate() {
+                let keep = if w.step_count() == 0 { 0.0 } else { 1.0 };
+                r.keep[t * b + e] = keep;
+                if keep == 0.0 {
+                    self.hidden[e * h..(e + 1) * h].fill(0.0);
+                }
+            }
+            let t1 = Instant::now();
+            let (probs, values) = self.forward(net, r, t)?;
+            let t2 = Instant::now();
+            for e in 0..b {
+                let p = &probs[e * 3..e * 3 + 3];
+                let u = self.rng.uniform() as f32;
+                let a = if u < p[0] {
+                    0
+                } else if u < p[0] + p[1] {
+                    1
+                } else {
+                    2
+                };
+                actions[e] = a as u8;
+                let i = t * b + e;
+                r.actions[i] = a;
+                r.logp[i] = p[a as usize].max(1e-12).ln();
+                r.values[i] = values[e];
+            }
+            self.env.step(&actions, &self.social)?;
+            for e in 0..b {
+                let i = t * b + e;
+                r.rewards[i] = self.env.reward[e * N_SLOTS];
+                r.dones[i] = self.env.done[e * N_SLOTS];
+                if let Some(end) = self.env.ended[e] {
+                    self.finished.push((end.outcome, end.steps, end.ego_return));
+                }
+            }
+            self.sim_s += (t1 - t0).as_secs_f64() + t2.elapsed().as_secs_f64();
+            self.infer_s += (t2 - t1).as_secs_f64();
+        }
+        // Bootstrap values of the states after the rollout.
+        let t0 = Instant::now();
+        let mut obs = vec![0f32; b * EGO_OBS_DIM];
+        self.env.write_ego_obs(&mut obs)?;
+        self.tracker.update(self.env.worlds(), model.vae.as_ref(), &dev)?;
+        let mut hid = self.hidden.clone();
+        for (e, w) in self.env.worlds().iter().enumerate() {
+            if w.step_count() == 0 {
+                hid[e * h..(e + 1) * h].fill(0.0);
+            }
+        }
+        let inp = ego_inputs(
+            &Tensor::from_slice(&obs, (b, EGO_OBS_DIM), &dev)?,
+            &Tensor::from_slice(self.tracker.latents(), (b, MAX_SOCIAL * LATENT_DIM), &dev)?,
+        )?;
+        let out = net.step(&inp, &Tensor::from_slice(&hid, (b, h), &dev)?)?;
+        r.last_values.copy_from_slice(&out.values.to_vec1::<f32>()?);
+        self.infer_s += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn forward(&mut self, net: &PolicyNet, r: &Rollout, t: usize) -> Result<(Vec<f32>, Vec<f32>)> {
+        let dev = Device::Cpu;
+        let b = self.env.len();
+        let h = net.hidden();
+        let w = b * EGO_OBS_DIM;
+        let xw = b * MAX_SOCIAL * LATENT_DIM;
+        let inp = ego_inputs(
+            &Tensor::from_slice(&r.obs[t * w..(t + 1) * w], (b, EGO_OBS_DIM), &dev)?,
+            &Tensor::from_slice(&r.extra[t * xw..(t + 1) * xw], (b, MAX_SOCIAL * LATENT_DIM), &dev)?,
+        )?;
+        let out = net.step(&inp, &Tensor::from_slice(&self.hidden, (b, h), &dev)?)?;
+        let probs = candle_nn::ops::softmax_last_dim(&out.logits)?.flatten_all()?.to_vec1::<f32>()?;
+        self.hidden = out.hidden.flatten_all()?.to_vec1::<f32>()?;
+        Ok((probs, out.values.to_vec1::<f32>()?))
+    }
+}
+
+/// Reads the VAE checkpoint `name` (or none).
+pub fn load_vae(dir: &Path, name: &str) -> Result<Option<(VaeConfig, Vec<u8>)>> {
+    if name == "none" {
+        return Ok(None);
+    }
+    let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
+        format!("the trait VAE `{name}` is needed: run `tjunction-policies pretrain-vae` first, or pass --vae none")
+    })?;
+    anyhow::ensure!(manifest.kind == "vae", "checkpoint `{name}` is a `{}`, not a VAE", manifest.kind);
+    let cfg: VaeConfig = serde_json::from_value(manifest.model.clone()).context("VAE config in its manifest")?;
+    Ok(Some((cfg, bytes)))
+}
+
+fn resume_paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
+    (dir.join(format!("{name}.resume.safetensors")), dir.join(format!("{name}.resume.json")))
+}
+
+fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta) -> Result<()> {
+    let (w, m) = resume_paths(dir, name);
+    let mut tensors = tr.opt.state();
+    for (i, v) in tr.vars.iter().enumerate() {
+        tensors.insert(format!("var.{i}"), v.as_tensor().clone());
+    }
+    let mut named: Vec<(String, Tensor)> = tensors.into_iter().collect();
+    named.sort_by(|a, b| a.0.cmp(&b.0));
+    let views: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
+    let bytes = safetensors::serialize(views, None).map_err(|e| anyhow::anyhow!("{e}"))?;
+    checkpoint::write_atomic(&w, &bytes)?;
+    checkpoint::write_atomic(&m, serde_json::to_string_pretty(meta)?.as_bytes())?;
+    Ok(())
+}
+
+fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<ResumeMeta>> {
+    let (w, m) = resume_paths(dir, name);
+    if !(w.is_file() && m.is_file()) {
+        return Ok(None);
+    }
+    let meta: ResumeMeta = serde_json::from_str(&std::fs::read_to_string(&m)?).context("resume metadata")?;
+    let tensors = ckpt::read_tensors(&std::fs::read(&w)?, &Device::Cpu).context("resume state")?;
+    for (i, v) in tr.vars.iter().enumerate() {
+        let t = tensors.get(&format!("var.{i}")).ok_or_else(|| anyhow::anyhow!("resume state lacks var.{i}"))?;
+        anyhow::ensure!(t.dims() == v.dims(), "resume state does not match this model (var.{i})");
+        v.set(t)?;
+    }
+    tr.opt.restore(&tensors, meta.adam_t)?;
+    Ok(Some(meta))
+}
+
+/// Runs `train-ego`.
+pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
+    anyhow::ensure!(args.envs >= 2 && args.steps >= 2, "--envs and --steps must be at least 2");
+    anyhow::ensure!(args.samples > 0, "--samples must be positive");
+    let cfg = ScenarioConfig { con_prob: args.con_prob, ..ScenarioConfig::default() };
+    cfg.validate().context("scenario")?;
+    let vae = load_vae(&args.checkpoints, &args.vae)?;
+    let mut tr = EgoTrainer::new(args.hidden, vae, args.lr)?;
+    let ppo_cfg = PpoConfig { epochs: args.epochs, minibatches: args.minibatches, entropy_coef: args.entropy, ..PpoConfig::default() };
+    let per_update = (args.envs * args.steps) as u64;
+    let total_updates = args.samples.div_ceil(per_update);
+
+    let mut meta = ResumeMeta { updates: 0, samples: 0, wall_time_s: 0.0, adam_t: 0 };
+    if !args.fresh {
+        if let Some(m) = load_resume(&args.checkpoints, &args.name, &mut tr)? {
+            eprintln!("resuming `{}` from update {} ({} samples)", args.name, m.updates, m.samples);
+            meta = m;
+        }
+    }
+    let csv_path = args.reports.join(format!("{}_train.csv", args.name));
+    let header = [
+        "update", "samples", "wall_s", "samples_per_s", "episodes", "success", "collision", "timeout", "ep_return",
+        "policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm", "lr",
+    ];
+    let mut log = CsvLog::open(&csv_path, &header, meta.updates > 0)?;
+    let mut col = EgoCollector::new(cfg.clone(), args.envs, args.hidden, derive_seed(args.seed, meta.updates))?;
+    let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
+    let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(args.samples) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} samples  {per_sec}  eta {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(meta.samples.min(args.samples));
+    let start = Instant::now();
+    let wall0 = meta.wall_time_s;
+    let mut recent: Vec<(Outcome, u32, f64)> = Vec::new();
+    while meta.updates < total_updates {
+        let net = tr.rollout_net()?;
+        col.collect(&net, &tr.model, &mut rollout)?;
+        rollout.compute_gae(ppo_cfg.gamma, ppo_cfg.lambda);
+        let frac = meta.updates as f64 / total_updates as f64;
+        tr.opt.lr = args.lr * (1.0 - frac);
+        let policy = &tr.model.policy;
+        let stats: UpdateStats = ppo::update(
+            policy,
+            &tr.vars,
+            &mut tr.opt,
+            &rollout,
+            &ppo_cfg,
+            &|obs, extra| ego_inputs(obs, extra),
+            None,
+            &mut rng,
+        )?;
+        meta.updates += 1;
+        meta.samples += per_update;
+        meta.adam_t = tr.opt.t;
+        meta.wall_time_s = wall0 + start.elapsed().as_secs_f64();
+        recent.append(&mut col.finished);
+        let window = 200;
+        if recent.len() > window {
+            recent.drain(..recent.len() - window);
+        }
+        let n = recent.len().max(1) as f64;
+        let rate = |f: fn(&Outcome) -> bool| recent.iter().filter(|e| f(&e.0)).count() as f64 / n;
+        let (succ, coll, tout) =
+            (rate(|o| *o == Outcome::Success), rate(|o| o.is_failure()), rate(|o| *o == Outcome::Timeout));
+        let ret = recent.iter().map(|e| e.2).sum::<f64>() / n;
+        let sps = (meta.samples as f64) / meta.wall_time_s.max(1e-9);
+        log.row(&[
+            meta.updates as f64,
+            meta.samples as f64,
+            meta.wall_time_s,
+            sps,
+            recent.len() as f64,
+            succ,
+            coll,
+            tout,
+            ret,
+            stats.policy_loss as f64,
+            stats.value_loss as f64,
+            stats.entropy as f64,
+            stats.approx_kl as f64,
+            stats.clip_frac as f64,
+            stats.grad_norm as f64,
+            tr.opt.lr,
+        ])?;
+        bar.set_position(meta.samples.min(args.samples));
+        bar.set_message(format!("success {succ:.2} collision {coll:.2} timeout {tout:.2} H {:.2}", stats.entropy));
+        if meta.updates % args.checkpoint_every as u64 == 0 || meta.updates == total_updates {
+            write_checkpoint(args, &tr, &meta, serde_json::Value::Null)?;
+            save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+        }
+    }
+    bar.finish();
+    eprintln!(
+        "trained {} samples in {:.0} s ({:.0} samples/s; sim {:.0} s, inference {:.0} s this run)",
+        meta.samples, meta.wall_time_s, meta.samples as f64 / meta.wall_time_s.max(1e-9), col.sim_s, col.infer_s
+    );
+    plot_curves(&csv_path, &args.reports.join(format!("{}_train.png", args.name)), &args.name)?;
+    let evaluation = if args.eval_episodes > 0 {
+        let mut ego = LearnedEgo::from_model(&args.name, tr.cfg.clone(), tr.model.clone(), Sampling::Greedy);
+        let r = eval::evaluate(&cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
+        println!("{}", r.table(&args.name, "idm"));
+        serde_json::json!({ "social": "idm", "con_prob": args.con_prob, "result": r })
+    } else {
+        serde_json::Value::Null
+    };
+    write_checkpoint(args, &tr, &meta, evaluation)?;
+    Ok(())
+}
+
+fn write_checkpoint(args: &TrainEgoArgs, tr: &EgoTrainer, meta: &ResumeMeta, evaluation: serde_json::Value) -> Result<()> {
+    let manifest = Manifest {
+        name: args.name.clone(),
+        kind: "ego".into(),
+        model: serde_json::to_value(&tr.cfg)?,
+        command: checkpoint::command_line(),
+        git_rev: checkpoint::git_rev(),
+        seed: args.seed,
+        samples: meta.samples,
+        wall_time_s: meta.wall_time_s,
+        evaluation,
+        notes: serde_json::json!({
+            "social": "idm",
+            "con_prob": args.con_prob,
+            "vae": args.vae,
+            "updates": meta.updates,
+            "envs": args.envs,
+            "rollout_steps": args.steps,
+            "lr": args.lr,
+        }),
+    };
+    checkpoint::save(&args.checkpoints, &tr.varmap, &manifest)
+}
+
+/// Plots success/collision/timeout and return from a training CSV.
+pub fn plot_curves(csv: &Path, png: &Path, title: &str) -> Result<()> {
+    let (header, rows) = plot::read_csv(csv)?;
+    let col = |name: &str| -> Result<usize> {
+        header.iter().position(|h| h == name).ok_or_else(|| anyhow::anyhow!("{} lacks column {name}", csv.display()))
+    };
+    let (s, c, t, x) = (col("success")?, col("collision")?, col("timeout")?, col("samples")?);
+    let pts = |k: usize| rows.iter().map(|r| (r[x] / 1e6, r[k])).collect::<Vec<_>>();
+    if rows.is_empty() {
+        bail!("no training rows in {}", csv.display());
+    }
+    plot::line_plot(
+        png,
+        &format!("{title}: outcomes of the last 200 training episodes"),
+        "samples (millions)",
+        "rate",
+        &[
+            Series { label: "success", points: pts(s), color: GREEN_700 },
+            Series { label: "collision", points: pts(c), color: RED },
+            Series { label: "timeout", points: pts(t), color: BLUE },
+        ],
+    )
+}
