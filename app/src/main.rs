@@ -1,3 +1,127 @@
-//! `tjunction-app`: the interactive sandbox viewer.
+//! `tjunction-app`: the interactive sandbox viewer. Without `--screenshot`
+//! it opens a window; with it, it renders the scene after `--steps` steps
+//! headless to a PNG and exits.
 
-fn main() {}
+use anyhow::{Result, anyhow};
+use clap::Parser;
+use std::path::PathBuf;
+use tjunction_app::drivers::{EgoChoice, SocialChoice, parse_beta_dist};
+use tjunction_app::options::default_checkpoint_dir;
+use tjunction_app::{AppOptions, SandboxApp, screenshot};
+use tjunction_core::sim::BetaDist;
+
+/// Interactive sandbox of the uncontrolled T-intersection.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Cli {
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Directory of checkpoint manifests (*.json) and weights (*.safetensors)
+    /// [default: policies/checkpoints of the workspace].
+    #[arg(long, value_name = "DIR")]
+    checkpoints: Option<PathBuf>,
+    /// The ego's driver: manual, constant:0|1|2 (0, 0.5, 3 m/s), random or checkpoint:NAME.
+    #[arg(long, default_value = "manual", value_parser = parse_ego)]
+    ego: EgoChoice,
+    /// The social cars' external driver: idm, random, constant:0|1|2 or
+    /// checkpoint:NAME, with @SHARE for a mix with IDM (e.g. random@0.5).
+    #[arg(long, default_value = "idm", value_parser = parse_social)]
+    social: SocialChoice,
+    /// β of newly spawned externally driven cars: fixed:B, set:B1,B2,..., uniform:LO,HI or guide.
+    #[arg(long, default_value = "guide", value_parser = parse_beta_dist)]
+    beta: BetaDist,
+    /// Playback speed, a multiple of real time (0.25 to 64).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Start paused.
+    #[arg(long)]
+    paused: bool,
+    /// Do not restart with the next seed when an episode ends.
+    #[arg(long)]
+    no_auto_restart: bool,
+    /// Draw the simulator's own left-hand traffic instead of the mirrored
+    /// right-hand view.
+    #[arg(long)]
+    no_mirror: bool,
+    /// Render headless after --steps steps to this PNG and exit.
+    #[arg(long, value_name = "OUT.png")]
+    screenshot: Option<PathBuf>,
+    /// Steps to simulate before the screenshot.
+    #[arg(long, default_value_t = 0, requires = "screenshot")]
+    steps: u32,
+    /// Screenshot size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1000x600", value_parser = screenshot::parse_size, requires = "screenshot")]
+    size: (u32, u32),
+    /// Only the intersection view in the screenshot, no panels.
+    #[arg(long, requires = "screenshot")]
+    scene_only: bool,
+}
+
+fn parse_ego(s: &str) -> Result<EgoChoice, String> {
+    s.parse()
+}
+
+fn parse_social(s: &str) -> Result<SocialChoice, String> {
+    s.parse()
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    if !(0.25..=64.0).contains(&cli.speed) {
+        return Err(anyhow!("--speed {} must be between 0.25 and 64", cli.speed));
+    }
+    let options = AppOptions {
+        seed: cli.seed,
+        checkpoint_dir: cli.checkpoints.clone().unwrap_or_else(default_checkpoint_dir),
+        ego: cli.ego.clone(),
+        social: cli.social.clone(),
+        beta: cli.beta.clone(),
+        speed: cli.speed,
+        playing: !cli.paused && cli.screenshot.is_none(),
+        auto_restart: !cli.no_auto_restart,
+        mirror: !cli.no_mirror,
+        scene_only: cli.scene_only,
+    };
+    let mut app = SandboxApp::new(options);
+    for e in app.runner().errors() {
+        eprintln!("warning: {e}");
+    }
+    match &cli.screenshot {
+        Some(path) => {
+            let mut taken = 0;
+            while taken < cli.steps && app.runner_mut().step_once() {
+                taken += 1;
+            }
+            if taken < cli.steps {
+                eprintln!("the episode ended after {taken} of {} steps", cli.steps);
+            }
+            let (w, h) = cli.size;
+            screenshot::save_png(app, w, h, path)?;
+            println!("wrote {} ({w}x{h}, step {taken})", path.display());
+            Ok(())
+        }
+        None => run_window(app),
+    }
+}
+
+/// The window's app: the sandbox's frame inside eframe.
+struct Window(SandboxApp);
+
+impl eframe::App for Window {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.0.ui(ui);
+    }
+}
+
+fn run_window(app: SandboxApp) -> Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("tjunction: uncontrolled T-intersection sandbox")
+            .with_inner_size([1280.0, 760.0])
+            .with_min_inner_size([800.0, 500.0]),
+        ..Default::default()
+    };
+    eframe::run_native("tjunction", options, Box::new(move |_cc| Ok(Box::new(Window(app)))))
+        .map_err(|e| anyhow!("cannot open the window: {e}"))
+}

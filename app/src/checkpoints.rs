@@ -1,0 +1,133 @@
+//! The checkpoint catalogue: the manifests (`*.json`) in the checkpoint
+//! directory, which of them drive the ego or the social cars, and reading a
+//! checkpoint's manifest and weights. A missing directory, an unreadable or
+//! corrupt manifest or a missing weights file is a message, not a panic.
+
+use std::path::{Path, PathBuf};
+use tjunction_core::agents::Role;
+use tjunction_core::nets::manifest::Manifest;
+
+/// One `*.json` file of the checkpoint directory.
+#[derive(Clone, Debug)]
+pub struct CheckpointEntry {
+    /// The file stem, which names the checkpoint.
+    pub name: String,
+    /// The parsed manifest, or why it could not be read.
+    pub manifest: Result<Manifest, String>,
+    /// The manifest file.
+    pub manifest_path: PathBuf,
+    /// The weights file beside it (`NAME.safetensors`).
+    pub weights_path: PathBuf,
+}
+
+impl CheckpointEntry {
+    /// The role a checkpoint of this entry's kind drives, if it is a policy.
+    pub fn role(&self) -> Option<Role> {
+        self.manifest.as_ref().ok().and_then(|m| kind_role(&m.kind))
+    }
+
+    /// Whether it belongs in the driver list of `role`: policies of that role,
+    /// and entries whose manifest is broken (so choosing one shows why).
+    pub fn offered_for(&self, role: Role) -> bool {
+        self.manifest.is_err() || self.role() == Some(role)
+    }
+}
+
+/// The role a model kind drives: `ego*` the ego, `social*` the social cars;
+/// other kinds (the VAE) are not policies.
+pub fn kind_role(kind: &str) -> Option<Role> {
+    if kind.starts_with("ego") {
+        Some(Role::Ego)
+    } else if kind.starts_with("social") {
+        Some(Role::Social)
+    } else {
+        None
+    }
+}
+
+/// The checkpoints found in one directory.
+#[derive(Clone, Debug, Default)]
+pub struct Catalogue {
+    /// The directory scanned.
+    pub dir: PathBuf,
+    /// Its manifests, sorted by name.
+    pub entries: Vec<CheckpointEntry>,
+    /// Why the directory could not be listed, if it could not.
+    pub scan_error: Option<String>,
+}
+
+impl Catalogue {
+    /// Lists the manifests in `dir`.
+    pub fn scan(dir: &Path) -> Self {
+        let mut cat = Catalogue {
+            dir: dir.to_path_buf(),
+            ..Default::default()
+        };
+        let listing = match std::fs::read_dir(dir) {
+            Ok(l) => l,
+            Err(e) => {
+                cat.scan_error = Some(format!("cannot list checkpoint directory {}: {e}", dir.display()));
+                return cat;
+            }
+        };
+        for item in listing.flatten() {
+            let path = item.path();
+            if path.extension().and_then(|e| e.to_str()) != Some("json") {
+                continue;
+            }
+            let Some(name) = path.file_stem().and_then(|s| s.to_str()).map(str::to_string) else {
+                continue;
+            };
+            let manifest = std::fs::read_to_string(&path)
+                .map_err(|e| format!("cannot read manifest {}: {e}", path.display()))
+                .and_then(|text| {
+                    Manifest::from_json(&text).map_err(|e| format!("corrupt manifest {}: {e}", path.display()))
+                });
+            cat.entries.push(CheckpointEntry {
+                weights_path: dir.join(format!("{name}.safetensors")),
+                manifest_path: path,
+                name,
+                manifest,
+            });
+        }
+        cat.entries.sort_by(|a, b| a.name.cmp(&b.name));
+        cat
+    }
+
+    /// The entry named `name`.
+    pub fn find(&self, name: &str) -> Option<&CheckpointEntry> {
+        self.entries.iter().find(|e| e.name == name)
+    }
+
+    /// The entries to offer as drivers of `role`.
+    pub fn offered_for(&self, role: Role) -> impl Iterator<Item = &CheckpointEntry> {
+        self.entries.iter().filter(move |e| e.offered_for(role))
+    }
+
+    /// Reads checkpoint `name` for `role`: its manifest and weight bytes.
+    pub fn read(&self, name: &str, role: Role) -> Result<(Manifest, Vec<u8>), String> {
+        let entry = self.find(name).ok_or_else(|| {
+            format!(
+                "checkpoint `{name}` not found in {} (no {name}.json there)",
+                self.dir.display()
+            )
+        })?;
+        let manifest = entry.manifest.clone()?;
+        match kind_role(&manifest.kind) {
+            Some(r) if r == role => {}
+            _ => {
+                let wanted = match role {
+                    Role::Ego => "an ego policy",
+                    Role::Social => "a social policy",
+                };
+                return Err(format!(
+                    "checkpoint `{name}` is of kind `{}`, not {wanted}",
+                    manifest.kind
+                ));
+            }
+        }
+        let bytes = std::fs::read(&entry.weights_path)
+            .map_err(|e| format!("cannot read weights {}: {e}", entry.weights_path.display()))?;
+        Ok((manifest, bytes))
+    }
+}

@@ -1,0 +1,292 @@
+//! The drivers panel: the ego's driver (manual with its desired speed, a
+//! constant or random policy, ego checkpoints), the social cars' external
+//! driver and its share (the rest IDM), the β distribution for newly
+//! spawned cars, every driver error, and the checkpoint directory listing.
+
+use crate::checkpoints::Catalogue;
+use crate::command::Command;
+use crate::drivers::{self, EgoChoice, EgoDriver, ExternalChoice, SocialChoice};
+use crate::runner::Runner;
+use egui::{Color32, Ui};
+use tjunction_core::agents::Role;
+use tjunction_core::sim::{ACTION_SPEEDS, BetaDist};
+
+/// The kinds of β distribution offered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BetaKind {
+    /// One β for every car.
+    Fixed,
+    /// The guide set {−1, 0, 1, 2, 3} (the training distribution).
+    Guide,
+    /// {−3, −2, …, 3}, the paper's out-of-distribution set.
+    Wide,
+    /// Uniform over [lo, hi].
+    Uniform,
+    /// Another finite set (from the command line).
+    Custom(Vec<f64>),
+}
+
+/// The β distribution being edited.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BetaEditor {
+    /// Which kind.
+    pub kind: BetaKind,
+    /// β of [`BetaKind::Fixed`].
+    pub fixed: f64,
+    /// Lower end of [`BetaKind::Uniform`].
+    pub lo: f64,
+    /// Upper end of [`BetaKind::Uniform`].
+    pub hi: f64,
+}
+
+fn wide_set() -> Vec<f64> {
+    (-3..=3).map(f64::from).collect()
+}
+
+impl BetaEditor {
+    /// An editor showing `dist`.
+    pub fn from_dist(dist: &BetaDist) -> Self {
+        let mut e = Self {
+            kind: BetaKind::Fixed,
+            fixed: 0.0,
+            lo: -3.0,
+            hi: 3.0,
+        };
+        match dist {
+            BetaDist::Fixed(b) => e.fixed = *b,
+            BetaDist::Uniform { lo, hi } => {
+                e.kind = BetaKind::Uniform;
+                e.lo = *lo;
+                e.hi = *hi;
+            }
+            BetaDist::Set(v) if *dist == BetaDist::guide_set() => {
+                let _ = v;
+                e.kind = BetaKind::Guide;
+            }
+            BetaDist::Set(v) if *v == wide_set() => e.kind = BetaKind::Wide,
+            BetaDist::Set(v) => e.kind = BetaKind::Custom(v.clone()),
+        }
+        e
+    }
+
+    /// The distribution shown.
+    pub fn dist(&self) -> BetaDist {
+        match &self.kind {
+            BetaKind::Fixed => BetaDist::Fixed(self.fixed),
+            BetaKind::Guide => BetaDist::guide_set(),
+            BetaKind::Wide => BetaDist::Set(wide_set()),
+            BetaKind::Uniform => BetaDist::Uniform {
+                lo: self.lo.min(self.hi),
+                hi: self.hi.max(self.lo),
+            },
+            BetaKind::Custom(v) => BetaDist::Set(v.clone()),
+        }
+    }
+}
+
+/// What the panel keeps between frames.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriverPanelState {
+    /// The β distribution editor.
+    pub beta: BetaEditor,
+    /// The share slider's value while it is dragged.
+    pub share: f64,
+}
+
+impl DriverPanelState {
+    /// The state for the runner's current choices.
+    pub fn new(runner: &Runner) -> Self {
+        Self {
+            beta: BetaEditor::from_dist(runner.beta_dist()),
+            share: runner.social_choice().share,
+        }
+    }
+}
+
+const ERROR: Color32 = Color32::from_rgb(230, 80, 60);
+
+/// Shows the panel.
+pub fn show(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, state: &mut DriverPanelState, out: &mut Vec<Command>) {
+    ui.heading("Drivers");
+    ego_ui(ui, runner, catalogue, out);
+    ui.add_space(4.0);
+    social_ui(ui, runner, catalogue, state, out);
+    ui.add_space(4.0);
+    beta_ui(ui, state, out);
+    let errors: Vec<&str> = runner.errors().collect();
+    if !errors.is_empty() {
+        ui.add_space(4.0);
+        for e in errors {
+            ui.colored_label(ERROR, e);
+        }
+    }
+}
+
+fn ego_ui(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, out: &mut Vec<Command>) {
+    let current = runner.ego_choice().clone();
+    let mut choice = current.clone();
+    egui::ComboBox::from_label("ego")
+        .selected_text(current.to_string())
+        .width(140.0)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut choice, EgoChoice::Manual, EgoChoice::Manual.to_string());
+            for a in 0..ACTION_SPEEDS.len() as u8 {
+                ui.selectable_value(&mut choice, EgoChoice::Constant(a), EgoChoice::Constant(a).to_string());
+            }
+            ui.selectable_value(&mut choice, EgoChoice::Random, "random");
+            for e in catalogue.offered_for(Role::Ego) {
+                let c = EgoChoice::Checkpoint(e.name.clone());
+                let label = c.to_string();
+                ui.selectable_value(&mut choice, c, label);
+            }
+        });
+    if choice != current {
+        out.push(Command::SetEgo(choice));
+    }
+    if matches!(runner.ego_driver(), EgoDriver::Manual) {
+        ui.horizontal(|ui| {
+            ui.label("desired speed");
+            for a in 0..ACTION_SPEEDS.len() as u8 {
+                let r = ui
+                    .selectable_label(runner.manual_action() == a, drivers::speed_label(a))
+                    .on_hover_text(format!("key {}", a + 1));
+                if r.clicked() {
+                    out.push(Command::SetManualAction(a));
+                }
+            }
+        });
+    }
+}
+
+fn social_ui(
+    ui: &mut Ui,
+    runner: &Runner,
+    catalogue: &Catalogue,
+    state: &mut DriverPanelState,
+    out: &mut Vec<Command>,
+) {
+    let current = runner.social_choice().clone();
+    let mut external = current.external.clone();
+    egui::ComboBox::from_label("social")
+        .selected_text(match &current.external {
+            None => "IDM only".to_string(),
+            Some(e) => e.to_string(),
+        })
+        .width(140.0)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut external, None, "IDM only");
+            ui.selectable_value(&mut external, Some(ExternalChoice::Random), "random");
+            for a in 0..ACTION_SPEEDS.len() as u8 {
+                let c = ExternalChoice::Constant(a);
+                let label = c.to_string();
+                ui.selectable_value(&mut external, Some(c), label);
+            }
+            for e in catalogue.offered_for(Role::Social) {
+                let c = ExternalChoice::Checkpoint(e.name.clone());
+                let label = c.to_string();
+                ui.selectable_value(&mut external, Some(c), label);
+            }
+        });
+    if external != current.external {
+        out.push(Command::SetSocial(SocialChoice {
+            external,
+            share: state.share,
+        }));
+    } else if current.external.is_some() {
+        let r = ui
+            .add(egui::Slider::new(&mut state.share, 0.0..=1.0).text("share (rest IDM)"))
+            .on_hover_text("the share of newly spawned cars with this driver");
+        let released = r.drag_stopped() || (r.changed() && !r.dragged());
+        if released && state.share != current.share {
+            out.push(Command::SetSocial(SocialChoice {
+                external: current.external.clone(),
+                share: state.share,
+            }));
+        }
+    }
+    ui.weak("changing the social drivers restarts the episode");
+}
+
+fn beta_ui(ui: &mut Ui, state: &mut DriverPanelState, out: &mut Vec<Command>) {
+    let before = state.beta.clone();
+    let e = &mut state.beta;
+    let kind_label = |k: &BetaKind| match k {
+        BetaKind::Fixed => "fixed".to_string(),
+        BetaKind::Guide => "guide set {-1..3}".to_string(),
+        BetaKind::Wide => "set {-3..3}".to_string(),
+        BetaKind::Uniform => "uniform".to_string(),
+        BetaKind::Custom(v) => format!("set {v:?}"),
+    };
+    egui::ComboBox::from_label("new β")
+        .selected_text(kind_label(&e.kind))
+        .width(140.0)
+        .show_ui(ui, |ui| {
+            for k in [BetaKind::Fixed, BetaKind::Guide, BetaKind::Wide, BetaKind::Uniform] {
+                let label = kind_label(&k);
+                ui.selectable_value(&mut e.kind, k, label);
+            }
+        });
+    ui.horizontal(|ui| match e.kind {
+        BetaKind::Fixed => {
+            ui.add(
+                egui::DragValue::new(&mut e.fixed)
+                    .range(-3.0..=3.0)
+                    .speed(0.05)
+                    .prefix("β = "),
+            );
+        }
+        BetaKind::Uniform => {
+            ui.add(
+                egui::DragValue::new(&mut e.lo)
+                    .range(-3.0..=3.0)
+                    .speed(0.05)
+                    .prefix("lo "),
+            );
+            ui.add(
+                egui::DragValue::new(&mut e.hi)
+                    .range(-3.0..=3.0)
+                    .speed(0.05)
+                    .prefix("hi "),
+            );
+        }
+        _ => {}
+    });
+    ui.weak(format!(
+        "{} for external cars; a car's lock keeps its β",
+        drivers::describe_beta(&e.dist())
+    ));
+    if *e != before && e.dist() != before.dist() {
+        out.push(Command::SetBetaDist(e.dist()));
+    }
+}
+
+/// The checkpoint directory listing, with a rescan button.
+pub fn checkpoints_ui(ui: &mut Ui, catalogue: &Catalogue, out: &mut Vec<Command>) {
+    ui.horizontal(|ui| {
+        ui.strong("Checkpoints");
+        if ui.small_button("rescan").clicked() {
+            out.push(Command::Rescan);
+        }
+    });
+    ui.weak(catalogue.dir.display().to_string());
+    if let Some(e) = &catalogue.scan_error {
+        ui.weak(e);
+    } else if catalogue.entries.is_empty() {
+        ui.weak("no manifests (*.json) here yet");
+    }
+    for entry in &catalogue.entries {
+        match &entry.manifest {
+            Ok(m) => {
+                let role = match entry.role() {
+                    Some(Role::Ego) => "ego",
+                    Some(Role::Social) => "social",
+                    None => "not a policy",
+                };
+                ui.label(format!("{} ({}, {role})", entry.name, m.kind));
+            }
+            Err(e) => {
+                ui.colored_label(ERROR, e);
+            }
+        }
+    }
+}

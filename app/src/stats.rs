@@ -1,0 +1,92 @@
+//! Episode statistics: outcome counters across episodes and the ego's
+//! per-step speed and reward in the current episode.
+
+use tjunction_core::sim::Outcome;
+
+/// How many episodes ended which way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OutcomeStats {
+    /// The ego reached its goal.
+    pub success: u32,
+    /// The ego hit a car.
+    pub collision: u32,
+    /// The ego left the road (evaluations count it as a collision).
+    pub off_road: u32,
+    /// The time limit was reached.
+    pub timeout: u32,
+}
+
+impl OutcomeStats {
+    /// Counts one finished episode.
+    pub fn record(&mut self, outcome: Outcome) {
+        match outcome {
+            Outcome::Success => self.success += 1,
+            Outcome::Collision => self.collision += 1,
+            Outcome::OffRoad => self.off_road += 1,
+            Outcome::Timeout => self.timeout += 1,
+        }
+    }
+
+    /// Finished episodes.
+    pub fn total(&self) -> u32 {
+        self.success + self.collision + self.off_road + self.timeout
+    }
+
+    /// Collisions and off-road exits together.
+    pub fn failures(&self) -> u32 {
+        self.collision + self.off_road
+    }
+}
+
+/// The ego's speed and reward at every step of the current episode.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EpisodeSeries {
+    /// (step, speed in m/s), starting with step 0.
+    pub speed: Vec<[f64; 2]>,
+    /// (step, reward r⁰ of that step).
+    pub reward: Vec<[f64; 2]>,
+    /// Sum of the rewards so far.
+    pub episode_return: f64,
+}
+
+impl EpisodeSeries {
+    /// A series starting at speed `v0`.
+    pub fn new(v0: f64) -> Self {
+        Self {
+            speed: vec![[0.0, v0]],
+            ..Default::default()
+        }
+    }
+
+    /// Appends step `step`.
+    pub fn push(&mut self, step: u32, speed: f64, reward: f64) {
+        self.speed.push([step as f64, speed]);
+        self.reward.push([step as f64, reward]);
+        self.episode_return += reward;
+    }
+}
+
+/// The outcome counters as a small table.
+pub fn show(ui: &mut egui::Ui, stats: &OutcomeStats) {
+    ui.strong(format!("Outcomes ({} episodes)", stats.total()));
+    let pct = |n: u32| {
+        if stats.total() == 0 {
+            String::new()
+        } else {
+            format!("{:.0}%", 100.0 * n as f64 / stats.total() as f64)
+        }
+    };
+    egui::Grid::new("outcomes").num_columns(3).show(ui, |ui| {
+        for (label, n) in [
+            ("success", stats.success),
+            ("collision", stats.collision),
+            ("off road", stats.off_road),
+            ("timeout", stats.timeout),
+        ] {
+            ui.label(label);
+            ui.label(n.to_string());
+            ui.label(pct(n));
+            ui.end_row();
+        }
+    });
+}
