@@ -1,0 +1,74 @@
+//! Shared helpers of the app's integration tests: app options that do not
+//! depend on the machine, harnesses with and without the wgpu renderer, and
+//! scratch directories.
+
+#![allow(dead_code)]
+
+use egui_kittest::Harness;
+use std::path::PathBuf;
+use tjunction_app::drivers::EgoChoice;
+use tjunction_app::{AppOptions, SandboxApp};
+
+/// Snapshot size (points = pixels).
+pub const SIZE: (f32, f32) = (800.0, 500.0);
+
+/// Options for a paused app with seed `seed`, a constant 0.5 m/s ego and
+/// a checkpoint directory that does not exist (its message is the same on
+/// every machine).
+pub fn options(seed: u64) -> AppOptions {
+    AppOptions {
+        seed,
+        checkpoint_dir: PathBuf::from("no-checkpoints-here"),
+        ego: EgoChoice::Constant(1),
+        playing: false,
+        ..AppOptions::default()
+    }
+}
+
+/// A harness without a renderer (interaction tests), one frame = `step_dt` s.
+pub fn harness(options: AppOptions, step_dt: f32) -> Harness<'static, SandboxApp> {
+    Harness::builder()
+        .with_size(egui::vec2(SIZE.0, SIZE.1))
+        .with_pixels_per_point(1.0)
+        .with_step_dt(step_dt)
+        .build_ui_state(|ui, app: &mut SandboxApp| app.ui(ui), SandboxApp::new(options))
+}
+
+/// A harness that renders with wgpu (snapshot tests).
+pub fn wgpu_harness(options: AppOptions) -> Harness<'static, SandboxApp> {
+    Harness::builder()
+        .with_size(egui::vec2(SIZE.0, SIZE.1))
+        .with_pixels_per_point(1.0)
+        .with_step_dt(0.1)
+        .with_render_cursor(false)
+        .wgpu()
+        .build_ui_state(|ui, app: &mut SandboxApp| app.ui(ui), SandboxApp::new(options))
+}
+
+/// A fresh, empty scratch directory for test `name`.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tjunction-app-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The first social car on the road.
+pub fn first_car(app: &SandboxApp) -> usize {
+    (1..tjunction_core::sim::N_SLOTS)
+        .find(|s| app.runner().world().is_present(*s))
+        .expect("a social car on the road")
+}
+
+/// The social car that entered last (furthest from leaving), so it stays
+/// on the road for a while.
+pub fn entering_car(app: &SandboxApp) -> usize {
+    let w = app.runner().world();
+    (1..tjunction_core::sim::N_SLOTS)
+        .filter(|s| w.is_present(*s))
+        .min_by(|a, b| {
+            let key = |s: usize| w.position(s).x * w.direction(s);
+            key(*a).total_cmp(&key(*b))
+        })
+        .expect("a social car on the road")
+}
