@@ -46,12 +46,10 @@ impl Adam {
             }
         }
         let norm = sq.sqrt();
-        if norm.is_finite() && norm > max_norm {
-            let scale = (max_norm / (norm + 1e-6)) as f64;
-            for var in vars {
-                if let Some(g) = grads.remove(var.as_tensor()) {
-                    grads.insert(var.as_tensor(), (g * scale)?);
-                }
+        let scale = if norm.is_finite() && norm > max_norm { (max_norm / (norm + 1e-6)) as f64 } else { 1.0 };
+        for var in vars {
+            if let Some(g) = grads.remove(var.as_tensor()) {
+                grads.insert(var.as_tensor(), (g.detach() * scale)?);
             }
         }
         Ok(norm)
@@ -65,10 +63,13 @@ impl Adam {
         let step = self.lr * bc2.sqrt() / bc1;
         for (i, var) in vars.iter().enumerate() {
             let Some(g) = grads.get(var.as_tensor()) else { continue };
-            let m = ((&self.m[i] * self.beta1)? + (g * (1.0 - self.beta1))?)?;
+            // Gradients carry the autograd graph of their minibatch; detach
+            // them, or the moments would keep every past graph alive.
+            let g = g.detach();
+            let m = ((&self.m[i] * self.beta1)? + (&g * (1.0 - self.beta1))?)?;
             let v = ((&self.v[i] * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?;
             let upd = (&m / (v.sqrt()? + self.eps * bc2.sqrt())?)?;
-            var.set(&(var.as_tensor() - (upd * step)?)?)?;
+            var.set(&(var.as_tensor().detach() - (upd * step)?)?)?;
             self.m[i] = m;
             self.v[i] = v;
         }

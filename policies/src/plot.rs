@@ -47,6 +47,24 @@ impl CsvLog {
     }
 }
 
+/// Drops the rows of a numeric CSV whose first column exceeds `max` (the
+/// rows a killed run wrote after its last checkpoint), keeping the header.
+pub fn truncate_csv(path: &Path, max: f64) -> Result<()> {
+    if !path.is_file() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut out = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let first = line.split(',').next().and_then(|v| v.trim().parse::<f64>().ok());
+        if i == 0 || first.is_some_and(|v| v <= max) {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    crate::checkpoint::write_atomic(path, out.as_bytes())
+}
+
 /// Reads a numeric CSV: header and rows.
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;

@@ -343,6 +343,9 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         "update", "samples", "wall_s", "samples_per_s", "episodes", "success", "collision", "timeout", "ep_return",
         "policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm", "lr",
     ];
+    if meta.updates > 0 {
+        plot::truncate_csv(&csv_path, meta.updates as f64)?;
+    }
     let mut log = CsvLog::open(&csv_path, &header, meta.updates > 0)?;
     let mut col = EgoCollector::new(cfg.clone(), args.envs, args.hidden, derive_seed(args.seed, meta.updates))?;
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
