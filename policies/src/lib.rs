@@ -2,3 +2,4 @@
 //! tjunction's drivers, and the library behind its binary.
 
 pub mod checkpoint;
+pub mod vae;
