@@ -1,5 +1,14 @@
 //! `tjunction-policies`: the native offline trainer and evaluator of
 //! tjunction's drivers, and the library behind its binary.
 
+pub mod adam;
+pub mod bench;
 pub mod checkpoint;
+pub mod cli_eval;
+pub mod eval;
+pub mod pipeline;
+pub mod plot;
+pub mod ppo;
+pub mod rollout;
+pub mod train_ego;
 pub mod vae;

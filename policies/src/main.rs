@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use tjunction_policies::{bench, cli_eval, train_ego};
+use tjunction_policies::{bench, cli_eval, pipeline, train_ego, vae};
 
 // Candle allocates a fresh buffer per op; glibc's allocator hands large ones
 // back to the kernel on free, so every op paid page faults (40% of an update
@@ -13,7 +13,11 @@ use tjunction_policies::{bench, cli_eval, train_ego};
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[derive(Parser, Debug)]
-#[command(name = "tjunction-policies", about = "Train and evaluate tjunction's drivers", version)]
+#[command(
+    name = "tjunction-policies",
+    about = "Train and evaluate tjunction's drivers",
+    version
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -21,16 +25,28 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Record labelled history windows of IDM cars for the trait VAE.
+    Collect(vae::CollectArgs),
+    /// Pretrain the trait VAE on collected windows.
+    PretrainVae(vae::PretrainVaeArgs),
+    /// Measure how well a VAE checkpoint's latent separates the traits.
+    VaeReport(vae::VaeReportArgs),
     /// Train an ego driver with PPO.
     TrainEgo(train_ego::TrainEgoArgs),
     /// Evaluate an ego driver over seeded episodes.
     Eval(cli_eval::EvalArgs),
     /// Measure the trainer's throughput.
     BenchTrain(bench::BenchTrainArgs),
+    /// Reproduce every checkpoint and report, skipping finished stages.
+    Pipeline(pipeline::PipelineArgs),
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
+        Command::Collect(a) => vae::collect(&a),
+        Command::PretrainVae(a) => vae::pretrain_vae(&a),
+        Command::VaeReport(a) => vae::vae_report(&a),
+        Command::Pipeline(a) => pipeline::run(&a),
         Command::TrainEgo(a) => train_ego::train_ego(&a),
         Command::Eval(a) => cli_eval::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),

@@ -113,7 +113,11 @@ pub struct EgoTrainer {
 impl EgoTrainer {
     /// A fresh model; loads the VAE weights when `vae` is given.
     pub fn new(hidden: usize, vae: Option<(VaeConfig, Vec<u8>)>, lr: f64) -> Result<Self> {
-        let cfg = EgoModelConfig { policy: ego_config(hidden), vae: vae.as_ref().map(|v| v.0.clone()), refresh_every: 20 };
+        let cfg = EgoModelConfig {
+            policy: ego_config(hidden),
+            vae: vae.as_ref().map(|v| v.0.clone()),
+            refresh_every: 20,
+        };
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         let model = EgoModel::new(&cfg, vb)?;
@@ -122,7 +126,13 @@ impl EgoTrainer {
         }
         let vars = trainable(&varmap, "policy.")?;
         let opt = Adam::new(&vars, lr, 1e-5)?;
-        Ok(Self { cfg, varmap, model, vars, opt })
+        Ok(Self {
+            cfg,
+            varmap,
+            model,
+            vars,
+            opt,
+        })
     }
 
     /// A copy of the policy on detached tensors, for rollouts (no autograd graph).
@@ -133,7 +143,10 @@ impl EgoTrainer {
 
 /// The variables under `prefix`, sorted by name.
 pub fn trainable(varmap: &VarMap, prefix: &str) -> Result<Vec<Var>> {
-    let data = varmap.data().lock().map_err(|_| anyhow::anyhow!("variable map lock poisoned"))?;
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| anyhow::anyhow!("variable map lock poisoned"))?;
     let mut named: Vec<(&String, &Var)> = data.iter().filter(|(k, _)| k.starts_with(prefix)).collect();
     named.sort_by(|a, b| a.0.cmp(b.0));
     Ok(named.into_iter().map(|(_, v)| v.clone()).collect())
@@ -145,7 +158,10 @@ pub fn detached_net(
     cfg: &tjunction_core::nets::policy_net::PolicyNetConfig,
     prefix: &str,
 ) -> Result<PolicyNet> {
-    let data = varmap.data().lock().map_err(|_| anyhow::anyhow!("variable map lock poisoned"))?;
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| anyhow::anyhow!("variable map lock poisoned"))?;
     let map: HashMap<String, Tensor> = data.iter().map(|(k, v)| (k.clone(), v.as_tensor().detach())).collect();
     drop(data);
     let vb = VarBuilder::from_tensors(map, DType::F32, &Device::Cpu);
@@ -265,7 +281,9 @@ impl EgoCollector {
             &Tensor::from_slice(&r.extra[t * xw..(t + 1) * xw], (b, MAX_SOCIAL * LATENT_DIM), &dev)?,
         )?;
         let out = net.step(&inp, &Tensor::from_slice(&self.hidden, (b, h), &dev)?)?;
-        let probs = candle_nn::ops::softmax_last_dim(&out.logits)?.flatten_all()?.to_vec1::<f32>()?;
+        let probs = candle_nn::ops::softmax_last_dim(&out.logits)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
         self.hidden = out.hidden.flatten_all()?.to_vec1::<f32>()?;
         Ok((probs, out.values.to_vec1::<f32>()?))
     }
@@ -279,13 +297,20 @@ pub fn load_vae(dir: &Path, name: &str) -> Result<Option<(VaeConfig, Vec<u8>)>> 
     let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
         format!("the trait VAE `{name}` is needed: run `tjunction-policies pretrain-vae` first, or pass --vae none")
     })?;
-    anyhow::ensure!(manifest.kind == "vae", "checkpoint `{name}` is a `{}`, not a VAE", manifest.kind);
+    anyhow::ensure!(
+        manifest.kind == "vae",
+        "checkpoint `{name}` is a `{}`, not a VAE",
+        manifest.kind
+    );
     let cfg: VaeConfig = serde_json::from_value(manifest.model.clone()).context("VAE config in its manifest")?;
     Ok(Some((cfg, bytes)))
 }
 
 fn resume_paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
-    (dir.join(format!("{name}.resume.safetensors")), dir.join(format!("{name}.resume.json")))
+    (
+        dir.join(format!("{name}.resume.safetensors")),
+        dir.join(format!("{name}.resume.json")),
+    )
 }
 
 fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta) -> Result<()> {
@@ -311,7 +336,9 @@ fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<Res
     let meta: ResumeMeta = serde_json::from_str(&std::fs::read_to_string(&m)?).context("resume metadata")?;
     let tensors = ckpt::read_tensors(&std::fs::read(&w)?, &Device::Cpu).context("resume state")?;
     for (i, v) in tr.vars.iter().enumerate() {
-        let t = tensors.get(&format!("var.{i}")).ok_or_else(|| anyhow::anyhow!("resume state lacks var.{i}"))?;
+        let t = tensors
+            .get(&format!("var.{i}"))
+            .ok_or_else(|| anyhow::anyhow!("resume state lacks var.{i}"))?;
         anyhow::ensure!(t.dims() == v.dims(), "resume state does not match this model (var.{i})");
         v.set(t)?;
     }
@@ -321,36 +348,79 @@ fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<Res
 
 /// Runs `train-ego`.
 pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
-    anyhow::ensure!(args.envs >= 2 && args.steps >= 2, "--envs and --steps must be at least 2");
+    anyhow::ensure!(
+        args.envs >= 2 && args.steps >= 2,
+        "--envs and --steps must be at least 2"
+    );
     anyhow::ensure!(args.samples > 0, "--samples must be positive");
-    let cfg = ScenarioConfig { con_prob: args.con_prob, ..ScenarioConfig::default() };
+    anyhow::ensure!(args.checkpoint_every > 0, "--checkpoint-every must be at least 1");
+    let cfg = ScenarioConfig {
+        con_prob: args.con_prob,
+        ..ScenarioConfig::default()
+    };
     cfg.validate().context("scenario")?;
     let vae = load_vae(&args.checkpoints, &args.vae)?;
     let mut tr = EgoTrainer::new(args.hidden, vae, args.lr)?;
-    let ppo_cfg = PpoConfig { epochs: args.epochs, minibatches: args.minibatches, entropy_coef: args.entropy, ..PpoConfig::default() };
+    let ppo_cfg = PpoConfig {
+        epochs: args.epochs,
+        minibatches: args.minibatches,
+        entropy_coef: args.entropy,
+        ..PpoConfig::default()
+    };
     let per_update = (args.envs * args.steps) as u64;
     let total_updates = args.samples.div_ceil(per_update);
 
-    let mut meta = ResumeMeta { updates: 0, samples: 0, wall_time_s: 0.0, adam_t: 0 };
-    if !args.fresh {
-        if let Some(m) = load_resume(&args.checkpoints, &args.name, &mut tr)? {
-            eprintln!("resuming `{}` from update {} ({} samples)", args.name, m.updates, m.samples);
-            meta = m;
-        }
+    let mut meta = ResumeMeta {
+        updates: 0,
+        samples: 0,
+        wall_time_s: 0.0,
+        adam_t: 0,
+    };
+    if !args.fresh
+        && let Some(m) = load_resume(&args.checkpoints, &args.name, &mut tr)?
+    {
+        eprintln!(
+            "resuming `{}` from update {} ({} samples)",
+            args.name, m.updates, m.samples
+        );
+        meta = m;
     }
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
     let header = [
-        "update", "samples", "wall_s", "samples_per_s", "episodes", "success", "collision", "timeout", "ep_return",
-        "policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm", "lr",
+        "update",
+        "samples",
+        "wall_s",
+        "samples_per_s",
+        "episodes",
+        "success",
+        "collision",
+        "timeout",
+        "ep_return",
+        "policy_loss",
+        "value_loss",
+        "entropy",
+        "approx_kl",
+        "clip_frac",
+        "grad_norm",
+        "lr",
     ];
     if meta.updates > 0 {
         plot::truncate_csv(&csv_path, meta.updates as f64)?;
     }
     let mut log = CsvLog::open(&csv_path, &header, meta.updates > 0)?;
-    let mut col = EgoCollector::new(cfg.clone(), args.envs, args.hidden, derive_seed(args.seed, meta.updates))?;
+    let mut col = EgoCollector::new(
+        cfg.clone(),
+        args.envs,
+        args.hidden,
+        derive_seed(args.seed, meta.updates),
+    )?;
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(args.samples) };
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(args.samples)
+    };
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} samples  {per_sec}  eta {eta}  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -387,8 +457,11 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         }
         let n = recent.len().max(1) as f64;
         let rate = |f: fn(&Outcome) -> bool| recent.iter().filter(|e| f(&e.0)).count() as f64 / n;
-        let (succ, coll, tout) =
-            (rate(|o| *o == Outcome::Success), rate(|o| o.is_failure()), rate(|o| *o == Outcome::Timeout));
+        let (succ, coll, tout) = (
+            rate(|o| *o == Outcome::Success),
+            rate(|o| o.is_failure()),
+            rate(|o| *o == Outcome::Timeout),
+        );
         let ret = recent.iter().map(|e| e.2).sum::<f64>() / n;
         let sps = (meta.samples as f64) / meta.wall_time_s.max(1e-9);
         log.row(&[
@@ -410,8 +483,11 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             tr.opt.lr,
         ])?;
         bar.set_position(meta.samples.min(args.samples));
-        bar.set_message(format!("success {succ:.2} collision {coll:.2} timeout {tout:.2} H {:.2}", stats.entropy));
-        if meta.updates % args.checkpoint_every as u64 == 0 || meta.updates == total_updates {
+        bar.set_message(format!(
+            "success {succ:.2} collision {coll:.2} timeout {tout:.2} H {:.2}",
+            stats.entropy
+        ));
+        if meta.updates.is_multiple_of(args.checkpoint_every as u64) || meta.updates == total_updates {
             write_checkpoint(args, &tr, &meta, serde_json::Value::Null)?;
             save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
         }
@@ -419,9 +495,17 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     bar.finish();
     eprintln!(
         "trained {} samples in {:.0} s ({:.0} samples/s; sim {:.0} s, inference {:.0} s this run)",
-        meta.samples, meta.wall_time_s, meta.samples as f64 / meta.wall_time_s.max(1e-9), col.sim_s, col.infer_s
+        meta.samples,
+        meta.wall_time_s,
+        meta.samples as f64 / meta.wall_time_s.max(1e-9),
+        col.sim_s,
+        col.infer_s
     );
-    plot_curves(&csv_path, &args.reports.join(format!("{}_train.png", args.name)), &args.name)?;
+    plot_curves(
+        &csv_path,
+        &args.reports.join(format!("{}_train.png", args.name)),
+        &args.name,
+    )?;
     let evaluation = if args.eval_episodes > 0 {
         let mut ego = LearnedEgo::from_model(&args.name, tr.cfg.clone(), tr.model.clone(), Sampling::Greedy);
         let r = eval::evaluate(&cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
@@ -434,7 +518,12 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_checkpoint(args: &TrainEgoArgs, tr: &EgoTrainer, meta: &ResumeMeta, evaluation: serde_json::Value) -> Result<()> {
+fn write_checkpoint(
+    args: &TrainEgoArgs,
+    tr: &EgoTrainer,
+    meta: &ResumeMeta,
+    evaluation: serde_json::Value,
+) -> Result<()> {
     let manifest = Manifest {
         name: args.name.clone(),
         kind: "ego".into(),
@@ -462,7 +551,10 @@ fn write_checkpoint(args: &TrainEgoArgs, tr: &EgoTrainer, meta: &ResumeMeta, eva
 pub fn plot_curves(csv: &Path, png: &Path, title: &str) -> Result<()> {
     let (header, rows) = plot::read_csv(csv)?;
     let col = |name: &str| -> Result<usize> {
-        header.iter().position(|h| h == name).ok_or_else(|| anyhow::anyhow!("{} lacks column {name}", csv.display()))
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| anyhow::anyhow!("{} lacks column {name}", csv.display()))
     };
     let (s, c, t, x) = (col("success")?, col("collision")?, col("timeout")?, col("samples")?);
     let pts = |k: usize| rows.iter().map(|r| (r[x] / 1e6, r[k])).collect::<Vec<_>>();
@@ -475,9 +567,21 @@ pub fn plot_curves(csv: &Path, png: &Path, title: &str) -> Result<()> {
         "samples (millions)",
         "rate",
         &[
-            Series { label: "success", points: pts(s), color: GREEN_700 },
-            Series { label: "collision", points: pts(c), color: RED },
-            Series { label: "timeout", points: pts(t), color: BLUE },
+            Series {
+                label: "success",
+                points: pts(s),
+                color: GREEN_700,
+            },
+            Series {
+                label: "collision",
+                points: pts(c),
+                color: RED,
+            },
+            Series {
+                label: "timeout",
+                points: pts(t),
+                color: BLUE,
+            },
         ],
     )
 }
