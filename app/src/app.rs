@@ -21,6 +21,8 @@ use tjunction_core::sim::{ACTION_SPEEDS, BetaDist, EGO};
 
 /// Height of the plots (points).
 const PLOT_HEIGHT: f32 = 78.0;
+/// Below this window size (points) only the control bar and the scene are shown.
+pub const MIN_PANELS_SIZE: (f32, f32) = (700.0, 420.0);
 
 /// The interactive sandbox.
 pub struct SandboxApp {
@@ -79,7 +81,16 @@ impl SandboxApp {
         app.runner.speed = nearest_speed(options.speed);
         app.runner.playing = options.playing;
         app.runner.auto_restart = options.auto_restart;
+        app.select(options.inspect);
         app
+    }
+
+    /// Opens the inspector on the vehicle in `slot` (None closes it); a slot
+    /// without a vehicle selects nothing.
+    pub fn select(&mut self, slot: Option<usize>) {
+        self.selected = slot
+            .filter(|s| self.runner.world().is_present(*s))
+            .map(|s| (s, self.runner.generation(s)));
     }
 
     fn bare_runner(seed: u64, catalogue: &Catalogue) -> Runner {
@@ -181,7 +192,7 @@ impl SandboxApp {
                 }
             }
             Command::SetLock(slot, l) => self.runner.set_locked(slot, l),
-            Command::Select(s) => self.selected = s.map(|s| (s, self.runner.generation(s))),
+            Command::Select(s) => self.select(s),
             Command::Rescan => self.catalogue = Catalogue::scan(&self.catalogue.dir.clone()),
         }
     }
@@ -206,6 +217,8 @@ impl SandboxApp {
             self.shown_seed = self.runner.seed();
             self.seed_text = self.shown_seed.to_string();
         }
+        let size = ui.available_size();
+        let panels = !self.scene_only && size.x >= MIN_PANELS_SIZE.0 && size.y >= MIN_PANELS_SIZE.1;
         if !self.scene_only {
             egui::Panel::top("controls").show(ui, |ui| {
                 controls::bar(ui, &self.runner, &mut self.seed_text, self.mirror, &mut cmds);
@@ -213,6 +226,8 @@ impl SandboxApp {
                     ui.colored_label(egui::Color32::from_rgb(230, 80, 60), m);
                 }
             });
+        }
+        if panels {
             egui::Panel::left("drivers").default_size(200.0).show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     driver_panel::show(ui, &self.runner, &self.catalogue, &mut self.panel, &mut cmds);

@@ -53,6 +53,11 @@ struct Cli {
     /// Screenshot size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "1000x600", value_parser = screenshot::parse_size, requires = "screenshot")]
     size: (u32, u32),
+    /// Open the inspector on this vehicle slot (0 is the ego, 1..=12 the
+    /// social cars) if a vehicle is there at the start (with --screenshot:
+    /// after the steps).
+    #[arg(long, value_name = "SLOT")]
+    inspect: Option<usize>,
     /// Only the intersection view in the screenshot, no panels.
     #[arg(long, requires = "screenshot")]
     scene_only: bool,
@@ -82,6 +87,7 @@ fn main() -> Result<()> {
         auto_restart: !cli.no_auto_restart,
         mirror: !cli.no_mirror,
         scene_only: cli.scene_only,
+        inspect: None,
     };
     let mut app = SandboxApp::new(options);
     for e in app.runner().errors() {
@@ -96,12 +102,16 @@ fn main() -> Result<()> {
             if taken < cli.steps {
                 eprintln!("the episode ended after {taken} of {} steps", cli.steps);
             }
+            app.select(cli.inspect);
             let (w, h) = cli.size;
             screenshot::save_png(app, w, h, path)?;
             println!("wrote {} ({w}x{h}, step {taken})", path.display());
             Ok(())
         }
-        None => run_window(app),
+        None => {
+            app.select(cli.inspect);
+            run_window(app)
+        }
     }
 }
 

@@ -13,11 +13,9 @@ pub const CHECKPOINT_SUBDIR: &str = "policies/checkpoints";
 /// workspace this binary was built in, if that workspace is still there,
 /// else relative to the current directory.
 pub fn default_checkpoint_dir() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    if root.join("Cargo.toml").is_file() {
-        root.join(CHECKPOINT_SUBDIR)
-    } else {
-        PathBuf::from(CHECKPOINT_SUBDIR)
+    match Path::new(env!("CARGO_MANIFEST_DIR")).parent() {
+        Some(root) if root.join("Cargo.toml").is_file() => root.join(CHECKPOINT_SUBDIR),
+        _ => PathBuf::from(CHECKPOINT_SUBDIR),
     }
 }
 
@@ -44,6 +42,8 @@ pub struct AppOptions {
     pub mirror: bool,
     /// Only the intersection view, no panels.
     pub scene_only: bool,
+    /// The vehicle slot to open the inspector on (0 the ego), if present.
+    pub inspect: Option<usize>,
 }
 
 impl Default for AppOptions {
@@ -59,6 +59,7 @@ impl Default for AppOptions {
             auto_restart: true,
             mirror: true,
             scene_only: false,
+            inspect: None,
         }
     }
 }

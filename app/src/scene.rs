@@ -117,7 +117,7 @@ pub struct SceneOutput {
 
 /// Draws the scene into the rest of `ui` and reports clicks.
 pub fn show(ui: &mut Ui, input: &SceneInput<'_>) -> SceneOutput {
-    let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click());
+    let (rect, response) = ui.allocate_exact_size(ui.available_size().max(Vec2::splat(1.0)), Sense::click());
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "intersection view"));
     let t = ViewTransform::fit(rect, input.mirror);
     let clicked = response.clicked().then(|| {

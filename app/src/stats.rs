@@ -68,7 +68,8 @@ impl EpisodeSeries {
 
 /// The outcome counters as a small table.
 pub fn show(ui: &mut egui::Ui, stats: &OutcomeStats) {
-    ui.strong(format!("Outcomes ({} episodes)", stats.total()));
+    let n = stats.total();
+    ui.strong(format!("Outcomes ({n} episode{})", if n == 1 { "" } else { "s" }));
     let pct = |n: u32| {
         if stats.total() == 0 {
             String::new()

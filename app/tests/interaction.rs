@@ -141,8 +141,7 @@ fn corrupt_checkpoints_show_their_error_and_fall_back() {
     let dir = scratch_dir("corrupt");
     write_checkpoint(&dir, "broken_social", "social_meta", b"these are not safetensors");
     write_checkpoint(&dir, "broken_ego", "ego", b"\xff\xff\xff\xff");
-    // A valid (empty) safetensors file: it passes the byte check but no
-    // learned kind is supported by this build yet.
+    // A valid (empty) safetensors file whose model cannot be built from it.
     write_checkpoint(&dir, "empty_ego", "ego", b"\x02\x00\x00\x00\x00\x00\x00\x00{}");
     std::fs::write(dir.join("garbled.json"), "{ this is not json").unwrap();
 
@@ -176,7 +175,7 @@ fn corrupt_checkpoints_show_their_error_and_fall_back() {
     h.run();
     assert_eq!(steps(&h), 1);
 
-    // Choosing the valid-but-unsupported ego in the UI shows that error.
+    // Choosing it in the UI shows its error.
     h.get_by_label("ego").click();
     h.run();
     h.get_by_label("checkpoint empty_ego").click();
@@ -185,10 +184,11 @@ fn corrupt_checkpoints_show_their_error_and_fall_back() {
         h.state().runner().ego_choice(),
         &EgoChoice::Checkpoint("empty_ego".into())
     );
-    assert!(
-        h.query_by_label_contains("learned policy kind `ego` is not supported by this build yet")
-            .is_some()
-    );
+    let err = h
+        .query_by_label_contains("ego: cannot load checkpoint `empty_ego`")
+        .and_then(|n| n.value())
+        .expect("ego error shown");
+    assert!(err.contains("using the constant 3 m/s ego instead"), "{err}");
     // A missing checkpoint is an error too.
     h.state_mut()
         .apply(tjunction_app::command::Command::SetEgo(EgoChoice::Checkpoint(

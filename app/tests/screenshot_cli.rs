@@ -34,6 +34,19 @@ fn screenshot_writes_a_png_of_the_requested_size() {
     let first = img.get_pixel(0, 0);
     let distinct = img.pixels().filter(|p| *p != first).count();
     assert!(distinct > 1000, "only {distinct} pixels differ from the first");
+
+    // Too small for the side panels: the control bar and the scene only.
+    let small = dir.join("small.png");
+    let status = Command::new(env!("CARGO_BIN_EXE_tjunction-app"))
+        .arg("--screenshot")
+        .arg(&small)
+        .args(["--steps", "5", "--size", "240x150", "--checkpoints"])
+        .arg(&dir)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let img = image::open(&small).unwrap();
+    assert_eq!((img.width(), img.height()), (240, 150));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
