@@ -23,6 +23,9 @@ pub struct PipelineArgs {
     /// Report directory.
     #[arg(long, default_value = "policies/reports")]
     pub reports: PathBuf,
+    /// Where collected training data goes (ignored by git).
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
     /// Scale every stage's amount of data and training by this factor
     /// (1 = the shipped checkpoints; CI uses a tiny value).
     #[arg(long, default_value_t = 1.0)]
@@ -60,23 +63,40 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         );
     };
 
-    let mut collect: CollectArgs = defaults(&[])?;
+    // The settings of the shipped checkpoints.
+    let data = args.data.join("vae_windows.safetensors").display().to_string();
+    let mut collect: CollectArgs = defaults(&["--windows", "500000", "--seed", "1", "--out", &data].map(String::from))?;
     collect.windows = scaled(collect.windows as u64) as usize;
     stage(1, "collect trait-inference windows");
-    if args.force || !collect.out.is_file() || !checkpoint::exists(&args.checkpoints, "vae") {
-        vae::collect(&collect)?;
-    } else {
+    let vae_done = !args.force && checkpoint::exists(&args.checkpoints, "vae");
+    if vae_done {
+        eprintln!("skipped: checkpoint `vae` exists");
+    } else if !args.force && collect.out.is_file() {
         eprintln!("skipped: {} exists", collect.out.display());
+    } else {
+        vae::collect(&collect)?;
     }
 
     stage(2, "pretrain the trait VAE");
-    if args.force || !checkpoint::exists(&args.checkpoints, "vae") {
-        let mut a = vec!["--data".to_string(), collect.out.display().to_string()];
+    if !vae_done {
+        let mut a: Vec<String> = [
+            "--data",
+            &collect.out.display().to_string(),
+            "--epochs",
+            "3",
+            "--max-train",
+            "128000",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(["--eval-windows", "5000", "--seed", "0"].map(String::from));
         dirs(&mut a, "--out-dir");
         let mut pre: PretrainVaeArgs = defaults(&a)?;
         pre.epochs = pre.epochs.max(1);
         if args.scale < 1.0 {
             pre.epochs = 1;
+            pre.max_train = pre.max_train.map(|m| scaled(m as u64) as usize);
             pre.eval_windows = pre.eval_windows.min(2_000);
         }
         vae::pretrain_vae(&pre)?;
@@ -86,7 +106,9 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
 
     stage(3, "train the baseline ego ego_liu2022 against IDM traffic");
     if args.force || !checkpoint::exists(&args.checkpoints, "ego_liu2022") {
-        let mut a = vec!["--fresh".to_string()];
+        let mut a: Vec<String> = ["--fresh", "--samples", "4000000", "--lr", "1e-3", "--seed", "50"]
+            .map(String::from)
+            .to_vec();
         dirs(&mut a, "--checkpoints");
         let mut ego: TrainEgoArgs = defaults(&a)?;
         ego.samples = scaled(ego.samples);

@@ -55,8 +55,11 @@ pub struct TrainEgoArgs {
     /// Hidden units.
     #[arg(long, default_value_t = 64)]
     pub hidden: usize,
-    /// Initial learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = 3e-4)]
+    /// Initial learning rate (decays linearly to 0). [L] used 1e-4 with
+    /// 360-sample updates; our updates are 2048 samples, and 3e-4 moved the
+    /// policy too little (approximate KL ~0.001 per update, no progress in
+    /// 300k samples), so the default is 1e-3.
+    #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
     /// P(conservative) of spawned IDM cars.
     #[arg(long, default_value_t = 0.75)]

@@ -1,0 +1,123 @@
+//! The whole training pipeline at a tiny scale, through the binary: it
+//! collects windows, pretrains the VAE, trains and evaluates the ego, writes
+//! checkpoints with manifests, skips finished stages on a second run, and
+//! the `eval` subcommand loads the result.
+
+#![allow(clippy::unwrap_used)] // tests fail loudly by design
+
+use std::process::Command;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tjunction-policies"));
+    c.env("RAYON_NUM_THREADS", "1");
+    c
+}
+
+#[test]
+fn tiny_pipeline_trains_evaluates_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("checkpoints");
+    let rp = dir.path().join("reports");
+    let data = dir.path().join("data");
+    let args = |extra: &[&str]| {
+        let mut v: Vec<String> = vec!["pipeline".into(), "--scale".into(), "0.001".into()];
+        for (k, p) in [("--checkpoints", &ck), ("--reports", &rp), ("--data", &data)] {
+            v.push(k.into());
+            v.push(p.display().to_string());
+        }
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let out = bin().args(args(&[])).output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{log}");
+    for name in ["vae", "ego_liu2022"] {
+        let manifest = std::fs::read_to_string(ck.join(format!("{name}.json"))).unwrap();
+        let m: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+        assert!(m["samples"].as_u64().unwrap() > 0, "{name}: {m}");
+        assert!(m["wall_time_s"].as_f64().unwrap() > 0.0);
+        assert!(m["command"].as_str().unwrap().contains("pipeline"));
+        assert!(ck.join(format!("{name}.safetensors")).is_file());
+    }
+    let ego: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ck.join("ego_liu2022.json")).unwrap()).unwrap();
+    assert!(ego["evaluation"]["result"]["success"]["p"].is_number(), "{ego}");
+    assert!(rp.join("ego_liu2022_train.csv").is_file() && rp.join("ego_liu2022_train.png").is_file());
+
+    // A second run finds everything done.
+    let out = bin().args(args(&[])).output().unwrap();
+    assert!(out.status.success());
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(log.matches("skipped").count(), 3, "{log}");
+
+    // The evaluator loads the checkpoint; its last line has the fixed format.
+    let out = bin()
+        .args(["eval", "--ego", "ego_liu2022", "--episodes", "4", "--checkpoints"])
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap();
+    assert!(
+        last.starts_with("success: ") && last.contains(" collision: ") && last.contains(" timeout: "),
+        "{last}"
+    );
+
+    // A corrupt checkpoint gives a clear error, not a panic.
+    std::fs::write(ck.join("ego_liu2022.safetensors"), b"garbage").unwrap();
+    let out = bin()
+        .args(["eval", "--ego", "ego_liu2022", "--episodes", "2", "--checkpoints"])
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not a valid safetensors") && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_killed_run_resumes_from_its_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("ck");
+    let rp = dir.path().join("rp");
+    let run = |samples: &str, extra: &[&str]| {
+        let mut c = bin();
+        c.args([
+            "train-ego",
+            "--vae",
+            "none",
+            "--name",
+            "e",
+            "--envs",
+            "4",
+            "--steps",
+            "8",
+            "--hidden",
+            "8",
+        ]);
+        c.args([
+            "--checkpoint-every",
+            "1",
+            "--eval-episodes",
+            "0",
+            "--quiet",
+            "--samples",
+            samples,
+        ]);
+        c.args(extra).arg("--checkpoints").arg(&ck).arg("--reports").arg(&rp);
+        c.output().unwrap()
+    };
+    // "Kill" after 3 updates: a run that stops there leaves its checkpoint and resume state.
+    assert!(run("96", &[]).status.success());
+    let out = run("192", &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("resuming `e` from update 3"));
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("e.json")).unwrap()).unwrap();
+    assert_eq!(m["samples"].as_u64(), Some(192));
+    let csv = std::fs::read_to_string(rp.join("e_train.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 6, "one header and one row per update:\n{csv}");
+}
