@@ -4,10 +4,9 @@
 //! the preference distribution for newly spawned learned cars, their parsing
 //! from command-line strings, and building the policies.
 //!
-//! Learned policies are built by [`load_policy`], the one function to swap
-//! for the real loader (`tjunction_core::agents::load_policy`) once it
-//! exists. Every failure ends in a message and a fallback (IDM social cars,
-//! or the constant ego), never a panic.
+//! Learned policies are built by [`load_policy`], the one place that calls
+//! the core's checkpoint loader. Every failure ends in a message and a
+//! fallback (IDM social cars, or the constant ego), never a panic.
 
 use crate::checkpoints::Catalogue;
 use std::fmt;
@@ -240,22 +239,17 @@ pub fn describe_beta(dist: &BetaDist) -> String {
 /// Builds a learned policy for `role` from a checkpoint's manifest and its
 /// safetensors weight bytes.
 ///
-/// This is the single place where learned policies are made; swap its body
-/// for `tjunction_core::agents::load_policy(manifest, bytes, role)` once the
-/// real loader exists. Until then it checks that the bytes are a valid
-/// safetensors file (so a corrupt file gives its own error) and refuses
-/// every model kind.
+/// This is the single place where the app makes learned policies. It first
+/// checks that the bytes are a valid safetensors file, so a corrupt file is
+/// reported as such whatever its kind, then hands over to the core's loader
+/// (`tjunction_core::agents::load_policy`), which rebuilds the model the
+/// manifest describes and checks every tensor's name and shape.
 pub fn load_policy(manifest: &Manifest, bytes: &[u8], role: Role) -> Result<Box<dyn Policy>, AgentError> {
-    let load_err = |reason: String| AgentError::Load {
+    checkpoint::read_tensors(bytes, &candle_core::Device::Cpu).map_err(|e| AgentError::Load {
         name: manifest.name.clone(),
-        reason,
-    };
-    checkpoint::read_tensors(bytes, &candle_core::Device::Cpu).map_err(|e| load_err(e.to_string()))?;
-    let _ = role;
-    Err(load_err(format!(
-        "learned policy kind `{}` is not supported by this build yet",
-        manifest.kind
-    )))
+        reason: e.to_string(),
+    })?;
+    tjunction_core::agents::load_policy(manifest, bytes, role)
 }
 
 /// Reads checkpoint `name` from the catalogue and builds its policy for
@@ -394,8 +388,8 @@ mod tests {
     }
 
     #[test]
-    fn corrupt_weights_and_unsupported_kinds_are_errors() {
-        let manifest = Manifest {
+    fn corrupt_weights_and_unbuildable_models_are_errors() {
+        let mut manifest = Manifest {
             name: "m".into(),
             kind: "social_meta".into(),
             model: serde_json::Value::Null,
@@ -407,13 +401,19 @@ mod tests {
             evaluation: serde_json::Value::Null,
             notes: serde_json::Value::Null,
         };
-        let err = load_policy(&manifest, b"garbage", Role::Social)
-            .err()
-            .map(|e| e.to_string());
-        assert!(err.is_some_and(|e| e.contains("not a valid safetensors")));
-        // An empty but valid safetensors file passes the byte check.
+        let err = |m: &Manifest, bytes: &[u8], role| load_policy(m, bytes, role).err().map(|e| e.to_string());
+        let e = err(&manifest, b"garbage", Role::Social).unwrap();
+        assert!(
+            e.contains("cannot load checkpoint `m`") && e.contains("not a valid safetensors"),
+            "{e}"
+        );
+        // A valid (empty) safetensors file passes the byte check; the model
+        // must then be one the core can build.
         let empty = b"\x02\x00\x00\x00\x00\x00\x00\x00{}";
-        let err = load_policy(&manifest, empty, Role::Social).err().map(|e| e.to_string());
-        assert!(err.is_some_and(|e| e.contains("kind `social_meta` is not supported by this build yet")));
+        let e = err(&manifest, empty, Role::Social).unwrap();
+        assert!(e.contains("cannot load checkpoint `m`"), "{e}");
+        manifest.kind = "ego".into();
+        let e = err(&manifest, empty, Role::Ego).unwrap();
+        assert!(e.contains("cannot load checkpoint `m`"), "{e}");
     }
 }

@@ -120,7 +120,14 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
             probs_ui(ui, runner.ego_probs(), &none);
             ui.separator();
             ui.strong("inferred latent traits");
-            ui.weak("no trait inference for this driver");
+            if runner.ego_is_learned() {
+                ui.weak(
+                    "no trait inference for this driver (a learned ego's latents are not exposed \
+                     through the Policy interface yet)",
+                );
+            } else {
+                ui.weak("no trait inference for this driver");
+            }
         } else if world.driver(slot) == Driver::Idm {
             ui.weak("IDM driver: no action distribution");
         } else {

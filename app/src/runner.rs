@@ -182,6 +182,11 @@ impl Runner {
         &self.ego_choice
     }
 
+    /// Whether the ego is driven by a learned policy (its checkpoint loaded).
+    pub fn ego_is_learned(&self) -> bool {
+        matches!(self.ego_choice, EgoChoice::Checkpoint(_)) && self.ego_error.is_none()
+    }
+
     /// The ego's driver in use.
     pub fn ego_driver(&self) -> &EgoDriver {
         &self.ego
