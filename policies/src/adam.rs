@@ -46,7 +46,11 @@ impl Adam {
             }
         }
         let norm = sq.sqrt();
-        let scale = if norm.is_finite() && norm > max_norm { (max_norm / (norm + 1e-6)) as f64 } else { 1.0 };
+        let scale = if norm.is_finite() && norm > max_norm {
+            (max_norm / (norm + 1e-6)) as f64
+        } else {
+            1.0
+        };
         for var in vars {
             if let Some(g) = grads.remove(var.as_tensor()) {
                 grads.insert(var.as_tensor(), (g.detach() * scale)?);
@@ -89,8 +93,13 @@ impl Adam {
     /// Restores moments saved by [`state`](Self::state); shapes must match.
     pub fn restore(&mut self, state: &HashMap<String, Tensor>, t: u64) -> Result<()> {
         for i in 0..self.m.len() {
-            for (name, slot) in [(format!("adam.m.{i}"), &mut self.m[i]), (format!("adam.v.{i}"), &mut self.v[i])] {
-                let s = state.get(&name).ok_or_else(|| anyhow::anyhow!("resume state lacks {name}"))?;
+            for (name, slot) in [
+                (format!("adam.m.{i}"), &mut self.m[i]),
+                (format!("adam.v.{i}"), &mut self.v[i]),
+            ] {
+                let s = state
+                    .get(&name)
+                    .ok_or_else(|| anyhow::anyhow!("resume state lacks {name}"))?;
                 anyhow::ensure!(s.dims() == slot.dims(), "resume state {name} has the wrong shape");
                 *slot = s.clone();
             }
@@ -116,7 +125,15 @@ mod tests {
             let mut g = loss.backward().unwrap();
             let n = opt.clip_grad_norm(&vars, &mut g, 1.0).unwrap();
             assert!(n.is_finite());
-            let clipped = g.get(x.as_tensor()).unwrap().sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+            let clipped = g
+                .get(x.as_tensor())
+                .unwrap()
+                .sqr()
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap();
             assert!(clipped.sqrt() <= 1.0 + 1e-4);
             opt.step(&vars, &g).unwrap();
         }

@@ -55,7 +55,11 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
     });
     let vae = vae.transpose()?;
     let mut tr = EgoTrainer::new(args.hidden, vae, 3e-4)?;
-    let ppo_cfg = PpoConfig { epochs: args.epochs, minibatches: args.minibatches, ..PpoConfig::default() };
+    let ppo_cfg = PpoConfig {
+        epochs: args.epochs,
+        minibatches: args.minibatches,
+        ..PpoConfig::default()
+    };
     let mut col = EgoCollector::new(ScenarioConfig::default(), args.envs, args.hidden, 1)?;
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(2);
@@ -91,9 +95,19 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
     let flops = samples * f * (1.0 + 3.0 * args.epochs as f64);
     let gflops = flops / total / 1e9;
     let (sim, inf) = (col.sim_s - sim0, col.infer_s - inf0);
-    println!("network: ego graph encoder + GRU-{} + heads, {:.0} kFLOP per forward row", args.hidden, f / 1e3);
-    println!("batch: {} envs x {} steps, {} epochs x {} minibatches", args.envs, args.steps, args.epochs, args.minibatches);
-    println!("rollout: {:.3} s ({:.3} s simulation + observations + traits, {:.3} s policy inference)", t_rollout, sim, inf);
+    println!(
+        "network: ego graph encoder + GRU-{} + heads, {:.0} kFLOP per forward row",
+        args.hidden,
+        f / 1e3
+    );
+    println!(
+        "batch: {} envs x {} steps, {} epochs x {} minibatches",
+        args.envs, args.steps, args.epochs, args.minibatches
+    );
+    println!(
+        "rollout: {:.3} s ({:.3} s simulation + observations + traits, {:.3} s policy inference)",
+        t_rollout, sim, inf
+    );
     println!("update: {t_update:.3} s");
     println!("rollout_samples_per_s: {:.0}", samples / t_rollout);
     println!("update_samples_per_s: {:.0}", samples / t_update);
@@ -102,7 +116,10 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         100.0 * gflops / ROOFLINE_GFLOPS_PER_CORE,
         50.0 * gflops / ROOFLINE_GFLOPS_PER_CORE
     );
-    println!("threads: RAYON_NUM_THREADS={}", std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into()));
+    println!(
+        "threads: RAYON_NUM_THREADS={}",
+        std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into())
+    );
     println!("train_samples_per_s: {sps:.0}");
     Ok(())
 }

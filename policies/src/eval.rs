@@ -27,14 +27,22 @@ impl Rate {
     /// The Wilson score interval of `k` out of `n`.
     pub fn wilson(k: usize, n: usize) -> Self {
         if n == 0 {
-            return Self { p: 0.0, lo: 0.0, hi: 1.0 };
+            return Self {
+                p: 0.0,
+                lo: 0.0,
+                hi: 1.0,
+            };
         }
         let (k, n, z) = (k as f64, n as f64, 1.96f64);
         let p = k / n;
         let den = 1.0 + z * z / n;
         let c = (p + z * z / (2.0 * n)) / den;
         let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / den;
-        Self { p, lo: (c - h).max(0.0), hi: (c + h).min(1.0) }
+        Self {
+            p,
+            lo: (c - h).max(0.0),
+            hi: (c + h).min(1.0),
+        }
     }
 }
 
@@ -59,13 +67,19 @@ impl EvalResult {
     /// A printable table; its last line is `success: X collision: Y timeout: Z`.
     pub fn table(&self, ego: &str, social: &str) -> String {
         let row = |name: &str, r: &Rate| format!("{name:<10} {:>7.3}   [{:.3}, {:.3}]\n", r.p, r.lo, r.hi);
-        let mut s = format!("ego {ego} vs {social}: {} episodes, seed {:#x}\n", self.episodes, self.seed);
+        let mut s = format!(
+            "ego {ego} vs {social}: {} episodes, seed {:#x}\n",
+            self.episodes, self.seed
+        );
         s += "outcome       rate   95% interval\n";
         s += &row("success", &self.success);
         s += &row("collision", &self.collision);
         s += &row("timeout", &self.timeout);
         s += &format!("mean time to goal: {:.2} s\n", self.mean_time_to_goal_s);
-        s += &format!("success: {:.3} collision: {:.3} timeout: {:.3}", self.success.p, self.collision.p, self.timeout.p);
+        s += &format!(
+            "success: {:.3} collision: {:.3} timeout: {:.3}",
+            self.success.p, self.collision.p, self.timeout.p
+        );
         s
     }
 }
@@ -130,7 +144,11 @@ pub fn evaluate(
         success: Rate::wilson(success, episodes),
         collision: Rate::wilson(collision, episodes),
         timeout: Rate::wilson(timeout, episodes),
-        mean_time_to_goal_s: if success > 0 { goal_steps as f64 * dt / success as f64 } else { f64::NAN },
+        mean_time_to_goal_s: if success > 0 {
+            goal_steps as f64 * dt / success as f64
+        } else {
+            f64::NAN
+        },
     })
 }
 
@@ -151,6 +169,9 @@ mod tests {
         let mut ego = ConstantPolicy::new(Role::Ego, 0).unwrap();
         let r = evaluate(&ScenarioConfig::default(), &mut ego, None, 6, 1, 3, |_| {}).unwrap();
         assert_eq!(r.timeout.p, 1.0);
-        assert!(r.table("wait", "idm").ends_with("success: 0.000 collision: 0.000 timeout: 1.000"));
+        assert!(
+            r.table("wait", "idm")
+                .ends_with("success: 0.000 collision: 0.000 timeout: 1.000")
+        );
     }
 }

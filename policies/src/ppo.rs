@@ -97,7 +97,13 @@ fn tensors(r: &Rollout, hidden: usize, dev: &Device) -> Result<RolloutTensors> {
     // Normalise advantages over the valid samples of the whole rollout.
     let count = r.valid.iter().sum::<f32>().max(1.0);
     let mean = r.adv.iter().zip(&r.valid).map(|(a, v)| a * v).sum::<f32>() / count;
-    let var = r.adv.iter().zip(&r.valid).map(|(a, v)| v * (a - mean).powi(2)).sum::<f32>() / count;
+    let var = r
+        .adv
+        .iter()
+        .zip(&r.valid)
+        .map(|(a, v)| v * (a - mean).powi(2))
+        .sum::<f32>()
+        / count;
     let std = var.sqrt() + 1e-8;
     let adv: Vec<f32> = r.adv.iter().zip(&r.valid).map(|(a, v)| v * (a - mean) / std).collect();
     Ok(RolloutTensors {
@@ -147,15 +153,17 @@ pub fn update(
         for m in 0..mb {
             let cols = &order[m * per..if m + 1 == mb { b } else { (m + 1) * per }];
             let bm = cols.len();
-            let idx: Vec<u32> =
-                (0..t_len).flat_map(|t| cols.iter().map(move |&c| (t * b + c) as u32)).collect();
+            let idx: Vec<u32> = (0..t_len)
+                .flat_map(|t| cols.iter().map(move |&c| (t * b + c) as u32))
+                .collect();
             let idx = Tensor::from_vec(idx, t_len * bm, &dev)?;
             let cols_t = Tensor::from_vec(cols.iter().map(|&c| c as u32).collect::<Vec<_>>(), bm, &dev)?;
             let sel = |x: &Tensor| x.index_select(&idx, 0);
             let valid = sel(&rt.valid)?;
             let count = valid.sum_all()?.to_scalar::<f32>()?.max(1.0) as f64;
             let inp = inputs(&sel(&rt.obs)?, &sel(&rt.extra)?)?;
-            let ((gru_out, _), _) = net.unroll_features(&inp, &sel(&rt.keep)?, &rt.h0.index_select(&cols_t, 0)?, t_len)?;
+            let ((gru_out, _), _) =
+                net.unroll_features(&inp, &sel(&rt.keep)?, &rt.h0.index_select(&cols_t, 0)?, t_len)?;
             let (logits, values) = net.heads_on(&gru_out, inp.cond.as_ref())?;
             let logp_all = candle_nn::ops::log_softmax(&logits, D::Minus1)?;
             let actions = sel(&rt.actions)?;
@@ -175,8 +183,8 @@ pub fn update(
             let value_loss = (masked_mean(&vl, &valid, count)? * 0.5)?;
             let probs = logp_all.exp()?;
             let entropy = masked_mean(&(probs * &logp_all)?.sum(D::Minus1)?.neg()?, &valid, count)?;
-            let mut loss = ((&policy_loss + (&value_loss * cfg.value_coef as f64)?)?
-                - (&entropy * cfg.entropy_coef as f64)?)?;
+            let mut loss =
+                ((&policy_loss + (&value_loss * cfg.value_coef as f64)?)? - (&entropy * cfg.entropy_coef as f64)?)?;
             let mut extra_val = 0.0;
             if let Some(f) = extra_loss {
                 let e = f(&inp, &gru_out, &logits, &valid)?;
@@ -185,8 +193,11 @@ pub fn update(
             }
             let loss_val = loss.to_scalar::<f32>()?;
             if !loss_val.is_finite() {
-                bail!("the PPO loss became {loss_val} (policy {}, value {}): stopping; the last checkpoint is kept",
-                    policy_loss.to_scalar::<f32>()?, value_loss.to_scalar::<f32>()?);
+                bail!(
+                    "the PPO loss became {loss_val} (policy {}, value {}): stopping; the last checkpoint is kept",
+                    policy_loss.to_scalar::<f32>()?,
+                    value_loss.to_scalar::<f32>()?
+                );
             }
             let mut grads = loss.backward().context("backward pass")?;
             let norm = opt.clip_grad_norm(vars, &mut grads, cfg.max_grad_norm)?;

@@ -67,6 +67,9 @@ pub struct TrainEgoArgs {
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
+    /// Train on the empty road (a sanity check: the optimum is to drive at 3 m/s).
+    #[arg(long)]
+    pub clear_road: bool,
     /// PPO epochs per update.
     #[arg(long, default_value_t = 5)]
     pub epochs: usize,
@@ -359,6 +362,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     anyhow::ensure!(args.checkpoint_every > 0, "--checkpoint-every must be at least 1");
     let cfg = ScenarioConfig {
         con_prob: args.con_prob,
+        traffic: !args.clear_road,
         ..ScenarioConfig::default()
     };
     cfg.validate().context("scenario")?;

@@ -29,7 +29,10 @@ fn ppo_learns_a_contextual_bandit() {
     let net = PolicyNet::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &dev).pp("policy")).unwrap();
     let vars = trainable(&varmap, "policy.").unwrap();
     let mut opt = Adam::new(&vars, 3e-3, 1e-5).unwrap();
-    let ppo_cfg = PpoConfig { entropy_coef: 0.0, ..PpoConfig::default() };
+    let ppo_cfg = PpoConfig {
+        entropy_coef: 0.0,
+        ..PpoConfig::default()
+    };
     let (t_len, b) = (4, 32);
     let mut rng = Rng::new(5);
     let mut rollout = Rollout::new(t_len, b, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, 16);
@@ -41,7 +44,9 @@ fn ppo_learns_a_contextual_bandit() {
         let h = Tensor::zeros((n, 16), DType::F32, &dev).unwrap();
         let out = net.step(&inputs(&o, &e).unwrap(), &h).unwrap();
         let best = out.logits.argmax(1).unwrap().to_vec1::<u32>().unwrap();
-        let good = (0..n).filter(|&i| best[i] == if rollout.obs[i * EGO_OBS_DIM] > 0.0 { 2 } else { 0 }).count();
+        let good = (0..n)
+            .filter(|&i| best[i] == if rollout.obs[i * EGO_OBS_DIM] > 0.0 { 2 } else { 0 })
+            .count();
         good as f32 / n as f32
     };
     let mut first = None;
@@ -54,7 +59,10 @@ fn ppo_learns_a_contextual_bandit() {
         let e = Tensor::from_slice(&rollout.extra, (n, MAX_SOCIAL * LATENT_DIM), &dev).unwrap();
         let h = Tensor::zeros((n, 16), DType::F32, &dev).unwrap();
         let out = net.step(&inputs(&o, &e).unwrap(), &h).unwrap();
-        let probs = candle_nn::ops::softmax_last_dim(&out.logits).unwrap().to_vec2::<f32>().unwrap();
+        let probs = candle_nn::ops::softmax_last_dim(&out.logits)
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap();
         let values = out.values.to_vec1::<f32>().unwrap();
         first.get_or_insert_with(|| accuracy(&net, &rollout));
         for i in 0..n {
@@ -71,12 +79,17 @@ fn ppo_learns_a_contextual_bandit() {
         ppo::update(&net, &vars, &mut opt, &rollout, &ppo_cfg, &inputs, None, &mut rng).unwrap();
     }
     let acc = accuracy(&net, &rollout);
-    assert!(first.unwrap() < 0.7, "the untrained policy should not already be right ({first:?})");
+    assert!(
+        first.unwrap() < 0.7,
+        "the untrained policy should not already be right ({first:?})"
+    );
     assert!(acc > 0.95, "PPO should learn the bandit, accuracy {acc}");
 }
 
 fn worlds(n: usize) -> Vec<World> {
-    (0..n).map(|k| World::new(ScenarioConfig::default(), 100 + k as u64).unwrap()).collect()
+    (0..n)
+        .map(|k| World::new(ScenarioConfig::default(), 100 + k as u64).unwrap())
+        .collect()
 }
 
 fn manifest(cfg: &EgoModelConfig) -> Manifest {
@@ -107,7 +120,10 @@ fn checkpoint_round_trip_gives_bit_identical_actions() {
         b.act(&ws, &mut xb).unwrap();
         assert_eq!(xa, xb);
         for e in 0..3 {
-            assert_eq!(a.probs(e, 0).unwrap().map(f32::to_bits), b.probs(e, 0).unwrap().map(f32::to_bits));
+            assert_eq!(
+                a.probs(e, 0).unwrap().map(f32::to_bits),
+                b.probs(e, 0).unwrap().map(f32::to_bits)
+            );
         }
         for (w, act) in ws.iter_mut().zip(xa) {
             if !w.is_done() {
@@ -121,7 +137,9 @@ fn checkpoint_round_trip_gives_bit_identical_actions() {
 fn corrupt_or_mismatched_checkpoints_give_clear_errors() {
     let tr = EgoTrainer::new(16, None, 1e-3).unwrap();
     let bytes = checkpoint::to_bytes(&tr.varmap).unwrap();
-    let err = load_policy(&manifest(&tr.cfg), b"not a checkpoint", Role::Ego).err().unwrap();
+    let err = load_policy(&manifest(&tr.cfg), b"not a checkpoint", Role::Ego)
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("not a valid safetensors"), "{err}");
     let mut truncated = bytes.clone();
     truncated.truncate(bytes.len() - 100);
@@ -134,10 +152,22 @@ fn corrupt_or_mismatched_checkpoints_give_clear_errors() {
     // An unknown kind, and an ego used as a social driver.
     let mut m = manifest(&tr.cfg);
     m.kind = "teleporter".into();
-    assert!(load_policy(&m, &bytes, Role::Ego).err().unwrap().to_string().contains("unknown checkpoint kind"));
+    assert!(
+        load_policy(&m, &bytes, Role::Ego)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("unknown checkpoint kind")
+    );
     assert!(load_policy(&manifest(&tr.cfg), &bytes, Role::Social).is_err());
     // A manifest whose model description is garbage.
     let mut m = manifest(&tr.cfg);
     m.model = serde_json::json!({"policy": 3});
-    assert!(load_policy(&m, &bytes, Role::Ego).err().unwrap().to_string().contains("manifest"));
+    assert!(
+        load_policy(&m, &bytes, Role::Ego)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("manifest")
+    );
 }

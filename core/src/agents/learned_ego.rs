@@ -40,7 +40,11 @@ impl EgoModel {
     /// Builds the model under `vb` (`policy.*`, `vae.*`).
     pub fn new(cfg: &EgoModelConfig, vb: VarBuilder) -> candle_core::Result<Self> {
         let policy = PolicyNet::new(&cfg.policy, vb.pp("policy"))?;
-        let vae = cfg.vae.as_ref().map(|c| Vae::new(c.clone(), vb.pp("vae"))).transpose()?;
+        let vae = cfg
+            .vae
+            .as_ref()
+            .map(|c| Vae::new(c.clone(), vb.pp("vae")))
+            .transpose()?;
         Ok(Self { policy, vae })
     }
 }
@@ -106,8 +110,14 @@ impl LearnedEgo {
         let device = Device::Cpu;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-        let model = EgoModel::new(&cfg, vb).map_err(|e| AgentError::Load { name: name.into(), reason: e.to_string() })?;
-        checkpoint::load_into(&varmap, bytes).map_err(|e| AgentError::Load { name: name.into(), reason: e.to_string() })?;
+        let model = EgoModel::new(&cfg, vb).map_err(|e| AgentError::Load {
+            name: name.into(),
+            reason: e.to_string(),
+        })?;
+        checkpoint::load_into(&varmap, bytes).map_err(|e| AgentError::Load {
+            name: name.into(),
+            reason: e.to_string(),
+        })?;
         Ok(Self::from_model(name, cfg, model, sampling))
     }
 
@@ -185,7 +195,11 @@ impl Policy for LearnedEgo {
         let o = self.model.policy.step(&inp, &h0).map_err(net_err)?;
         let probs = candle_nn::ops::softmax_last_dim(&o.logits).map_err(net_err)?;
         let probs = probs.to_vec2::<f32>().map_err(net_err)?;
-        self.hidden = o.hidden.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(net_err)?;
+        self.hidden = o
+            .hidden
+            .flatten_all()
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(net_err)?;
         for (e, p) in probs.iter().enumerate() {
             if p.len() != N_ACTIONS || p.iter().any(|v| !v.is_finite()) {
                 return Err(AgentError::Net("policy produced non-finite probabilities".into()));

@@ -120,7 +120,10 @@ pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
 /// trained VAE into the `vae.` part of an ego model. The file and that part
 /// of the model must hold exactly the same names and shapes.
 pub fn load_prefixed(varmap: &VarMap, prefix: &str, bytes: &[u8]) -> Result<(), CheckpointError> {
-    let data = varmap.data().lock().map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
     let device = data.values().next().map(|v| v.device().clone()).unwrap_or(Device::Cpu);
     let tensors = read_tensors(bytes, &device)?;
     let mut names: Vec<&String> = tensors.keys().collect();
@@ -136,9 +139,15 @@ pub fn load_prefixed(varmap: &VarMap, prefix: &str, bytes: &[u8]) -> Result<(), 
     for full in model_names {
         let name = &full[prefix.len()..];
         let var = &data[full];
-        let t = tensors.get(name).ok_or_else(|| CheckpointError::Missing(name.to_string()))?;
+        let t = tensors
+            .get(name)
+            .ok_or_else(|| CheckpointError::Missing(name.to_string()))?;
         if t.dims() != var.dims() {
-            return Err(CheckpointError::Shape { name: name.into(), expected: var.dims().to_vec(), got: t.dims().to_vec() });
+            return Err(CheckpointError::Shape {
+                name: name.into(),
+                expected: var.dims().to_vec(),
+                got: t.dims().to_vec(),
+            });
         }
         if !t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite()) {
             return Err(CheckpointError::NonFinite(name.into()));

@@ -36,9 +36,18 @@ impl CustomOp3 for MaskedMaxMean {
     ) -> Result<(CpuStorage, Shape)> {
         let (r, n, h) = l1.shape().dims3()?;
         if l2.shape().dims() != [r, h] || l3.shape().dims() != [r, n] {
-            candle_core::bail!("masked aggregation: shapes {:?} {:?} {:?}", l1.shape(), l2.shape(), l3.shape());
+            candle_core::bail!(
+                "masked aggregation: shapes {:?} {:?} {:?}",
+                l1.shape(),
+                l2.shape(),
+                l3.shape()
+            );
         }
-        let (src, dst, mask) = (contiguous(s1, l1, "src")?, contiguous(s2, l2, "dst")?, contiguous(s3, l3, "mask")?);
+        let (src, dst, mask) = (
+            contiguous(s1, l1, "src")?,
+            contiguous(s2, l2, "dst")?,
+            contiguous(s3, l3, "mask")?,
+        );
         let mut out = vec![0f32; r * 2 * h];
         let inv_n = 1.0 / n as f32;
         for i in 0..r {
@@ -117,13 +126,18 @@ impl CustomOp3 for MaskedMaxMean {
             }
         }
         let dev = src.device();
-        Ok((Some(Tensor::from_vec(gs, (r, n, h), dev)?), Some(Tensor::from_vec(gd, (r, h), dev)?), None))
+        Ok((
+            Some(Tensor::from_vec(gs, (r, n, h), dev)?),
+            Some(Tensor::from_vec(gd, (r, h), dev)?),
+            None,
+        ))
     }
 }
 
 /// `[max_n relu(src + dst)·mask, Σ_n relu(src + dst)·mask / N]` → `[R, 2H]`.
 pub fn masked_max_mean(src: &Tensor, dst: &Tensor, mask: &Tensor) -> Result<Tensor> {
-    src.contiguous()?.apply_op3(&dst.contiguous()?, &mask.contiguous()?, MaskedMaxMean)
+    src.contiguous()?
+        .apply_op3(&dst.contiguous()?, &mask.contiguous()?, MaskedMaxMean)
 }
 
 #[cfg(test)]
@@ -150,7 +164,14 @@ mod tests {
         let w = Tensor::randn(0f32, 1.0, (3, 10), &dev).unwrap();
         let fused = masked_max_mean(src.as_tensor(), dst.as_tensor(), &mask).unwrap();
         let refd = reference(src.as_tensor(), dst.as_tensor(), &mask);
-        let diff = (&fused - &refd).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let diff = (&fused - &refd)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
         assert!(diff < 1e-6, "{diff}");
         // Gradients of a weighted sum, fused vs composed.
         let loss = |t: Tensor| (t * &w).unwrap().sum_all().unwrap();
@@ -159,22 +180,41 @@ mod tests {
         for v in [&src, &dst] {
             let a = gf.get(v.as_tensor()).unwrap();
             let b = gr.get(v.as_tensor()).unwrap();
-            let d = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            let d = (a - b)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap();
             assert!(d < 1e-5, "gradient mismatch {d}");
         }
         // And against finite differences on a few entries of src.
         let base = src.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let analytic = gf.get(src.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let analytic = gf
+            .get(src.as_tensor())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         let eps = 1e-3f32;
         for idx in [0usize, 7, 13, 42, 59] {
             let eval = |delta: f32| {
                 let mut x = base.clone();
                 x[idx] += delta;
                 let t = Tensor::from_vec(x, (3, 4, 5), &dev).unwrap();
-                loss(masked_max_mean(&t, dst.as_tensor(), &mask).unwrap()).to_scalar::<f32>().unwrap()
+                loss(masked_max_mean(&t, dst.as_tensor(), &mask).unwrap())
+                    .to_scalar::<f32>()
+                    .unwrap()
             };
             let numeric = (eval(eps) - eval(-eps)) / (2.0 * eps);
-            assert!((numeric - analytic[idx]).abs() < 1e-2, "entry {idx}: {numeric} vs {}", analytic[idx]);
+            assert!(
+                (numeric - analytic[idx]).abs() < 1e-2,
+                "entry {idx}: {numeric} vs {}",
+                analytic[idx]
+            );
         }
     }
 }

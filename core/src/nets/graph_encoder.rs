@@ -5,8 +5,8 @@
 //! aggregated over the present neighbours only (masked max and masked mean),
 //! so absent slots never leak into the result.
 
-use candle_core::{D, Module, Result, Tensor};
 use super::fused_agg::masked_max_mean;
+use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
 
 /// Shapes of the encoder's input.
@@ -62,7 +62,10 @@ impl GraphEncoder {
         let r = self_feats.dim(0)?;
         let (n, h) = (self.shape.nodes, self.hidden);
         let hs = self.self_enc.forward(self_feats)?.relu()?;
-        let hn = self.node_enc.forward(&nodes.reshape((r * n, self.shape.node_dim))?)?.relu()?;
+        let hn = self
+            .node_enc
+            .forward(&nodes.reshape((r * n, self.shape.node_dim))?)?
+            .relu()?;
         let src = self.msg_src.forward(&hn)?.reshape((r, n, h))?;
         let dst = self.msg_dst.forward(&hs)?;
         // Messages are ≥ 0 after the ReLU, so leaving absent slots out keeps
@@ -82,7 +85,11 @@ mod tests {
     fn absent_slots_do_not_change_the_encoding() {
         let dev = Device::Cpu;
         let vm = VarMap::new();
-        let shape = GraphShape { self_dim: 4, node_dim: 3, nodes: 5 };
+        let shape = GraphShape {
+            self_dim: 4,
+            node_dim: 3,
+            nodes: 5,
+        };
         let enc = GraphEncoder::new(shape, 6, 8, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
         let s = Tensor::randn(0f32, 1.0, (2, 4), &dev).unwrap();
         let nodes = Tensor::randn(0f32, 1.0, (2, 5, 3), &dev).unwrap();
@@ -93,7 +100,14 @@ mod tests {
         let keep = mask.unsqueeze(2).unwrap().broadcast_as((2, 5, 3)).unwrap();
         let nodes2 = ((&nodes * &keep).unwrap() + (noise * (1.0 - keep).unwrap()).unwrap()).unwrap();
         let b = enc.forward(&s, &nodes2, &mask).unwrap();
-        let diff = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let diff = (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
         assert!(diff < 1e-5, "{diff}");
         assert_eq!(enc.out_dim(), 24);
     }

@@ -48,7 +48,11 @@ impl CustomOp3 for GruGates {
         let (xi, hh, hp) = (slice(s1, l1)?, slice(s2, l2)?, slice(s3, l3)?);
         let mut out = vec![0f32; b * h];
         for i in 0..b {
-            let (x, g, hr) = (&xi[i * 3 * h..(i + 1) * 3 * h], &hh[i * 3 * h..(i + 1) * 3 * h], &hp[i * h..(i + 1) * h]);
+            let (x, g, hr) = (
+                &xi[i * 3 * h..(i + 1) * 3 * h],
+                &hh[i * 3 * h..(i + 1) * 3 * h],
+                &hp[i * h..(i + 1) * h],
+            );
             for k in 0..h {
                 let r = sigmoid(x[k] + g[k]);
                 let z = sigmoid(x[h + k] + g[h + k]);
@@ -141,7 +145,8 @@ impl Gru {
     /// One step from a projected input `xi` (`[B, 3H]`) and state `h` (`[B, H]`).
     pub fn step_projected(&self, xi: &Tensor, h: &Tensor) -> Result<Tensor> {
         let hh = h.matmul(&self.w_hh)?.broadcast_add(&self.b_hh)?;
-        xi.contiguous()?.apply_op3(&hh.contiguous()?, &h.contiguous()?, GruGates)
+        xi.contiguous()?
+            .apply_op3(&hh.contiguous()?, &h.contiguous()?, GruGates)
     }
 
     /// The same step composed from generic candle ops (the reference the
@@ -210,12 +215,28 @@ mod tests {
             if t == 2 {
                 hs[1] = vec![0.0; 5];
             }
-            h = gru.step(&x.narrow(0, t * b, b).unwrap(), &Tensor::new(hs, &dev).unwrap()).unwrap();
+            h = gru
+                .step(&x.narrow(0, t * b, b).unwrap(), &Tensor::new(hs, &dev).unwrap())
+                .unwrap();
             let got = all.narrow(0, t * b, b).unwrap();
-            let diff = (got - &h).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            let diff = (got - &h)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap();
             assert!(diff < 1e-6, "step {t}: {diff}");
         }
-        let diff = (last - h).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let diff = (last - h)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
         assert!(diff < 1e-6);
     }
 
@@ -230,14 +251,31 @@ mod tests {
         let xi = gru.project_input(x.as_tensor()).unwrap();
         let a = gru.step_projected(&xi, h.as_tensor()).unwrap();
         let b = gru.step_projected_reference(&xi, h.as_tensor()).unwrap();
-        let d = (&a - &b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let d = (&a - &b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
         assert!(d < 1e-6, "forward {d}");
         let ga = (a * &w).unwrap().sum_all().unwrap().backward().unwrap();
         let gb = (b * &w).unwrap().sum_all().unwrap().backward().unwrap();
         let data = vm.data().lock().unwrap();
-        let params: Vec<&Tensor> = vec![x.as_tensor(), h.as_tensor(), data["w_hh"].as_tensor(), data["b_ih"].as_tensor()];
+        let params: Vec<&Tensor> = vec![
+            x.as_tensor(),
+            h.as_tensor(),
+            data["w_hh"].as_tensor(),
+            data["b_ih"].as_tensor(),
+        ];
         for t in params {
-            let d = (ga.get(t).unwrap() - gb.get(t).unwrap()).unwrap().abs().unwrap().max_all().unwrap();
+            let d = (ga.get(t).unwrap() - gb.get(t).unwrap())
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap();
             assert!(d.to_scalar::<f32>().unwrap() < 1e-5, "gradient mismatch");
         }
     }
@@ -270,7 +308,11 @@ mod tests {
             let lm = loss(&gru).to_scalar::<f32>().unwrap();
             var.set(&Tensor::new(base.clone(), &dev).unwrap()).unwrap();
             let numeric = (lp - lm) / (2.0 * eps);
-            assert!((numeric - analytic[i][j]).abs() < 2e-3, "({i},{j}): {numeric} vs {}", analytic[i][j]);
+            assert!(
+                (numeric - analytic[i][j]).abs() < 2e-3,
+                "({i},{j}): {numeric} vs {}",
+                analytic[i][j]
+            );
         }
     }
 }

@@ -14,7 +14,11 @@ pub const LATENT_DIM: usize = 2;
 /// of each social slot plus its latent trait.
 pub fn ego_config(hidden: usize) -> PolicyNetConfig {
     PolicyNetConfig {
-        graph: GraphShape { self_dim: EGO_SELF_DIM, node_dim: EGO_NODE_DIM + LATENT_DIM, nodes: EGO_NODES },
+        graph: GraphShape {
+            self_dim: EGO_SELF_DIM,
+            node_dim: EGO_NODE_DIM + LATENT_DIM,
+            nodes: EGO_NODES,
+        },
         hidden,
         node_hidden: (hidden / 2).max(8),
         actions: N_ACTIONS,
@@ -25,7 +29,11 @@ pub fn ego_config(hidden: usize) -> PolicyNetConfig {
 /// A social network's configuration with the given heads.
 pub fn social_config(hidden: usize, heads: HeadKind) -> PolicyNetConfig {
     PolicyNetConfig {
-        graph: GraphShape { self_dim: SOCIAL_SELF_DIM, node_dim: SOCIAL_NODE_DIM, nodes: SOCIAL_NODES },
+        graph: GraphShape {
+            self_dim: SOCIAL_SELF_DIM,
+            node_dim: SOCIAL_NODE_DIM,
+            nodes: SOCIAL_NODES,
+        },
         hidden,
         node_hidden: (hidden / 2).max(8),
         actions: N_ACTIONS,
@@ -37,11 +45,18 @@ pub fn social_config(hidden: usize, heads: HeadKind) -> PolicyNetConfig {
 pub fn ego_inputs(rows: &Tensor, latents: &Tensor) -> Result<NetInputs> {
     let r = rows.dim(0)?;
     let self_feats = rows.narrow(D::Minus1, 0, EGO_SELF_DIM)?;
-    let nodes = rows.narrow(D::Minus1, EGO_NODES_OFFSET, EGO_NODES * EGO_NODE_DIM)?.reshape((r, EGO_NODES, EGO_NODE_DIM))?;
+    let nodes = rows
+        .narrow(D::Minus1, EGO_NODES_OFFSET, EGO_NODES * EGO_NODE_DIM)?
+        .reshape((r, EGO_NODES, EGO_NODE_DIM))?;
     let z = latents.reshape((r, EGO_NODES, LATENT_DIM))?;
     let nodes = Tensor::cat(&[nodes, z], D::Minus1)?;
     let mask = rows.narrow(D::Minus1, EGO_MASK_OFFSET, EGO_NODES)?;
-    Ok(NetInputs { self_feats, nodes, mask, cond: None })
+    Ok(NetInputs {
+        self_feats,
+        nodes,
+        mask,
+        cond: None,
+    })
 }
 
 /// Social inputs from rows `[R, SOCIAL_OBS_DIM]`; `cond` is the β column
@@ -53,5 +68,10 @@ pub fn social_inputs(rows: &Tensor, cond: Option<Tensor>) -> Result<NetInputs> {
         .narrow(D::Minus1, SOCIAL_NODES_OFFSET, SOCIAL_NODES * SOCIAL_NODE_DIM)?
         .reshape((r, SOCIAL_NODES, SOCIAL_NODE_DIM))?;
     let mask = rows.narrow(D::Minus1, SOCIAL_MASK_OFFSET, SOCIAL_NODES)?;
-    Ok(NetInputs { self_feats, nodes, mask, cond })
+    Ok(NetInputs {
+        self_feats,
+        nodes,
+        mask,
+        cond,
+    })
 }

@@ -51,7 +51,9 @@ struct HeadPair {
 impl HeadPair {
     fn new(input: usize, hidden: usize, actions: usize, vb: VarBuilder) -> Result<Self> {
         // A near-zero last policy layer starts PPO from a near-uniform policy.
-        let pi2_w = vb.pp("pi2").get_with_hints((actions, hidden), "weight", Init::Randn { mean: 0.0, stdev: 0.01 })?;
+        let pi2_w = vb
+            .pp("pi2")
+            .get_with_hints((actions, hidden), "weight", Init::Randn { mean: 0.0, stdev: 0.01 })?;
         let pi2_b = vb.pp("pi2").get_with_hints(actions, "bias", Init::Const(0.0))?;
         Ok(Self {
             pi1: linear(input, hidden, vb.pp("pi1"))?,
@@ -115,7 +117,12 @@ impl PolicyNet {
                 .map(|k| HeadPair::new(h, h, cfg.actions, vb.pp(format!("head{k}"))))
                 .collect::<Result<_>>()?,
         };
-        Ok(Self { cfg: cfg.clone(), encoder, gru, heads })
+        Ok(Self {
+            cfg: cfg.clone(),
+            encoder,
+            gru,
+            heads,
+        })
     }
 
     /// The configuration.
@@ -159,7 +166,11 @@ impl PolicyNet {
         let x = self.encoder.forward(&inp.self_feats, &inp.nodes, &inp.mask)?;
         let h = self.gru.step(&x, h)?;
         let (logits, values) = self.heads(&h, inp.cond.as_ref())?;
-        Ok(NetOutputs { logits, values, hidden: h })
+        Ok(NetOutputs {
+            logits,
+            values,
+            hidden: h,
+        })
     }
 
     /// A time-major sequence of `T` steps of `B` agents (`R = T·B` rows,
@@ -169,7 +180,11 @@ impl PolicyNet {
         let (out, _) = self.unroll_features(inp, keep, h0, t_len)?;
         let (all, last) = out;
         let (logits, values) = self.heads(&all, inp.cond.as_ref())?;
-        Ok(NetOutputs { logits, values, hidden: last })
+        Ok(NetOutputs {
+            logits,
+            values,
+            hidden: last,
+        })
     }
 
     /// Like [`unroll`](Self::unroll) but returns the raw GRU outputs
@@ -217,7 +232,17 @@ mod tests {
     use candle_nn::VarMap;
 
     fn cfg(heads: HeadKind) -> PolicyNetConfig {
-        PolicyNetConfig { graph: GraphShape { self_dim: 4, node_dim: 6, nodes: 12 }, hidden: 16, node_hidden: 8, actions: 3, heads }
+        PolicyNetConfig {
+            graph: GraphShape {
+                self_dim: 4,
+                node_dim: 6,
+                nodes: 12,
+            },
+            hidden: 16,
+            node_hidden: 8,
+            actions: 3,
+            heads,
+        }
     }
 
     fn inputs(r: usize, cond: Option<Tensor>) -> NetInputs {
@@ -250,7 +275,12 @@ mod tests {
                 cond: None,
             };
             let out = net.step(&step_inp, &h).unwrap();
-            let d = (out.logits - rows(&all.logits)).unwrap().abs().unwrap().max_all().unwrap();
+            let d = (out.logits - rows(&all.logits))
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap();
             assert!(d.to_scalar::<f32>().unwrap() < 1e-5);
             h = out.hidden;
         }
@@ -262,8 +292,11 @@ mod tests {
     fn conditioned_heads_need_and_use_their_input() {
         let dev = Device::Cpu;
         let vm = VarMap::new();
-        let net =
-            PolicyNet::new(&cfg(HeadKind::BetaConditioned), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let net = PolicyNet::new(
+            &cfg(HeadKind::BetaConditioned),
+            VarBuilder::from_varmap(&vm, DType::F32, &dev),
+        )
+        .unwrap();
         let h0 = Tensor::zeros((2, 16), DType::F32, &dev).unwrap();
         assert!(net.step(&inputs(2, None), &h0).is_err());
         let beta = Tensor::new(&[[1f32], [-1.]], &dev).unwrap();
@@ -271,7 +304,9 @@ mod tests {
         assert_eq!(out.logits.dims(), &[2, 3]);
 
         let vm = VarMap::new();
-        let guides = HeadKind::PerBeta { betas: vec![-1.0, 0.0, 1.0] };
+        let guides = HeadKind::PerBeta {
+            betas: vec![-1.0, 0.0, 1.0],
+        };
         let net = PolicyNet::new(&cfg(guides), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
         let onehot = Tensor::new(&[[1f32, 0., 0.], [0., 0., 1.]], &dev).unwrap();
         let inp = inputs(2, Some(onehot));
