@@ -3,7 +3,7 @@
 
 use crate::checkpoint;
 use crate::eval::{self, EVAL_SEED_BASE};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use std::path::PathBuf;
 use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
@@ -15,7 +15,9 @@ pub struct EvalArgs {
     /// Ego: a checkpoint name, or `wait`, `fast`, `random`.
     #[arg(long)]
     pub ego: String,
-    /// Social set: `idm`.
+    /// Social set: `idm`, or a learned set: `meta`, `meta_wo_guides`,
+    /// `a2c_u-1_3`, `meta_u-3_3`, `a2c_u-3_3` (every car learned; see
+    /// `social::social_set`).
     #[arg(long, default_value = "idm")]
     pub social: String,
     /// Episodes.
@@ -42,8 +44,12 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
         "fast" => Box::new(ConstantPolicy::new(Role::Ego, 2)?),
         "random" => Box::new(RandomPolicy::new(Role::Ego, seed)),
         _ => {
-            let (manifest, bytes) = checkpoint::read(dir, name)
-                .with_context(|| format!("ego `{name}` is neither a built-in policy nor a checkpoint in {}", dir.display()))?;
+            let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
+                format!(
+                    "ego `{name}` is neither a built-in policy nor a checkpoint in {}",
+                    dir.display()
+                )
+            })?;
             load_policy(&manifest, &bytes, Role::Ego)?
         }
     })
@@ -51,17 +57,36 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
 
 /// Runs `eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
-    let cfg = ScenarioConfig { con_prob: args.con_prob, ..ScenarioConfig::default() };
+    let mut cfg = ScenarioConfig {
+        con_prob: args.con_prob,
+        ..ScenarioConfig::default()
+    };
+    let mut social: Option<Box<dyn Policy>> = None;
+    if args.social != "idm" {
+        let (mix, policy) = crate::social::social_set(&args.social, &args.checkpoints, args.seed)?;
+        cfg.social = mix;
+        social = Some(policy);
+    }
     cfg.validate().context("scenario")?;
     let mut ego = ego_policy(&args.ego, &args.checkpoints, args.seed)?;
-    if args.social != "idm" {
-        bail!("unknown social set `{}` (available: idm)", args.social);
-    }
-    let bar = if args.json { ProgressBar::hidden() } else { ProgressBar::new(args.episodes as u64) };
-    let r = eval::evaluate(&cfg, ego.as_mut(), None, args.episodes, args.seed, 50, |d| bar.set_position(d as u64))?;
+    let bar = if args.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(args.episodes as u64)
+    };
+    let social_ref: Option<&mut dyn Policy> = match social.as_mut() {
+        Some(s) => Some(s.as_mut()),
+        None => None,
+    };
+    let r = eval::evaluate(&cfg, ego.as_mut(), social_ref, args.episodes, args.seed, 50, |d| {
+        bar.set_position(d as u64)
+    })?;
     bar.finish_and_clear();
     if args.json {
-        println!("{}", serde_json::json!({ "ego": args.ego, "social": args.social, "result": r }));
+        println!(
+            "{}",
+            serde_json::json!({ "ego": args.ego, "social": args.social, "result": r })
+        );
     } else {
         println!("{}", r.table(&args.ego, &args.social));
     }

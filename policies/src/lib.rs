@@ -10,5 +10,6 @@ pub mod pipeline;
 pub mod plot;
 pub mod ppo;
 pub mod rollout;
+pub mod social;
 pub mod train_ego;
 pub mod vae;

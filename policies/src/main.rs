@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use tjunction_policies::{bench, cli_eval, pipeline, train_ego, vae};
+use tjunction_policies::{bench, cli_eval, pipeline, social, train_ego, vae};
 
 // Candle allocates a fresh buffer per op; glibc's allocator hands large ones
 // back to the kernel on free, so every op paid page faults (40% of an update
@@ -39,6 +39,16 @@ enum Command {
     BenchTrain(bench::BenchTrainArgs),
     /// Reproduce every checkpoint and report, skipping finished stages.
     Pipeline(pipeline::PipelineArgs),
+    /// Train the guiding social policies (one head per β̄ in {-1,0,1,2,3}).
+    TrainSocialGuides(social::train::TrainGuidesArgs),
+    /// Train the social meta-policy (--w-reg 0: the ablation without guides).
+    TrainSocialMeta(social::train::TrainMetaArgs),
+    /// Train A2C social drivers, one per integer β.
+    TrainSocialA2c(social::train::TrainA2cArgs),
+    /// Train every social driver and write the social reports, end to end.
+    TrainSocial(social::train::TrainSocialArgs),
+    /// Validate the social meta-policy: KL, reward and desired speed vs β.
+    SocialReport(social::reports::SocialReportArgs),
 }
 
 fn main() -> Result<()> {
@@ -50,5 +60,10 @@ fn main() -> Result<()> {
         Command::TrainEgo(a) => train_ego::train_ego(&a),
         Command::Eval(a) => cli_eval::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),
+        Command::TrainSocialGuides(a) => social::train::train_guides(&a).map(|_| ()),
+        Command::TrainSocialMeta(a) => social::train::train_meta(&a).map(|_| ()),
+        Command::TrainSocialA2c(a) => social::train::train_a2c(&a).map(|_| ()),
+        Command::TrainSocial(a) => social::train::train_social(&a),
+        Command::SocialReport(a) => social::reports::social_report(&a),
     }
 }

@@ -3,6 +3,7 @@
 //! checked on load. Used by the evaluator, the app and the browser.
 
 use super::learned_ego::{EgoModelConfig, LearnedEgo, Sampling};
+use super::learned_social::{LearnedSocial, SOCIAL_KINDS, SocialModelConfig};
 use super::{AgentError, Policy, Role};
 use crate::nets::manifest::Manifest;
 
@@ -11,14 +12,35 @@ pub const EGO_KINDS: &[&str] = &["ego"];
 
 /// Loads the policy of checkpoint `manifest` for `role` (greedy actions).
 pub fn load_policy(manifest: &Manifest, bytes: &[u8], role: Role) -> Result<Box<dyn Policy>, AgentError> {
-    let err = |reason: String| AgentError::Load { name: manifest.name.clone(), reason };
+    let err = |reason: String| AgentError::Load {
+        name: manifest.name.clone(),
+        reason,
+    };
     match (manifest.kind.as_str(), role) {
         ("ego", Role::Ego) => {
             let cfg: EgoModelConfig = serde_json::from_value(manifest.model.clone())
                 .map_err(|e| err(format!("bad model description in the manifest: {e}")))?;
-            Ok(Box::new(LearnedEgo::from_bytes(&manifest.name, cfg, bytes, Sampling::Greedy)?))
+            Ok(Box::new(LearnedEgo::from_bytes(
+                &manifest.name,
+                cfg,
+                bytes,
+                Sampling::Greedy,
+            )?))
         }
         ("ego", Role::Social) => Err(err("it is an ego driver, not a social driver".into())),
+        (kind, Role::Social) if SOCIAL_KINDS.contains(&kind) => {
+            let cfg: SocialModelConfig = serde_json::from_value(manifest.model.clone())
+                .map_err(|e| err(format!("bad model description in the manifest: {e}")))?;
+            Ok(Box::new(LearnedSocial::from_bytes(
+                &manifest.name,
+                cfg,
+                bytes,
+                Sampling::Greedy,
+            )?))
+        }
+        (kind, Role::Ego) if SOCIAL_KINDS.contains(&kind) => {
+            Err(err("it is a social driver, not an ego driver".into()))
+        }
         (kind, _) => Err(err(format!("unknown checkpoint kind `{kind}`"))),
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod builtin;
 pub mod learned_ego;
+pub mod learned_social;
 pub mod loader;
 pub mod trait_tracker;
 
@@ -17,6 +18,7 @@ use thiserror::Error;
 
 pub use builtin::{ConstantPolicy, RandomPolicy};
 pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
+pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
 pub use loader::load_policy;
 pub use trait_tracker::TraitTracker;
 

@@ -1,0 +1,286 @@
+//! Learned social drivers (`method.md` §4, §6 steps 2–4): one recurrent
+//! graph network drives every social car with an external driver, each car
+//! with its own recurrent state, zeroed when the car is new (it spawned into
+//! its slot in the last step, the episode just started, or the slot was not
+//! driven by this policy at the previous call).
+//!
+//! Three kinds of checkpoint are served:
+//! - `social_meta`: a [`HeadKind::BetaConditioned`] network π(a | o, β),
+//!   fed each car's own β;
+//! - `social_guides`: a [`HeadKind::PerBeta`] network, the head picked by
+//!   the guide preference nearest to the car's β;
+//! - `social_a2c`: one [`HeadKind::Single`] network per β; a set of them
+//!   (see [`LearnedSocial::from_set`]) drives each car with the network
+//!   whose β is nearest to the car's.
+//!
+//! Weights live under `policy.` in the checkpoint.
+
+use super::learned_ego::Sampling;
+use super::{AgentError, Policy, Role, check_out};
+use crate::nets::checkpoint;
+use crate::nets::inputs::social_inputs;
+use crate::nets::policy_net::{HeadKind, PolicyNet, PolicyNetConfig};
+use crate::obs::{SOCIAL_OBS_DIM, social::write_social_obs};
+use crate::sim::{Driver, MAX_SOCIAL, N_ACTIONS, World};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+
+/// Checkpoint kinds of social drivers.
+pub const SOCIAL_KINDS: &[&str] = &["social_meta", "social_guides", "social_a2c"];
+
+/// Everything needed to rebuild a social model (stored in its manifest).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SocialModelConfig {
+    /// The policy network.
+    pub policy: PolicyNetConfig,
+    /// The preference the network was trained for (A2C drivers), if one.
+    #[serde(default)]
+    pub beta: Option<f64>,
+}
+
+/// The index of the entry of `betas` nearest to `beta` (the first on ties).
+pub fn nearest(betas: &[f64], beta: f64) -> usize {
+    let mut best = 0;
+    for (i, b) in betas.iter().enumerate() {
+        if (b - beta).abs() < (betas[best] - beta).abs() {
+            best = i;
+        }
+    }
+    best
+}
+
+/// The conditioning input of `heads` for rows whose own preferences are
+/// `betas`: the β column `[R, 1]` for a meta-policy, the one-hot `[R, m]` of
+/// the nearest guide for guides, none for a single head.
+pub fn social_cond(heads: &HeadKind, betas: &[f32], dev: &Device) -> candle_core::Result<Option<Tensor>> {
+    let r = betas.len();
+    match heads {
+        HeadKind::Single => Ok(None),
+        HeadKind::BetaConditioned => Ok(Some(Tensor::from_slice(betas, (r, 1), dev)?)),
+        HeadKind::PerBeta { betas: guides } => {
+            let m = guides.len();
+            let mut onehot = vec![0f32; r * m];
+            for (i, b) in betas.iter().enumerate() {
+                onehot[i * m + nearest(guides, *b as f64)] = 1.0;
+            }
+            Ok(Some(Tensor::from_vec(onehot, (r, m), dev)?))
+        }
+    }
+}
+
+/// One network of a social driver and the β it serves (A2C), if one.
+#[derive(Clone, Debug)]
+pub struct SocialNet {
+    /// The preference this network was trained for, if it serves one.
+    pub beta: Option<f64>,
+    /// The network.
+    pub net: PolicyNet,
+}
+
+impl SocialNet {
+    /// Builds a network from checkpoint bytes (weights under `policy.`),
+    /// checking every tensor.
+    pub fn from_bytes(name: &str, cfg: &SocialModelConfig, bytes: &[u8]) -> Result<Self, AgentError> {
+        let load = |e: String| AgentError::Load {
+            name: name.into(),
+            reason: e,
+        };
+        let device = Device::Cpu;
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+        let net = PolicyNet::new(&cfg.policy, vb.pp("policy")).map_err(|e| load(e.to_string()))?;
+        checkpoint::load_into(&varmap, bytes).map_err(|e| load(e.to_string()))?;
+        Ok(Self { beta: cfg.beta, net })
+    }
+}
+
+/// Learned social drivers acting in a batch of worlds.
+#[derive(Debug)]
+pub struct LearnedSocial {
+    name: String,
+    nets: Vec<SocialNet>,
+    device: Device,
+    sampling: Sampling,
+    hidden: Vec<f32>,
+    live: Vec<bool>,
+    probs: Vec<[f32; 3]>,
+    n: usize,
+}
+
+fn net_err(e: candle_core::Error) -> AgentError {
+    AgentError::Net(e.to_string())
+}
+
+impl LearnedSocial {
+    /// One network driving every external car.
+    pub fn new(name: &str, net: SocialNet, sampling: Sampling) -> Self {
+        Self::build(name, vec![net], sampling)
+    }
+
+    /// A set of networks, each car driven by the one whose β is nearest to
+    /// the car's (the A2C sets). Fails on an empty set, on a network
+    /// without a β, or on networks of different hidden sizes.
+    pub fn from_set(name: &str, nets: Vec<SocialNet>, sampling: Sampling) -> Result<Self, AgentError> {
+        let bad = |reason: &str| AgentError::Load {
+            name: name.into(),
+            reason: reason.into(),
+        };
+        let first = nets.first().ok_or_else(|| bad("an empty set of networks"))?;
+        if nets.iter().any(|n| n.beta.is_none()) {
+            return Err(bad("every network of a set needs the β it serves"));
+        }
+        let h = first.net.hidden();
+        if nets.iter().any(|n| n.net.hidden() != h) {
+            return Err(bad("the networks of a set differ in hidden size"));
+        }
+        Ok(Self::build(name, nets, sampling))
+    }
+
+    /// Loads one network from checkpoint bytes.
+    pub fn from_bytes(
+        name: &str,
+        cfg: SocialModelConfig,
+        bytes: &[u8],
+        sampling: Sampling,
+    ) -> Result<Self, AgentError> {
+        let net = SocialNet::from_bytes(name, &cfg, bytes)?;
+        Ok(Self::new(name, net, sampling))
+    }
+
+    fn build(name: &str, nets: Vec<SocialNet>, sampling: Sampling) -> Self {
+        Self {
+            name: name.into(),
+            nets,
+            device: Device::Cpu,
+            sampling,
+            hidden: Vec::new(),
+            live: Vec::new(),
+            probs: Vec::new(),
+            n: 0,
+        }
+    }
+
+    /// The networks.
+    pub fn nets(&self) -> &[SocialNet] {
+        &self.nets
+    }
+
+    /// The recurrent state of `slot` (1..=12) in world `env`, if tracked.
+    pub fn hidden_of(&self, env: usize, slot: usize) -> Option<&[f32]> {
+        let h = self.nets.first()?.net.hidden();
+        if env >= self.n || slot == 0 || slot > MAX_SOCIAL {
+            return None;
+        }
+        let i = env * MAX_SOCIAL + slot - 1;
+        Some(&self.hidden[i * h..(i + 1) * h])
+    }
+
+    fn resize(&mut self, n: usize) {
+        if self.n != n {
+            let h = self.nets.first().map_or(0, |s| s.net.hidden());
+            self.n = n;
+            self.hidden = vec![0.0; n * MAX_SOCIAL * h];
+            self.live = vec![false; n * MAX_SOCIAL];
+            self.probs = vec![[1.0 / 3.0; 3]; n * MAX_SOCIAL];
+        }
+    }
+
+    fn net_for(&self, beta: f64) -> usize {
+        if self.nets.len() == 1 {
+            return 0;
+        }
+        let betas: Vec<f64> = self.nets.iter().map(|n| n.beta.unwrap_or(f64::NAN)).collect();
+        nearest(&betas, beta)
+    }
+}
+
+impl Policy for LearnedSocial {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn role(&self) -> Role {
+        Role::Social
+    }
+
+    fn act(&mut self, worlds: &[World], out: &mut [u8]) -> Result<(), AgentError> {
+        check_out(Role::Social, worlds.len(), out)?;
+        let n = worlds.len();
+        if n == 0 || self.nets.is_empty() {
+            out.fill(0);
+            return Ok(());
+        }
+        self.resize(n);
+        let h = self.nets[0].net.hidden();
+        // Rows to run, grouped by network: (column index, β, observation row).
+        let mut groups: Vec<Vec<(usize, f32)>> = vec![Vec::new(); self.nets.len()];
+        let mut obs = vec![0f32; n * MAX_SOCIAL * SOCIAL_OBS_DIM];
+        for (e, w) in worlds.iter().enumerate() {
+            for k in 0..MAX_SOCIAL {
+                let slot = k + 1;
+                let i = e * MAX_SOCIAL + k;
+                out[i] = 0;
+                if !(w.is_present(slot) && w.driver(slot) == Driver::External) {
+                    self.live[i] = false;
+                    continue;
+                }
+                let fresh = w.step_count() == 0 || w.last_step().spawned[slot] || !self.live[i];
+                if fresh {
+                    self.hidden[i * h..(i + 1) * h].fill(0.0);
+                }
+                self.live[i] = true;
+                write_social_obs(w, slot, &mut obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM])?;
+                let beta = w.beta(slot);
+                groups[self.net_for(beta)].push((i, beta as f32));
+            }
+        }
+        let dev = self.device.clone();
+        for (g, rows) in groups.iter().enumerate() {
+            if rows.is_empty() {
+                continue;
+            }
+            let r = rows.len();
+            let mut x = Vec::with_capacity(r * SOCIAL_OBS_DIM);
+            let mut h0 = Vec::with_capacity(r * h);
+            let mut betas = Vec::with_capacity(r);
+            for &(i, b) in rows {
+                x.extend_from_slice(&obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM]);
+                h0.extend_from_slice(&self.hidden[i * h..(i + 1) * h]);
+                betas.push(b);
+            }
+            let net = &self.nets[g].net;
+            let cond = social_cond(&net.config().heads, &betas, &dev).map_err(net_err)?;
+            let rows_t = Tensor::from_vec(x, (r, SOCIAL_OBS_DIM), &dev).map_err(net_err)?;
+            let inp = social_inputs(&rows_t, cond).map_err(net_err)?;
+            let h0 = Tensor::from_vec(h0, (r, h), &dev).map_err(net_err)?;
+            let o = net.step(&inp, &h0).map_err(net_err)?;
+            let probs = candle_nn::ops::softmax_last_dim(&o.logits)
+                .and_then(|p| p.to_vec2::<f32>())
+                .map_err(net_err)?;
+            let hid = o
+                .hidden
+                .flatten_all()
+                .and_then(|t| t.to_vec1::<f32>())
+                .map_err(net_err)?;
+            for (j, &(i, _)) in rows.iter().enumerate() {
+                let p = &probs[j];
+                if p.len() != N_ACTIONS || p.iter().any(|v| !v.is_finite()) {
+                    return Err(AgentError::Net("policy produced non-finite probabilities".into()));
+                }
+                self.hidden[i * h..(i + 1) * h].copy_from_slice(&hid[j * h..(j + 1) * h]);
+                self.probs[i] = [p[0], p[1], p[2]];
+                out[i] = self.sampling.pick(p);
+            }
+        }
+        Ok(())
+    }
+
+    fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
+        if slot == 0 || slot > MAX_SOCIAL || env >= self.n {
+            return None;
+        }
+        let i = env * MAX_SOCIAL + slot - 1;
+        self.live[i].then(|| self.probs[i])
+    }
+}

@@ -1,0 +1,383 @@
+//! Social rollouts: every (env, social slot) pair is one column of a
+//! `[T, B·12]` [`Rollout`]. A sample is valid when its slot holds a car with
+//! an external driver as the step begins; `keep` is 0 when the slot's car
+//! is new (it spawned in the last step, or the episode just started), so the
+//! GRU starts each car from a zero state. The ego is a fixed policy (the
+//! baseline ego of `method.md` §6 step 2).
+//!
+//! A frozen guide network can run alongside ([`Teacher`]), recurrent with
+//! its own state per column, recording the guide's action probabilities for
+//! the meta-policy's KL regulariser (`method.md` §6 step 3).
+
+use crate::rollout::Rollout;
+use anyhow::Result;
+use candle_core::{Device, Tensor};
+use tjunction_core::agents::Policy;
+use tjunction_core::agents::learned_social::{nearest, social_cond};
+use tjunction_core::env::BatchEnv;
+use tjunction_core::nets::inputs::social_inputs;
+use tjunction_core::nets::policy_net::{HeadKind, PolicyNet};
+use tjunction_core::obs::SOCIAL_OBS_DIM;
+use tjunction_core::rng::{Rng, derive_seed};
+use tjunction_core::sim::{Driver, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Outcome, ScenarioConfig};
+
+/// Columns recorded per extra input of a teacher: weight, then the guide's
+/// three action probabilities.
+pub const TEACHER_COLS: usize = 1 + N_ACTIONS;
+
+/// Width of the conditioning input a head layout needs.
+pub fn cond_width(heads: &HeadKind) -> usize {
+    match heads {
+        HeadKind::Single => 0,
+        HeadKind::BetaConditioned => 1,
+        HeadKind::PerBeta { betas } => betas.len(),
+    }
+}
+
+/// Which guide head a teacher compares a car with.
+#[derive(Clone, Debug)]
+pub enum GuideMatch {
+    /// The guide β̄ with |β̄ − β| ≤ d, if any (the regulariser's indicator).
+    Within(f64),
+    /// Always this head (evaluation at a fixed β).
+    Head(usize),
+}
+
+/// A frozen guide network run alongside the policy being trained or
+/// evaluated. Its input is the car's observation with the car's own β
+/// replaced by the guide's β̄ (the guide's own training distribution).
+#[derive(Debug)]
+pub struct Teacher {
+    net: PolicyNet,
+    betas: Vec<f64>,
+    rule: GuideMatch,
+    hidden: Vec<f32>,
+}
+
+impl Teacher {
+    /// A teacher over the guide network `net` (heads [`HeadKind::PerBeta`]).
+    pub fn new(net: PolicyNet, rule: GuideMatch) -> Result<Self> {
+        let HeadKind::PerBeta { betas } = net.config().heads.clone() else {
+            anyhow::bail!("a teacher needs a guide network (one head per β)");
+        };
+        if let GuideMatch::Head(m) = rule {
+            anyhow::ensure!(m < betas.len(), "guide head {m} out of range");
+        }
+        Ok(Self {
+            net,
+            betas,
+            rule,
+            hidden: Vec::new(),
+        })
+    }
+
+    /// The guide head matched to a car of preference `beta`, if any.
+    pub fn head_for(&self, beta: f64) -> Option<usize> {
+        match self.rule {
+            GuideMatch::Head(m) => Some(m),
+            GuideMatch::Within(d) => {
+                let m = nearest(&self.betas, beta);
+                ((self.betas[m] - beta).abs() <= d).then_some(m)
+            }
+        }
+    }
+}
+
+/// Collects social rollouts from a batch of worlds.
+pub struct SocialCollector {
+    /// The worlds.
+    pub env: BatchEnv,
+    ego: Box<dyn Policy>,
+    hidden: Vec<f32>,
+    teacher: Option<Teacher>,
+    rng: Rng,
+    ego_actions: Vec<u8>,
+    social_actions: Vec<u8>,
+    life_return: Vec<f64>,
+    /// Policy probabilities of every sample of the last rollout `[T·C·3]`
+    /// (zeros for invalid samples).
+    pub probs: Vec<f32>,
+    /// Finished car lives since the last drain: (β, undiscounted return R^i).
+    pub lives: Vec<(f64, f64)>,
+    /// Ego episodes ended since the last drain.
+    pub ego_outcomes: Vec<Outcome>,
+}
+
+impl SocialCollector {
+    /// `envs` worlds of `cfg` seeded from `seed`, with `ego` driving;
+    /// `hidden` is the trained network's recurrent size.
+    pub fn new(
+        cfg: ScenarioConfig,
+        envs: usize,
+        hidden: usize,
+        seed: u64,
+        ego: Box<dyn Policy>,
+        teacher: Option<Teacher>,
+    ) -> Result<Self> {
+        let cols = envs * MAX_SOCIAL;
+        let teacher = teacher.map(|mut t| {
+            t.hidden = vec![0.0; cols * t.net.hidden()];
+            t
+        });
+        Ok(Self {
+            env: BatchEnv::new(cfg, envs, seed)?,
+            ego,
+            hidden: vec![0.0; cols * hidden],
+            teacher,
+            rng: Rng::new(derive_seed(seed, 0x50C1A1)),
+            ego_actions: vec![0; envs],
+            social_actions: vec![0; cols],
+            life_return: vec![0.0; cols],
+            probs: Vec::new(),
+            lives: Vec::new(),
+            ego_outcomes: Vec::new(),
+        })
+    }
+
+    /// Columns of a rollout (`envs × 12`).
+    pub fn columns(&self) -> usize {
+        self.env.len() * MAX_SOCIAL
+    }
+
+    /// Extra input width of rollouts for `net`: its conditioning input, then
+    /// the teacher's columns when there is a teacher.
+    pub fn extra_dim(&self, net_heads: &HeadKind) -> usize {
+        cond_width(net_heads) + if self.teacher.is_some() { TEACHER_COLS } else { 0 }
+    }
+
+    /// Fills `r` (`[T, envs·12]`, extra width [`extra_dim`](Self::extra_dim))
+    /// with `r.t_len` steps of every world; returns the number of valid samples.
+    pub fn collect(&mut self, net: &PolicyNet, r: &mut Rollout) -> Result<u64> {
+        let dev = Device::Cpu;
+        let c = self.columns();
+        let h = net.hidden();
+        let heads = net.config().heads.clone();
+        let cw = cond_width(&heads);
+        let xd = r.extra_dim;
+        anyhow::ensure!(
+            r.b == c && r.obs_dim == SOCIAL_OBS_DIM && xd == self.extra_dim(&heads),
+            "rollout shape does not match the collector"
+        );
+        r.h0.copy_from_slice(&self.hidden);
+        self.probs.clear();
+        self.probs.resize(r.t_len * c * N_ACTIONS, 0.0);
+        r.extra.fill(0.0);
+        let mut valid_total = 0u64;
+        let mut betas = vec![0f64; c];
+        for t in 0..r.t_len {
+            self.env.write_social_obs(r.obs_at(t))?;
+            let mut rows: Vec<usize> = Vec::new();
+            for (e, w) in self.env.worlds().iter().enumerate() {
+                for k in 0..MAX_SOCIAL {
+                    let slot = k + 1;
+                    let i = e * MAX_SOCIAL + k;
+                    let s = t * c + i;
+                    let ext = w.is_present(slot) && w.driver(slot) == Driver::External;
+                    r.valid[s] = ext as u8 as f32;
+                    let fresh = w.step_count() == 0 || w.last_step().spawned[slot];
+                    r.keep[s] = if fresh { 0.0 } else { 1.0 };
+                    if fresh {
+                        self.hidden[i * h..(i + 1) * h].fill(0.0);
+                        self.life_return[i] = 0.0;
+                        if let Some(tch) = self.teacher.as_mut() {
+                            let th = tch.net.hidden();
+                            tch.hidden[i * th..(i + 1) * th].fill(0.0);
+                        }
+                    }
+                    betas[i] = w.beta(slot);
+                    if ext {
+                        rows.push(i);
+                    }
+                }
+            }
+            valid_total += rows.len() as u64;
+            // Conditioning inputs of every valid row.
+            let row_betas: Vec<f32> = rows.iter().map(|&i| betas[i] as f32).collect();
+            for (j, &i) in rows.iter().enumerate() {
+                let x = &mut r.extra[(t * c + i) * xd..(t * c + i + 1) * xd];
+                match &heads {
+                    HeadKind::Single => {}
+                    HeadKind::BetaConditioned => x[0] = row_betas[j],
+                    HeadKind::PerBeta { betas: g } => x[nearest(g, betas[i])] = 1.0,
+                }
+            }
+            for s in 0..c {
+                r.actions[t * c + s] = 0;
+                r.logp[t * c + s] = 0.0;
+                r.values[t * c + s] = 0.0;
+            }
+            self.social_actions.fill(0);
+            if !rows.is_empty() {
+                let (probs, values) = self.forward(net, r, t, &rows, &row_betas)?;
+                for (j, &i) in rows.iter().enumerate() {
+                    let p = &probs[j * N_ACTIONS..(j + 1) * N_ACTIONS];
+                    let u = self.rng.uniform() as f32;
+                    let a = if u < p[0] {
+                        0
+                    } else if u < p[0] + p[1] {
+                        1
+                    } else {
+                        2
+                    };
+                    let s = t * c + i;
+                    self.social_actions[i] = a as u8;
+                    r.actions[s] = a;
+                    r.logp[s] = p[a as usize].max(1e-12).ln();
+                    r.values[s] = values[j];
+                    self.probs[s * N_ACTIONS..(s + 1) * N_ACTIONS].copy_from_slice(p);
+                }
+                self.teach(r, t, &rows, &betas, cw)?;
+            }
+            self.ego.act(self.env.worlds(), &mut self.ego_actions)?;
+            self.env.step(&self.ego_actions, &self.social_actions)?;
+            for s in 0..c {
+                r.rewards[t * c + s] = 0.0;
+                r.dones[t * c + s] = 0.0;
+            }
+            for &i in &rows {
+                let (e, k) = (i / MAX_SOCIAL, i % MAX_SOCIAL);
+                let s = t * c + i;
+                let rew = self.env.reward[e * N_SLOTS + k + 1];
+                let done = self.env.done[e * N_SLOTS + k + 1];
+                r.rewards[s] = rew;
+                r.dones[s] = done;
+                self.life_return[i] += rew as f64;
+                if done > 0.0 {
+                    self.lives.push((betas[i], self.life_return[i]));
+                    self.life_return[i] = 0.0;
+                }
+            }
+            for end in self.env.ended.iter().flatten() {
+                self.ego_outcomes.push(end.outcome);
+            }
+        }
+        // Bootstrap values of the states after the rollout.
+        let mut obs = vec![0f32; c * SOCIAL_OBS_DIM];
+        self.env.write_social_obs(&mut obs)?;
+        r.last_values.fill(0.0);
+        let mut rows = Vec::new();
+        let mut hid = Vec::new();
+        let mut x = Vec::new();
+        let mut row_betas = Vec::new();
+        for (e, w) in self.env.worlds().iter().enumerate() {
+            for k in 0..MAX_SOCIAL {
+                let slot = k + 1;
+                let i = e * MAX_SOCIAL + k;
+                if !(w.is_present(slot) && w.driver(slot) == Driver::External) {
+                    continue;
+                }
+                rows.push(i);
+                x.extend_from_slice(&obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM]);
+                if w.step_count() == 0 || w.last_step().spawned[slot] {
+                    hid.extend(std::iter::repeat_n(0f32, h));
+                } else {
+                    hid.extend_from_slice(&self.hidden[i * h..(i + 1) * h]);
+                }
+                row_betas.push(w.beta(slot) as f32);
+            }
+        }
+        if !rows.is_empty() {
+            let n = rows.len();
+            let inp = social_inputs(
+                &Tensor::from_vec(x, (n, SOCIAL_OBS_DIM), &dev)?,
+                social_cond(&heads, &row_betas, &dev)?,
+            )?;
+            let out = net.step(&inp, &Tensor::from_vec(hid, (n, h), &dev)?)?;
+            for (j, v) in out.values.to_vec1::<f32>()?.into_iter().enumerate() {
+                r.last_values[rows[j]] = v;
+            }
+        }
+        Ok(valid_total)
+    }
+
+    fn forward(
+        &mut self,
+        net: &PolicyNet,
+        r: &Rollout,
+        t: usize,
+        rows: &[usize],
+        row_betas: &[f32],
+    ) -> Result<(Vec<f32>, Vec<f32>)> {
+        let dev = Device::Cpu;
+        let c = self.columns();
+        let h = net.hidden();
+        let n = rows.len();
+        let mut x = Vec::with_capacity(n * SOCIAL_OBS_DIM);
+        let mut h0 = Vec::with_capacity(n * h);
+        for &i in rows {
+            let s = t * c + i;
+            x.extend_from_slice(&r.obs[s * SOCIAL_OBS_DIM..(s + 1) * SOCIAL_OBS_DIM]);
+            h0.extend_from_slice(&self.hidden[i * h..(i + 1) * h]);
+        }
+        let inp = social_inputs(
+            &Tensor::from_vec(x, (n, SOCIAL_OBS_DIM), &dev)?,
+            social_cond(&net.config().heads, row_betas, &dev)?,
+        )?;
+        let out = net.step(&inp, &Tensor::from_vec(h0, (n, h), &dev)?)?;
+        let probs = candle_nn::ops::softmax_last_dim(&out.logits)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        anyhow::ensure!(
+            probs.iter().all(|p| p.is_finite()),
+            "the social policy produced non-finite probabilities"
+        );
+        let hid = out.hidden.flatten_all()?.to_vec1::<f32>()?;
+        for (j, &i) in rows.iter().enumerate() {
+            self.hidden[i * h..(i + 1) * h].copy_from_slice(&hid[j * h..(j + 1) * h]);
+        }
+        Ok((probs, out.values.to_vec1::<f32>()?))
+    }
+
+    /// Runs the teacher on the rows it has a guide for, recording weight 1
+    /// and the guide's probabilities after the conditioning columns.
+    fn teach(&mut self, r: &mut Rollout, t: usize, rows: &[usize], betas: &[f64], cw: usize) -> Result<()> {
+        let Some(tch) = self.teacher.as_mut() else {
+            return Ok(());
+        };
+        let dev = Device::Cpu;
+        let c = self.env.len() * MAX_SOCIAL;
+        let th = tch.net.hidden();
+        let m = tch.betas.len();
+        let mut sel = Vec::new();
+        let mut x = Vec::new();
+        let mut h0 = Vec::new();
+        let mut onehot = Vec::new();
+        for &i in rows {
+            let Some(head) = tch.head_for(betas[i]) else {
+                continue;
+            };
+            let s = t * c + i;
+            let start = x.len();
+            x.extend_from_slice(&r.obs[s * SOCIAL_OBS_DIM..(s + 1) * SOCIAL_OBS_DIM]);
+            // The guide sees the car as one of its own preference.
+            x[start + 2] = tch.betas[head] as f32;
+            h0.extend_from_slice(&tch.hidden[i * th..(i + 1) * th]);
+            let mut oh = vec![0f32; m];
+            oh[head] = 1.0;
+            onehot.extend(oh);
+            sel.push(i);
+        }
+        if sel.is_empty() {
+            return Ok(());
+        }
+        let n = sel.len();
+        let inp = social_inputs(
+            &Tensor::from_vec(x, (n, SOCIAL_OBS_DIM), &dev)?,
+            Some(Tensor::from_vec(onehot, (n, m), &dev)?),
+        )?;
+        let out = tch.net.step(&inp, &Tensor::from_vec(h0, (n, th), &dev)?)?;
+        let probs = candle_nn::ops::softmax_last_dim(&out.logits)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let hid = out.hidden.flatten_all()?.to_vec1::<f32>()?;
+        let xd = r.extra_dim;
+        for (j, &i) in sel.iter().enumerate() {
+            tch.hidden[i * th..(i + 1) * th].copy_from_slice(&hid[j * th..(j + 1) * th]);
+            let s = t * c + i;
+            let x = &mut r.extra[s * xd + cw..s * xd + cw + TEACHER_COLS];
+            x[0] = 1.0;
+            x[1..].copy_from_slice(&probs[j * N_ACTIONS..(j + 1) * N_ACTIONS]);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,108 @@
+//! Learned social drivers whose aggressiveness is a dial β (`method.md`
+//! §6 steps 2–4, paper §IV-A): guiding policies for B̄ = {−1, 0, 1, 2, 3}
+//! (one shared trunk, one pair of heads per β̄), the meta-policy
+//! π(a | o, β) with β ~ U[−1, 3] regularised towards the guides, its
+//! ablation without guides, and A2C drivers for every integer β in −3..3;
+//! the evaluations of the paper's §V-B ([`reports`]) and the social sets of
+//! the cross-evaluation ([`social_set`]).
+//!
+//! Every learned social car gets its own β and the reward r^i + β·r⁰; the
+//! parameters are shared across cars; the ego is the baseline ego
+//! `ego_liu2022`, acting greedily.
+
+pub mod collect;
+pub mod meta;
+pub mod reports;
+pub mod train;
+
+use crate::checkpoint;
+use anyhow::{Context, Result};
+use std::path::Path;
+use tjunction_core::agents::learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
+use tjunction_core::agents::{Policy, Role, Sampling, load_policy};
+use tjunction_core::nets::policy_net::PolicyNet;
+use tjunction_core::rng::Rng;
+use tjunction_core::sim::{BetaDist, SocialMix};
+
+/// The guide preferences B̄.
+pub const GUIDE_BETAS: [f64; 5] = [-1.0, 0.0, 1.0, 2.0, 3.0];
+/// The integer preferences of the A2C drivers.
+pub const A2C_BETAS: [i32; 7] = [-3, -2, -1, 0, 1, 2, 3];
+
+/// The checkpoint name of the A2C driver for `beta` (`social_a2c_b-2`).
+pub fn a2c_name(beta: i32) -> String {
+    format!("social_a2c_b{beta}")
+}
+
+/// Loads the ego checkpoint `name` (greedy), for social training.
+pub fn load_ego(dir: &Path, name: &str) -> Result<Box<dyn Policy>> {
+    let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
+        format!(
+            "the ego `{name}` drives during social training: train it first (`tjunction-policies train-ego --name {name}`)"
+        )
+    })?;
+    Ok(load_policy(&manifest, &bytes, Role::Ego)?)
+}
+
+/// Reads a social checkpoint of `kind` and builds its network.
+pub fn load_social_net(dir: &Path, name: &str, kind: &str) -> Result<SocialNet> {
+    let (manifest, bytes) = checkpoint::read(dir, name)
+        .with_context(|| format!("social checkpoint `{name}` (run the social training first)"))?;
+    anyhow::ensure!(
+        manifest.kind == kind,
+        "checkpoint `{name}` is a `{}`, not a `{kind}`",
+        manifest.kind
+    );
+    let cfg: SocialModelConfig =
+        serde_json::from_value(manifest.model.clone()).with_context(|| format!("model description of `{name}`"))?;
+    Ok(SocialNet::from_bytes(name, &cfg, &bytes)?)
+}
+
+/// Loads the guide network `name` (for the regulariser and the reports).
+pub fn load_guides(dir: &Path, name: &str) -> Result<PolicyNet> {
+    Ok(load_social_net(dir, name, "social_guides")?.net)
+}
+
+/// The names of the learned social sets of the cross-evaluation.
+pub const SOCIAL_SETS: &[&str] = &["meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3"];
+
+/// A learned social set of the cross-evaluation (paper §V-C): how cars are
+/// drawn at spawn and the policy driving them, sampling its actions from a
+/// generator seeded with `seed`. Every social car is learned.
+/// - `meta`, `meta_wo_guides`: the meta-policy (or its ablation), β ~ U[−1, 3];
+/// - `meta_u-3_3`: the meta-policy with β ~ U(−3, 3);
+/// - `a2c_u-1_3`, `a2c_u-3_3`: β uniform over the integers −1..3 (−3..3),
+///   each car driven by the A2C driver of its β.
+pub fn social_set(name: &str, dir: &Path, seed: u64) -> Result<(SocialMix, Box<dyn Policy>)> {
+    let sampling = Sampling::Sample(Rng::new(seed ^ 0x50C1_A15E));
+    let uniform = |lo: f64, hi: f64| BetaDist::Uniform { lo, hi };
+    let ints = |lo: i32, hi: i32| BetaDist::Set((lo..=hi).map(f64::from).collect());
+    let meta = |ckpt: &str| -> Result<Box<dyn Policy>> {
+        let net = load_social_net(dir, ckpt, "social_meta")?;
+        Ok(Box::new(LearnedSocial::new(ckpt, net, sampling.clone())))
+    };
+    let a2c = |lo: i32, hi: i32| -> Result<Box<dyn Policy>> {
+        let nets = (lo..=hi)
+            .map(|b| load_social_net(dir, &a2c_name(b), "social_a2c"))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Box::new(LearnedSocial::from_set(name, nets, sampling.clone())?))
+    };
+    let (beta, policy) = match name {
+        "meta" => (uniform(-1.0, 3.0), meta("social_meta")?),
+        "meta_wo_guides" => (uniform(-1.0, 3.0), meta("social_meta_wo_guides")?),
+        "meta_u-3_3" => (uniform(-3.0, 3.0), meta("social_meta")?),
+        "a2c_u-1_3" => (ints(-1, 3), a2c(-1, 3)?),
+        "a2c_u-3_3" => (ints(-3, 3), a2c(-3, 3)?),
+        _ => anyhow::bail!(
+            "unknown social set `{name}` (available: idm, {})",
+            SOCIAL_SETS.join(", ")
+        ),
+    };
+    Ok((
+        SocialMix {
+            learned_prob: 1.0,
+            beta,
+        },
+        policy,
+    ))
+}

@@ -1,0 +1,627 @@
+//! Training of the learned social drivers: `train-social-guides` (PPO, one
+//! head per β̄ ∈ B̄ on a shared GNN+GRU trunk), `train-social-meta` (PPO for
+//! π(a | o, β), β ~ U[−1, 3], with the KL regulariser towards the frozen
+//! guides; `--w-reg 0` is the ablation), `train-social-a2c` (synchronous
+//! advantage actor-critic, one network per integer β) and `train-social`,
+//! which runs every stage and the reports end to end.
+//!
+//! Samples are counted in agent-samples: one valid (car, step) pair. Each
+//! stage writes its checkpoint atomically every few updates and at the end,
+//! with a manifest recording the command, seed, samples, wall time and an
+//! evaluation over the last training window, a CSV log and a PNG curve.
+//!
+//! A2C here is the one-update-per-rollout special case of the PPO code: one
+//! epoch over one minibatch makes the probability ratio exactly 1, so the
+//! clipped surrogate is the plain policy gradient −A·∇log π and the clipped
+//! value loss the plain squared error; advantages are n-step returns
+//! (λ = 1) bootstrapped at the end of each rollout, normalised per rollout.
+
+use super::collect::{GuideMatch, SocialCollector, Teacher, cond_width};
+use super::meta::{self, GUIDE_DISTANCE, W_REG};
+use super::{A2C_BETAS, GUIDE_BETAS, a2c_name, load_ego, load_guides};
+use crate::adam::Adam;
+use crate::checkpoint;
+use crate::plot::{self, CsvLog, Series};
+use crate::ppo::{self, PpoConfig};
+use crate::rollout::Rollout;
+use crate::train_ego::{detached_net, trainable};
+use anyhow::{Context, Result};
+use candle_core::{D, DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use indicatif::{ProgressBar, ProgressStyle};
+use plotters::style::full_palette::{BLUE, RED};
+use std::cell::RefCell;
+use std::path::PathBuf;
+use std::time::Instant;
+use tjunction_core::agents::learned_social::SocialModelConfig;
+use tjunction_core::nets::inputs::{social_config, social_inputs};
+use tjunction_core::nets::manifest::Manifest;
+use tjunction_core::nets::policy_net::{HeadKind, PolicyNet};
+use tjunction_core::obs::SOCIAL_OBS_DIM;
+use tjunction_core::rng::{Rng, derive_seed};
+use tjunction_core::sim::{BetaDist, Outcome, ScenarioConfig, SocialMix};
+
+/// Options shared by every social training stage.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SocialCommon {
+    /// Checkpoint directory.
+    #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
+    pub checkpoints: PathBuf,
+    /// Report directory (training curves and evaluations).
+    #[arg(long, default_value = "policies/reports")]
+    pub reports: PathBuf,
+    /// The ego checkpoint driving during training (greedy).
+    #[arg(long, default_value = "ego_liu2022")]
+    pub ego: String,
+    /// Parallel environments (each gives up to 12 agent-samples per step).
+    #[arg(long, default_value_t = 16)]
+    pub envs: usize,
+    /// Rollout length (steps per environment per update).
+    #[arg(long, default_value_t = 32)]
+    pub steps: usize,
+    /// Hidden units.
+    #[arg(long, default_value_t = 64)]
+    pub hidden: usize,
+    /// Training seed.
+    #[arg(long, default_value_t = 60)]
+    pub seed: u64,
+    /// Updates between checkpoints.
+    #[arg(long, default_value_t = 25)]
+    pub checkpoint_every: usize,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Options of `train-social-guides`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainGuidesArgs {
+    /// Shared options.
+    #[command(flatten)]
+    pub common: SocialCommon,
+    /// Checkpoint name to write.
+    #[arg(long, default_value = "social_guides")]
+    pub name: String,
+    /// Agent-samples to train for.
+    #[arg(long, default_value_t = 1_500_000)]
+    pub samples: u64,
+    /// Initial learning rate (decays linearly to 0).
+    #[arg(long, default_value_t = 5e-4)]
+    pub lr: f64,
+    /// PPO epochs per update.
+    #[arg(long, default_value_t = 5)]
+    pub epochs: usize,
+    /// PPO minibatches per epoch.
+    #[arg(long, default_value_t = 2)]
+    pub minibatches: usize,
+    /// Entropy bonus.
+    #[arg(long, default_value_t = 0.01)]
+    pub entropy: f32,
+}
+
+/// Options of `train-social-meta`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainMetaArgs {
+    /// Shared options.
+    #[command(flatten)]
+    pub common: SocialCommon,
+    /// Checkpoint name to write (`social_meta`; the ablation: `social_meta_wo_guides`).
+    #[arg(long, default_value = "social_meta")]
+    pub name: String,
+    /// Agent-samples to train for.
+    #[arg(long, default_value_t = 1_500_000)]
+    pub samples: u64,
+    /// Initial learning rate (decays linearly to 0).
+    #[arg(long, default_value_t = 5e-4)]
+    pub lr: f64,
+    /// PPO epochs per update.
+    #[arg(long, default_value_t = 5)]
+    pub epochs: usize,
+    /// PPO minibatches per epoch.
+    #[arg(long, default_value_t = 2)]
+    pub minibatches: usize,
+    /// Entropy bonus.
+    #[arg(long, default_value_t = 0.01)]
+    pub entropy: f32,
+    /// The guide checkpoint (needed when --w-reg > 0).
+    #[arg(long, default_value = "social_guides")]
+    pub guides: String,
+    /// Weight of the KL regulariser (0: the ablation without guides).
+    #[arg(long, default_value_t = W_REG)]
+    pub w_reg: f64,
+    /// Guide distance d.
+    #[arg(long, default_value_t = GUIDE_DISTANCE)]
+    pub guide_distance: f64,
+    /// Lower end of the training β range.
+    #[arg(long, default_value_t = -1.0, allow_hyphen_values = true)]
+    pub beta_lo: f64,
+    /// Upper end of the training β range.
+    #[arg(long, default_value_t = 3.0)]
+    pub beta_hi: f64,
+}
+
+/// Options of `train-social-a2c`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainA2cArgs {
+    /// Shared options.
+    #[command(flatten)]
+    pub common: SocialCommon,
+    /// The integer preferences to train (one checkpoint `social_a2c_b{β}` each).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_values_t = A2C_BETAS.to_vec())]
+    pub betas: Vec<i32>,
+    /// Agent-samples per driver.
+    #[arg(long, default_value_t = 300_000)]
+    pub samples: u64,
+    /// Learning rate (decays linearly to 0).
+    #[arg(long, default_value_t = 7e-4)]
+    pub lr: f64,
+    /// Entropy bonus.
+    #[arg(long, default_value_t = 0.01)]
+    pub entropy: f32,
+}
+
+/// Options of `train-social`: every stage, then the reports.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainSocialArgs {
+    /// Shared options.
+    #[command(flatten)]
+    pub common: SocialCommon,
+    /// Agent-samples of the guides.
+    #[arg(long, default_value_t = 1_500_000)]
+    pub guide_samples: u64,
+    /// Agent-samples of the meta-policy and of its ablation (each).
+    #[arg(long, default_value_t = 1_500_000)]
+    pub meta_samples: u64,
+    /// Agent-samples of each A2C driver.
+    #[arg(long, default_value_t = 300_000)]
+    pub a2c_samples: u64,
+    /// Agent-samples per β of the KL and reward evaluations.
+    #[arg(long, default_value_t = 100_000)]
+    pub eval_samples: u64,
+    /// Skip stages whose checkpoint exists.
+    #[arg(long)]
+    pub skip_existing: bool,
+}
+
+/// One training stage.
+struct Job {
+    name: String,
+    kind: &'static str,
+    heads: HeadKind,
+    beta: BetaDist,
+    a2c_beta: Option<f64>,
+    samples: u64,
+    lr: f64,
+    ppo: PpoConfig,
+    teacher: Option<(PolicyNet, f64, f64)>,
+    seed: u64,
+    notes: serde_json::Value,
+}
+
+/// What a finished stage reports.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StageSummary {
+    /// Checkpoint name.
+    pub name: String,
+    /// Agent-samples trained.
+    pub samples: u64,
+    /// Wall time (s).
+    pub wall_time_s: f64,
+    /// Evaluation over the last training window.
+    pub evaluation: serde_json::Value,
+}
+
+/// Runs `train-social-guides`.
+pub fn train_guides(args: &TrainGuidesArgs) -> Result<StageSummary> {
+    let job = Job {
+        name: args.name.clone(),
+        kind: "social_guides",
+        heads: HeadKind::PerBeta {
+            betas: GUIDE_BETAS.to_vec(),
+        },
+        beta: BetaDist::guide_set(),
+        a2c_beta: None,
+        samples: args.samples,
+        lr: args.lr,
+        ppo: PpoConfig {
+            epochs: args.epochs,
+            minibatches: args.minibatches,
+            entropy_coef: args.entropy,
+            ..PpoConfig::default()
+        },
+        teacher: None,
+        seed: args.common.seed,
+        notes: serde_json::json!({ "algorithm": "ppo", "guides": GUIDE_BETAS }),
+    };
+    run_job(&args.common, job)
+}
+
+/// Runs `train-social-meta`.
+pub fn train_meta(args: &TrainMetaArgs) -> Result<StageSummary> {
+    anyhow::ensure!(
+        args.w_reg.is_finite() && args.w_reg >= 0.0,
+        "--w-reg must be finite and >= 0"
+    );
+    anyhow::ensure!(
+        args.guide_distance.is_finite() && args.guide_distance >= 0.0,
+        "--guide-distance must be finite and >= 0"
+    );
+    let teacher = if args.w_reg > 0.0 {
+        let g = load_guides(&args.common.checkpoints, &args.guides)?;
+        Some((g, args.w_reg, args.guide_distance))
+    } else {
+        None
+    };
+    let guides_note = if args.w_reg > 0.0 {
+        serde_json::json!(args.guides)
+    } else {
+        serde_json::Value::Null
+    };
+    let job = Job {
+        name: args.name.clone(),
+        kind: "social_meta",
+        heads: HeadKind::BetaConditioned,
+        beta: BetaDist::Uniform {
+            lo: args.beta_lo,
+            hi: args.beta_hi,
+        },
+        a2c_beta: None,
+        samples: args.samples,
+        lr: args.lr,
+        ppo: PpoConfig {
+            epochs: args.epochs,
+            minibatches: args.minibatches,
+            entropy_coef: args.entropy,
+            ..PpoConfig::default()
+        },
+        teacher,
+        seed: derive_seed(args.common.seed, 1),
+        notes: serde_json::json!({
+            "algorithm": "ppo",
+            "guides": guides_note,
+            "w_reg": args.w_reg,
+            "guide_distance": args.guide_distance,
+            "beta": [args.beta_lo, args.beta_hi],
+        }),
+    };
+    run_job(&args.common, job)
+}
+
+/// Runs `train-social-a2c`: one driver per β.
+pub fn train_a2c(args: &TrainA2cArgs) -> Result<Vec<StageSummary>> {
+    let mut out = Vec::new();
+    for &b in &args.betas {
+        anyhow::ensure!((-10..=10).contains(&b), "β {b} out of range");
+        let job = Job {
+            name: a2c_name(b),
+            kind: "social_a2c",
+            heads: HeadKind::Single,
+            beta: BetaDist::Fixed(b as f64),
+            a2c_beta: Some(b as f64),
+            samples: args.samples,
+            lr: args.lr,
+            ppo: PpoConfig {
+                epochs: 1,
+                minibatches: 1,
+                lambda: 1.0,
+                entropy_coef: args.entropy,
+                ..PpoConfig::default()
+            },
+            teacher: None,
+            seed: derive_seed(args.common.seed, 100 + (b + 10) as u64),
+            notes: serde_json::json!({ "algorithm": "a2c", "beta": b }),
+        };
+        out.push(run_job(&args.common, job)?);
+    }
+    Ok(out)
+}
+
+/// Runs `train-social`: guides, meta-policy, ablation, A2C drivers, reports.
+pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
+    let c = &args.common;
+    let skip = |name: &str| args.skip_existing && checkpoint::exists(&c.checkpoints, name);
+    if !skip("social_guides") {
+        train_guides(&TrainGuidesArgs {
+            common: c.clone(),
+            name: "social_guides".into(),
+            samples: args.guide_samples,
+            lr: 5e-4,
+            epochs: 5,
+            minibatches: 2,
+            entropy: 0.01,
+        })?;
+    }
+    for (name, w_reg) in [("social_meta", W_REG), ("social_meta_wo_guides", 0.0)] {
+        if !skip(name) {
+            train_meta(&TrainMetaArgs {
+                common: c.clone(),
+                name: name.into(),
+                samples: args.meta_samples,
+                lr: 5e-4,
+                epochs: 5,
+                minibatches: 2,
+                entropy: 0.01,
+                guides: "social_guides".into(),
+                w_reg,
+                guide_distance: GUIDE_DISTANCE,
+                beta_lo: -1.0,
+                beta_hi: 3.0,
+            })?;
+        }
+    }
+    let betas: Vec<i32> = A2C_BETAS.iter().copied().filter(|b| !skip(&a2c_name(*b))).collect();
+    if !betas.is_empty() {
+        train_a2c(&TrainA2cArgs {
+            common: c.clone(),
+            betas,
+            samples: args.a2c_samples,
+            lr: 7e-4,
+            entropy: 0.01,
+        })?;
+    }
+    super::reports::social_report(&super::reports::SocialReportArgs {
+        checkpoints: c.checkpoints.clone(),
+        reports: c.reports.clone(),
+        ego: c.ego.clone(),
+        envs: c.envs,
+        samples: args.eval_samples,
+        seed: derive_seed(c.seed, 7),
+    })
+}
+
+fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
+    anyhow::ensure!(c.envs >= 1 && c.steps >= 2, "--envs must be >= 1 and --steps >= 2");
+    anyhow::ensure!(job.samples > 0, "--samples must be positive");
+    anyhow::ensure!(c.checkpoint_every > 0, "--checkpoint-every must be at least 1");
+    let cfg = ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 1.0,
+            beta: job.beta.clone(),
+        },
+        ..ScenarioConfig::default()
+    };
+    cfg.validate().context("scenario")?;
+    let ego = load_ego(&c.checkpoints, &c.ego)?;
+    let model = SocialModelConfig {
+        policy: social_config(c.hidden, job.heads.clone()),
+        beta: job.a2c_beta,
+    };
+    let dev = Device::Cpu;
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
+    let net = PolicyNet::new(&model.policy, vb.pp("policy"))?;
+    let vars = trainable(&varmap, "policy.")?;
+    let mut opt = Adam::new(&vars, job.lr, 1e-5)?;
+    let teacher = job
+        .teacher
+        .as_ref()
+        .map(|(g, _, d)| Teacher::new(g.clone(), GuideMatch::Within(*d)))
+        .transpose()?;
+    let mut col = SocialCollector::new(cfg, c.envs, c.hidden, derive_seed(job.seed, 0), ego, teacher)?;
+    let cw = cond_width(&job.heads);
+    let xd = col.extra_dim(&job.heads);
+    let mut rollout = Rollout::new(c.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
+    let mut rng = Rng::new(derive_seed(job.seed ^ 0x9090, 0));
+    let csv_path = c.reports.join(format!("{}_train.csv", job.name));
+    let header = [
+        "update",
+        "samples",
+        "wall_s",
+        "samples_per_s",
+        "lives",
+        "life_return",
+        "ego_success",
+        "ego_collision",
+        "policy_loss",
+        "value_loss",
+        "entropy",
+        "approx_kl",
+        "reg_loss",
+        "lr",
+    ];
+    let mut log = CsvLog::open(&csv_path, &header, false)?;
+    let bar = if c.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(job.samples)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} agent-samples  {per_sec}  eta {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    // The minibatch's extra columns, handed from the input builder to the
+    // regulariser (PPO calls the two in turn for each minibatch).
+    let current: RefCell<Option<Tensor>> = RefCell::new(None);
+    let inputs = |obs: &Tensor, extra: &Tensor| {
+        *current.borrow_mut() = Some(extra.clone());
+        let cond = (cw > 0).then(|| extra.narrow(D::Minus1, 0, cw)).transpose()?;
+        social_inputs(obs, cond)
+    };
+    let w_reg = job.teacher.as_ref().map_or(0.0, |t| t.1);
+    let reg = |_inp: &tjunction_core::nets::policy_net::NetInputs,
+               _gru: &Tensor,
+               logits: &Tensor,
+               valid: &Tensor|
+     -> candle_core::Result<Tensor> {
+        let extra = current
+            .borrow()
+            .clone()
+            .ok_or_else(|| candle_core::Error::Msg("no minibatch extra columns".into()))?;
+        let weight = extra.narrow(D::Minus1, cw, 1)?.squeeze(D::Minus1)?;
+        let guide = extra.narrow(D::Minus1, cw + 1, 3)?;
+        meta::regulariser(logits, &weight, &guide, valid, w_reg)
+    };
+    let start = Instant::now();
+    let (mut samples, mut updates) = (0u64, 0u64);
+    let mut lives: Vec<(f64, f64)> = Vec::new();
+    let mut outcomes: Vec<Outcome> = Vec::new();
+    while samples < job.samples {
+        let rnet = detached_net(&varmap, &model.policy, "policy")?;
+        samples += col.collect(&rnet, &mut rollout)?;
+        rollout.compute_gae(job.ppo.gamma, job.ppo.lambda);
+        opt.lr = job.lr * (1.0 - (samples as f64 / job.samples as f64).min(1.0)).max(0.02);
+        let stats = ppo::update(
+            &net,
+            &vars,
+            &mut opt,
+            &rollout,
+            &job.ppo,
+            &inputs,
+            job.teacher.is_some().then_some(&reg as &ppo::ExtraLossFn),
+            &mut rng,
+        )?;
+        updates += 1;
+        lives.append(&mut col.lives);
+        outcomes.append(&mut col.ego_outcomes);
+        let keep_lives = 4000;
+        if lives.len() > keep_lives {
+            lives.drain(..lives.len() - keep_lives);
+        }
+        if outcomes.len() > 200 {
+            outcomes.drain(..outcomes.len() - 200);
+        }
+        let recent = &lives[lives.len().saturating_sub(500)..];
+        let ret = recent.iter().map(|l| l.1).sum::<f64>() / recent.len().max(1) as f64;
+        let on = outcomes.len().max(1) as f64;
+        let succ = outcomes.iter().filter(|o| **o == Outcome::Success).count() as f64 / on;
+        let coll = outcomes.iter().filter(|o| o.is_failure()).count() as f64 / on;
+        let wall = start.elapsed().as_secs_f64();
+        log.row(&[
+            updates as f64,
+            samples as f64,
+            wall,
+            samples as f64 / wall.max(1e-9),
+            recent.len() as f64,
+            ret,
+            succ,
+            coll,
+            stats.policy_loss as f64,
+            stats.value_loss as f64,
+            stats.entropy as f64,
+            stats.approx_kl as f64,
+            stats.extra_loss as f64,
+            opt.lr,
+        ])?;
+        bar.set_position(samples.min(job.samples));
+        bar.set_message(format!(
+            "car return {ret:.3} ego success {succ:.2} H {:.2}",
+            stats.entropy
+        ));
+        if updates.is_multiple_of(c.checkpoint_every as u64) {
+            let m = manifest(&job, &model, samples, wall, serde_json::Value::Null, updates, c)?;
+            checkpoint::save(&c.checkpoints, &varmap, &m)?;
+        }
+    }
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let evaluation = window_evaluation(&job, &lives, &outcomes);
+    let m = manifest(&job, &model, samples, wall, evaluation.clone(), updates, c)?;
+    checkpoint::save(&c.checkpoints, &varmap, &m)?;
+    eprintln!(
+        "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s); {}",
+        job.name,
+        samples as f64 / wall.max(1e-9),
+        evaluation
+    );
+    plot_curve(&csv_path, &c.reports.join(format!("{}_train.png", job.name)), &job.name)?;
+    Ok(StageSummary {
+        name: job.name.clone(),
+        samples,
+        wall_time_s: wall,
+        evaluation,
+    })
+}
+
+/// Mean car return over the last training window, per β bucket (the
+/// nearest integer), and the ego's outcome rates.
+fn window_evaluation(job: &Job, lives: &[(f64, f64)], outcomes: &[Outcome]) -> serde_json::Value {
+    let mut per: std::collections::BTreeMap<i64, (f64, usize)> = Default::default();
+    for (b, r) in lives {
+        let e = per.entry(b.round() as i64).or_insert((0.0, 0));
+        e.0 += r;
+        e.1 += 1;
+    }
+    let by_beta: serde_json::Map<String, serde_json::Value> = per
+        .into_iter()
+        .map(|(b, (s, n))| {
+            (
+                b.to_string(),
+                serde_json::json!({ "mean_return": s / n as f64, "lives": n }),
+            )
+        })
+        .collect();
+    let on = outcomes.len().max(1) as f64;
+    let rate = |f: fn(&Outcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64 / on;
+    serde_json::json!({
+        "what": "training window: the last car lives and ego episodes of training (sampled actions)",
+        "kind": job.kind,
+        "lives": lives.len(),
+        "mean_car_return": lives.iter().map(|l| l.1).sum::<f64>() / lives.len().max(1) as f64,
+        "car_return_by_beta": by_beta,
+        "ego_episodes": outcomes.len(),
+        "ego_success": rate(|o| *o == Outcome::Success),
+        "ego_collision": rate(|o| o.is_failure()),
+        "ego_timeout": rate(|o| *o == Outcome::Timeout),
+    })
+}
+
+fn manifest(
+    job: &Job,
+    model: &SocialModelConfig,
+    samples: u64,
+    wall: f64,
+    evaluation: serde_json::Value,
+    updates: u64,
+    c: &SocialCommon,
+) -> Result<Manifest> {
+    Ok(Manifest {
+        name: job.name.clone(),
+        kind: job.kind.into(),
+        model: serde_json::to_value(model)?,
+        command: checkpoint::command_line(),
+        git_rev: checkpoint::git_rev(),
+        seed: job.seed,
+        samples,
+        wall_time_s: wall,
+        evaluation,
+        notes: serde_json::json!({
+            "ego": c.ego,
+            "updates": updates,
+            "envs": c.envs,
+            "rollout_steps": c.steps,
+            "lr": job.lr,
+            "ppo": job.ppo,
+            "stage": job.notes,
+            "samples_are": "agent-samples (valid car steps)",
+        }),
+    })
+}
+
+fn plot_curve(csv: &std::path::Path, png: &std::path::Path, title: &str) -> Result<()> {
+    let (header, rows) = plot::read_csv(csv)?;
+    let col = |name: &str| -> Result<usize> {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| anyhow::anyhow!("{} lacks column {name}", csv.display()))
+    };
+    let (x, r, s) = (col("samples")?, col("life_return")?, col("ego_success")?);
+    plot::line_plot(
+        png,
+        &format!("{title}: training"),
+        "agent-samples (millions)",
+        "value",
+        &[
+            Series {
+                label: "mean car return (last 500 lives)",
+                points: rows.iter().map(|row| (row[x] / 1e6, row[r])).collect(),
+                color: BLUE,
+            },
+            Series {
+                label: "ego success (last 200 episodes)",
+                points: rows.iter().map(|row| (row[x] / 1e6, row[s])).collect(),
+                color: RED,
+            },
+        ],
+    )
+}

@@ -1,0 +1,272 @@
+//! The learned social drivers: the KL regulariser's indicator, the per-car
+//! recurrent state of `LearnedSocial`, a tiny end-to-end social training
+//! run (guides, meta-policy, ablation, A2C, reports, the learned eval sets)
+//! and the schemas of the report CSVs.
+
+#![allow(clippy::unwrap_used)] // tests fail loudly by design
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use tjunction_core::agents::learned_social::{LearnedSocial, SocialNet};
+use tjunction_core::agents::{ConstantPolicy, Policy, Role, Sampling};
+use tjunction_core::nets::inputs::{social_config, social_inputs};
+use tjunction_core::nets::manifest::Manifest;
+use tjunction_core::nets::policy_net::{HeadKind, PolicyNet};
+use tjunction_core::obs::{SOCIAL_OBS_DIM, social::write_social_obs};
+use tjunction_core::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
+use tjunction_policies::checkpoint;
+use tjunction_policies::rollout::Rollout;
+use tjunction_policies::social::collect::{GuideMatch, SocialCollector, TEACHER_COLS, Teacher};
+use tjunction_policies::social::{GUIDE_BETAS, meta, reports, train};
+
+fn net(heads: HeadKind, seed_scale: f64) -> PolicyNet {
+    let vm = VarMap::new();
+    let n = PolicyNet::new(
+        &social_config(16, heads),
+        VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu).pp("policy"),
+    )
+    .unwrap();
+    // Make the heads far from uniform so KLs are clearly non-zero.
+    for v in vm.all_vars() {
+        let t = (v.as_tensor() * seed_scale).unwrap();
+        v.set(&t).unwrap();
+    }
+    n
+}
+
+fn learned_cfg(beta: BetaDist) -> ScenarioConfig {
+    ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 1.0,
+            beta,
+        },
+        ..ScenarioConfig::default()
+    }
+}
+
+#[test]
+fn regulariser_is_zero_far_from_every_guide_and_positive_near_one() {
+    let g = GUIDE_BETAS;
+    assert_eq!(meta::guide_for(&g, 0.5, 0.1), None);
+    assert_eq!(meta::guide_for(&g, 2.75, 0.1), None);
+    assert_eq!(meta::guide_for(&g, 1.05, 0.1), Some(2));
+    assert_eq!(meta::guide_for(&g, -0.92, 0.1), Some(0));
+    let dev = Device::Cpu;
+    let logits = Tensor::new(&[[0f32, 0., 0.], [1., 0., -1.]], &dev).unwrap();
+    let guide = Tensor::new(&[[0.8f32, 0.1, 0.1], [0.1, 0.1, 0.8]], &dev).unwrap();
+    let valid = Tensor::new(&[1f32, 1.], &dev).unwrap();
+    let far = Tensor::new(&[0f32, 0.], &dev).unwrap();
+    let near = Tensor::new(&[1f32, 0.], &dev).unwrap();
+    let zero = meta::regulariser(&logits, &far, &guide, &valid, 0.01).unwrap();
+    assert_eq!(zero.to_scalar::<f32>().unwrap(), 0.0);
+    let pos = meta::regulariser(&logits, &near, &guide, &valid, 0.01).unwrap();
+    assert!(pos.to_scalar::<f32>().unwrap() > 1e-4);
+
+    // Through a rollout: a teacher within d = 0.1 of the guides records
+    // nothing for cars of β = 0.5 and a guide for every car of β = 1.
+    let guides = net(
+        HeadKind::PerBeta {
+            betas: GUIDE_BETAS.to_vec(),
+        },
+        3.0,
+    );
+    let student = net(HeadKind::BetaConditioned, 1.0);
+    for (beta, expect) in [(0.5, false), (1.0, true)] {
+        let teacher = Teacher::new(guides.clone(), GuideMatch::Within(0.1)).unwrap();
+        let ego = Box::new(ConstantPolicy::new(Role::Ego, 0).unwrap());
+        let mut col = SocialCollector::new(learned_cfg(BetaDist::Fixed(beta)), 2, 16, 3, ego, Some(teacher)).unwrap();
+        let xd = col.extra_dim(&HeadKind::BetaConditioned);
+        assert_eq!(xd, 1 + TEACHER_COLS);
+        let mut r = Rollout::new(6, col.columns(), SOCIAL_OBS_DIM, xd, 16);
+        let n = col.collect(&student, &mut r).unwrap();
+        assert!(n > 0);
+        let n_ex = r.extra.len();
+        let weights: Vec<f32> = (0..r.len()).map(|s| r.extra[s * xd + 1]).collect();
+        assert_eq!(n_ex, r.len() * xd);
+        for s in 0..r.len() {
+            let want = if expect { r.valid[s] } else { 0.0 };
+            assert_eq!(weights[s], want, "sample {s} at β {beta}");
+        }
+        // The regulariser on the recorded columns.
+        let logits = Tensor::zeros((r.len(), 3), DType::F32, &dev).unwrap();
+        let ex = Tensor::from_slice(&r.extra, (r.len(), xd), &dev).unwrap();
+        let w = ex.narrow(1, 1, 1).unwrap().squeeze(1).unwrap();
+        let gp = ex.narrow(1, 2, 3).unwrap();
+        let v = Tensor::from_slice(&r.valid, r.len(), &dev).unwrap();
+        let l = meta::regulariser(&logits, &w, &gp, &v, 0.01)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        if expect {
+            assert!(l > 0.0, "β {beta}: {l}");
+        } else {
+            assert_eq!(l, 0.0);
+        }
+    }
+}
+
+#[test]
+fn learned_social_resets_a_slots_state_on_spawn() {
+    let heads = HeadKind::BetaConditioned;
+    let n = net(heads, 2.0);
+    let sn = SocialNet {
+        beta: None,
+        net: n.clone(),
+    };
+    let mut pol = LearnedSocial::new("t", sn, Sampling::Greedy);
+    let mut w = World::new(learned_cfg(BetaDist::Uniform { lo: -1.0, hi: 3.0 }), 11).unwrap();
+    let mut ego = ConstantPolicy::new(Role::Ego, 0).unwrap();
+    let mut acts = vec![0u8; MAX_SOCIAL];
+    let mut ego_act = [0u8; 1];
+    let fresh_hidden = |w: &World, slot: usize| -> Vec<f32> {
+        let mut row = vec![0f32; SOCIAL_OBS_DIM];
+        write_social_obs(w, slot, &mut row).unwrap();
+        let dev = Device::Cpu;
+        let rows = Tensor::from_vec(row, (1, SOCIAL_OBS_DIM), &dev).unwrap();
+        let beta = Tensor::new(&[[w.beta(slot) as f32]], &dev).unwrap();
+        let inp = social_inputs(&rows, Some(beta)).unwrap();
+        let h0 = Tensor::zeros((1, 16), DType::F32, &dev).unwrap();
+        n.step(&inp, &h0)
+            .unwrap()
+            .hidden
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+    };
+    let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5);
+    let (mut spawned_seen, mut carried_seen) = (false, false);
+    for _ in 0..400 {
+        let worlds = std::slice::from_ref(&w);
+        pol.act(worlds, &mut acts).unwrap();
+        for slot in 1..=MAX_SOCIAL {
+            if !w.is_present(slot) {
+                assert!(pol.probs(0, slot).is_none());
+                continue;
+            }
+            let got = pol.hidden_of(0, slot).unwrap().to_vec();
+            let fresh = fresh_hidden(&w, slot);
+            if w.step_count() > 0 && w.last_step().spawned[slot] {
+                assert!(close(&got, &fresh), "slot {slot} was not reset on spawn");
+                spawned_seen = true;
+            } else if w.step_count() > 3 && !close(&got, &fresh) {
+                carried_seen = true;
+            }
+        }
+        ego.act(std::slice::from_ref(&w), &mut ego_act).unwrap();
+        if w.step(ego_act[0], &acts).unwrap().episode_done {
+            break;
+        }
+    }
+    assert!(spawned_seen, "no car spawned in the test episode");
+    assert!(carried_seen, "the recurrent state was never carried over");
+}
+
+fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
+    train::SocialCommon {
+        checkpoints: dir.join("ckpt"),
+        reports: dir.join("reports"),
+        ego: "ego_tiny".into(),
+        envs: 2,
+        steps: 8,
+        hidden: 16,
+        seed: 4,
+        checkpoint_every: 1,
+        quiet: true,
+    }
+}
+
+fn tiny_ego(dir: &std::path::Path) {
+    let tr = tjunction_policies::train_ego::EgoTrainer::new(16, None, 1e-3).unwrap();
+    let m = Manifest {
+        name: "ego_tiny".into(),
+        kind: "ego".into(),
+        model: serde_json::to_value(&tr.cfg).unwrap(),
+        command: "test".into(),
+        git_rev: String::new(),
+        seed: 0,
+        samples: 0,
+        wall_time_s: 0.0,
+        evaluation: serde_json::Value::Null,
+        notes: serde_json::Value::Null,
+    };
+    checkpoint::save(&dir.join("ckpt"), &tr.varmap, &m).unwrap();
+}
+
+#[test]
+fn tiny_end_to_end_social_training_and_report_schemas() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    tiny_ego(dir);
+    let c = tiny_common(dir);
+    train::train_social(&train::TrainSocialArgs {
+        common: c.clone(),
+        guide_samples: 300,
+        meta_samples: 300,
+        a2c_samples: 100,
+        eval_samples: 100,
+        skip_existing: false,
+    })
+    .unwrap();
+    let ck = dir.join("ckpt");
+    for name in [
+        "social_guides",
+        "social_meta",
+        "social_meta_wo_guides",
+        "social_a2c_b-3",
+        "social_a2c_b3",
+    ] {
+        let (m, bytes) = checkpoint::read(&ck, name).unwrap();
+        assert!(m.samples >= 100, "{name}: {} samples", m.samples);
+        assert!(!m.evaluation.is_null(), "{name} has no evaluation");
+        assert!(m.wall_time_s > 0.0);
+        // Every social checkpoint loads as a social driver and not as an ego.
+        assert!(tjunction_core::agents::load_policy(&m, &bytes, Role::Social).is_ok());
+        assert!(tjunction_core::agents::load_policy(&m, &bytes, Role::Ego).is_err());
+    }
+    let (meta_m, _) = checkpoint::read(&ck, "social_meta").unwrap();
+    assert_eq!(meta_m.notes["stage"]["w_reg"], 0.01);
+    let (wo_m, _) = checkpoint::read(&ck, "social_meta_wo_guides").unwrap();
+    assert_eq!(wo_m.notes["stage"]["w_reg"], 0.0);
+    let rep = dir.join("reports");
+    for (file, header, rows) in [
+        ("kl_vs_beta.csv", "beta,kl_meta,kl_meta_wo_guides", 9),
+        ("reward_vs_beta.csv", "beta,reward_meta,reward_meta_wo_guides", 9),
+        ("speed_vs_beta.csv", "beta,speed_meta,speed_meta_wo_guides", 17),
+    ] {
+        let text = std::fs::read_to_string(rep.join(file)).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(header), "{file}");
+        let body: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
+            .collect();
+        assert_eq!(body.len(), rows, "{file}");
+        assert!(body.iter().all(|r| r.len() == 3 && r.iter().all(|v| v.is_finite())));
+        assert_eq!(body[0][0], -1.0);
+        assert_eq!(body[rows - 1][0], 3.0);
+        assert!(rep.join(file.replace(".csv", ".png")).is_file());
+    }
+    let kl = std::fs::read_to_string(rep.join("kl_vs_beta.csv")).unwrap();
+    assert!(
+        kl.lines()
+            .skip(1)
+            .all(|l| l.split(',').skip(1).all(|v| v.parse::<f64>().unwrap() >= 0.0))
+    );
+    // The learned social sets of the evaluation build and drive.
+    for set in tjunction_policies::social::SOCIAL_SETS {
+        let (mix, mut pol) = tjunction_policies::social::social_set(set, &ck, 1).unwrap();
+        let cfg = ScenarioConfig {
+            social: mix,
+            ..ScenarioConfig::default()
+        };
+        let mut ego = ConstantPolicy::new(Role::Ego, 1).unwrap();
+        let r = tjunction_policies::eval::evaluate(&cfg, &mut ego, Some(pol.as_mut()), 2, 9, 2, |_| {}).unwrap();
+        assert_eq!(r.episodes, 2);
+    }
+    assert!(tjunction_policies::social::social_set("nope", &ck, 1).is_err());
+    // The merging situation has the ego in the crossing and one learned car.
+    let (w, slot) = reports::merging_situation(1.0).unwrap();
+    assert_eq!(w.social_count(), 1);
+    assert!(w.position(0).y > 2.0 && w.position(0).y < 4.0);
+    assert!(w.position(slot).x < w.position(0).x);
+}
