@@ -237,19 +237,37 @@ pub fn social_report(args: &SocialReportArgs) -> Result<()> {
     let guides = load_guides(dir, "social_guides")?;
     let meta = load_social_net(dir, "social_meta", "social_meta")?;
     let wo = load_social_net(dir, "social_meta_wo_guides", "social_meta")?;
+    // The two methods run on two threads (same seeds, so the same episodes
+    // start for both).
+    let sweep = |net: &PolicyNet, label: &str| -> Result<Vec<BetaPoint>> {
+        let mut out = Vec::new();
+        for (k, beta) in beta_grid().into_iter().enumerate() {
+            let seed = derive_seed(args.seed, k as u64);
+            let p = kl_and_reward(net, &guides, dir, &args.ego, beta, args.envs, args.samples, seed)?;
+            eprintln!(
+                "{label} β {beta:+.1}: KL {:.4}, reward {:.3} ({} samples, {} lives)",
+                p.kl, p.reward, p.samples, p.lives
+            );
+            out.push(p);
+        }
+        Ok(out)
+    };
+    let (pa, pb) = std::thread::scope(|s| {
+        let ha = s.spawn(|| sweep(&meta.net, "meta"));
+        let pb = sweep(&wo.net, "meta_wo_guides");
+        let pa = ha
+            .join()
+            .map_err(|_| anyhow::anyhow!("the meta-policy sweep panicked"))
+            .and_then(|r| r);
+        (pa, pb)
+    });
+    let (pa, pb) = (pa?, pb?);
     let mut kl_rows = Vec::new();
     let mut rew_rows = Vec::new();
     let mut points = Vec::new();
-    for (k, beta) in beta_grid().into_iter().enumerate() {
-        let seed = derive_seed(args.seed, k as u64);
-        let a = kl_and_reward(&meta.net, &guides, dir, &args.ego, beta, args.envs, args.samples, seed)?;
-        let b = kl_and_reward(&wo.net, &guides, dir, &args.ego, beta, args.envs, args.samples, seed)?;
-        eprintln!(
-            "β {beta:+.1}: KL meta {:.4} w/o {:.4}; reward meta {:.3} w/o {:.3} ({} / {} samples)",
-            a.kl, b.kl, a.reward, b.reward, a.samples, b.samples
-        );
-        kl_rows.push(vec![beta, a.kl, b.kl]);
-        rew_rows.push(vec![beta, a.reward, b.reward]);
+    for (a, b) in pa.into_iter().zip(pb) {
+        kl_rows.push(vec![a.beta, a.kl, b.kl]);
+        rew_rows.push(vec![a.beta, a.reward, b.reward]);
         points.push((a, b));
     }
     let speed_rows = speed_table(&meta, &wo)?;

@@ -86,7 +86,7 @@ pub struct TrainGuidesArgs {
     #[arg(long, default_value_t = 1_500_000)]
     pub samples: u64,
     /// Initial learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = 5e-4)]
+    #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
     /// PPO epochs per update.
     #[arg(long, default_value_t = 5)]
@@ -112,7 +112,7 @@ pub struct TrainMetaArgs {
     #[arg(long, default_value_t = 1_500_000)]
     pub samples: u64,
     /// Initial learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = 5e-4)]
+    #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
     /// PPO epochs per update.
     #[arg(long, default_value_t = 5)]
@@ -325,7 +325,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             common: c.clone(),
             name: "social_guides".into(),
             samples: args.guide_samples,
-            lr: 5e-4,
+            lr: 1e-3,
             epochs: 5,
             minibatches: 2,
             entropy: 0.01,
@@ -337,7 +337,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
                 common: c.clone(),
                 name: name.into(),
                 samples: args.meta_samples,
-                lr: 5e-4,
+                lr: 1e-3,
                 epochs: 5,
                 minibatches: 2,
                 entropy: 0.01,
