@@ -100,6 +100,9 @@ struct ResumeMeta {
     samples: u64,
     wall_time_s: f64,
     adam_t: u64,
+    /// Every invocation that trained this checkpoint: (update it started at, command line).
+    #[serde(default)]
+    history: Vec<(u64, String)>,
 }
 
 /// The ego trainer's model and optimiser.
@@ -382,6 +385,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         samples: 0,
         wall_time_s: 0.0,
         adam_t: 0,
+        history: Vec::new(),
     };
     if !args.fresh
         && let Some(m) = load_resume(&args.checkpoints, &args.name, &mut tr)?
@@ -392,6 +396,15 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         );
         meta = m;
     }
+    if meta.updates > 0
+        && meta.history.is_empty()
+        && let Ok((m, _)) = checkpoint::read(&args.checkpoints, &args.name)
+    {
+        // A resume state from before the history was kept: its first run's
+        // command is the one in the checkpoint's manifest.
+        meta.history.push((0, m.command));
+    }
+    meta.history.push((meta.updates, checkpoint::command_line()));
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
     let header = [
         "update",
@@ -549,6 +562,8 @@ fn write_checkpoint(
             "envs": args.envs,
             "rollout_steps": args.steps,
             "lr": args.lr,
+            "history": meta.history,
+            "history_note": "each entry: the update a run started at, and its command; a resumed run restarts the linear learning-rate schedule at its own position",
         }),
     };
     checkpoint::save(&args.checkpoints, &tr.varmap, &manifest)
