@@ -1,6 +1,7 @@
 //! The checkpoint catalogue: the manifests (`*.json`) in the checkpoint
-//! directory, which of them drive the ego or the social cars, and reading a
-//! checkpoint's manifest and weights. A missing directory, an unreadable or
+//! directory (not the trainer's `*.resume.json` resume states), which of
+//! them drive the ego or the social cars, and reading a checkpoint's
+//! manifest and weights. A missing directory, an unreadable or
 //! corrupt manifest or a missing weights file is a message, not a panic.
 
 use std::path::{Path, PathBuf};
@@ -32,6 +33,10 @@ impl CheckpointEntry {
         self.manifest.is_err() || self.role() == Some(role)
     }
 }
+
+/// Suffix of the trainer's resume-state files, which sit beside the
+/// checkpoints but are not manifests.
+pub const RESUME_SUFFIX: &str = ".resume.json";
 
 /// The role a model kind drives: `ego*` the ego, `social*` the social cars;
 /// other kinds (the VAE) are not policies.
@@ -72,7 +77,8 @@ impl Catalogue {
         };
         for item in listing.flatten() {
             let path = item.path();
-            if path.extension().and_then(|e| e.to_str()) != Some("json") {
+            let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+            if !file_name.ends_with(".json") || file_name.ends_with(RESUME_SUFFIX) {
                 continue;
             }
             let Some(name) = path.file_stem().and_then(|s| s.to_str()).map(str::to_string) else {
@@ -129,5 +135,52 @@ impl Catalogue {
         let bytes = std::fs::read(&entry.weights_path)
             .map_err(|e| format!("cannot read weights {}: {e}", entry.weights_path.display()))?;
         Ok((manifest, bytes))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scan_lists_manifests_only_and_reads_by_role() {
+        let dir = std::env::temp_dir().join(format!("tjunction-app-{}-catalogue", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let manifest = |name: &str, kind: &str| {
+            format!(
+                r#"{{"name": "{name}", "kind": "{kind}", "command": "", "seed": 0, "samples": 0, "wall_time_s": 0}}"#
+            )
+        };
+        std::fs::write(dir.join("ego_a.json"), manifest("ego_a", "ego")).unwrap();
+        std::fs::write(dir.join("ego_a.safetensors"), b"w").unwrap();
+        std::fs::write(dir.join("ego_a.resume.json"), r#"{"updates": 3}"#).unwrap();
+        std::fs::write(dir.join("social_b.json"), manifest("social_b", "social_meta")).unwrap();
+        std::fs::write(dir.join("vae.json"), manifest("vae", "vae")).unwrap();
+        std::fs::write(dir.join("bad.json"), "{").unwrap();
+        std::fs::write(dir.join("notes.txt"), "x").unwrap();
+        let cat = Catalogue::scan(&dir);
+        let names: Vec<&str> = cat.entries.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(names, ["bad", "ego_a", "social_b", "vae"]);
+        let ego: Vec<&str> = cat.offered_for(Role::Ego).map(|e| e.name.as_str()).collect();
+        assert_eq!(ego, ["bad", "ego_a"]);
+        let social: Vec<&str> = cat.offered_for(Role::Social).map(|e| e.name.as_str()).collect();
+        assert_eq!(social, ["bad", "social_b"]);
+        assert!(cat.read("ego_a", Role::Ego).is_ok());
+        assert!(
+            cat.read("ego_a", Role::Social)
+                .unwrap_err()
+                .contains("not a social policy")
+        );
+        assert!(
+            cat.read("social_b", Role::Social)
+                .unwrap_err()
+                .contains("cannot read weights")
+        );
+        assert!(cat.read("bad", Role::Ego).unwrap_err().contains("corrupt manifest"));
+        assert!(cat.read("nope", Role::Ego).unwrap_err().contains("not found"));
+        let missing = Catalogue::scan(&dir.join("missing"));
+        assert!(missing.scan_error.is_some() && missing.entries.is_empty());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -20,6 +20,12 @@ pub fn title(slot: usize) -> String {
     }
 }
 
+/// `v` to one decimal, without a "-0.0".
+fn tenths(v: f64) -> String {
+    let r = (v * 10.0).round() / 10.0;
+    format!("{:.1}", if r == 0.0 { 0.0 } else { r })
+}
+
 fn probs_ui(ui: &mut Ui, probs: Option<[f32; 3]>, none: &str) {
     match probs {
         Some(p) => {
@@ -60,7 +66,7 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
                 ui.end_row();
                 let p = world.position(slot);
                 ui.label("position");
-                ui.label(format!("({:.1}, {:.1}) m", p.x, p.y));
+                ui.label(format!("({}, {}) m", tenths(p.x), tenths(p.y)));
                 ui.end_row();
                 if slot == EGO {
                     let e = world.ego_path_state();
