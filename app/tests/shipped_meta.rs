@@ -1,0 +1,58 @@
+//! The shipped guided meta-policy drives the social cars, and a car's β
+//! slider changes what that policy does for that car while the episode runs.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
+mod common;
+
+use common::{entering_car, harness, options};
+use egui::pos2;
+use egui_kittest::kittest::Queryable;
+use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
+use tjunction_app::sliders::slider_label;
+use tjunction_core::sim::Driver;
+
+fn shipped_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints")
+}
+
+/// Drags car `slot`'s slider to the right (`right`) or left end; returns the
+/// policy's action probabilities for that car after one more step.
+fn probs_after_drag(right: bool) -> (usize, f64, [f32; 3]) {
+    let mut o = options(21);
+    o.checkpoint_dir = shipped_dir();
+    o.ego = EgoChoice::Constant(0);
+    o.social = SocialChoice { external: Some(ExternalChoice::Checkpoint("social_meta".into())), share: 1.0 };
+    let mut h = harness(o, 0.1);
+    h.run();
+    assert!(h.state().runner().social_policy().is_some(), "the shipped social_meta checkpoint loads");
+    for _ in 0..5 {
+        h.state_mut().runner_mut().step_once();
+    }
+    h.run();
+    let slot = entering_car(h.state());
+    assert_eq!(h.state().runner().world().driver(slot), Driver::External, "the car is driven by the policy");
+    let rect = h.get_by_label(&slider_label(slot)).rect();
+    let x = if right { rect.right() + 20.0 } else { rect.left() - 20.0 };
+    h.hover_at(rect.center());
+    h.drag_at(rect.center());
+    h.hover_at(pos2(x, rect.center().y));
+    h.drop_at(pos2(x, rect.center().y));
+    h.run();
+    let beta = h.state().runner().world().beta(slot);
+    h.state_mut().runner_mut().step_once();
+    h.run();
+    let p = h.state().runner().social_policy().unwrap().probs(0, slot).expect("probabilities for the car");
+    (slot, beta, p)
+}
+
+#[test]
+fn sliders_drive_the_shipped_meta_policy() {
+    let (slot_a, beta_a, pa) = probs_after_drag(false);
+    let (slot_b, beta_b, pb) = probs_after_drag(true);
+    assert_eq!(slot_a, slot_b, "same seed, same car");
+    assert_eq!((beta_a, beta_b), (-3.0, 3.0));
+    // Same state, different β: the meta-policy must act differently.
+    let diff: f32 = pa.iter().zip(&pb).map(|(a, b)| (a - b).abs()).sum();
+    assert!(diff > 1e-3, "β had no effect on the meta-policy: {pa:?} vs {pb:?}");
+}
