@@ -22,16 +22,26 @@ fn probs_after_drag(right: bool) -> (usize, f64, [f32; 3]) {
     let mut o = options(21);
     o.checkpoint_dir = shipped_dir();
     o.ego = EgoChoice::Constant(0);
-    o.social = SocialChoice { external: Some(ExternalChoice::Checkpoint("social_meta".into())), share: 1.0 };
+    o.social = SocialChoice {
+        external: Some(ExternalChoice::Checkpoint("social_meta".into())),
+        share: 1.0,
+    };
     let mut h = harness(o, 0.1);
     h.run();
-    assert!(h.state().runner().social_policy().is_some(), "the shipped social_meta checkpoint loads");
+    assert!(
+        h.state().runner().social_policy().is_some(),
+        "the shipped social_meta checkpoint loads"
+    );
     for _ in 0..5 {
         h.state_mut().runner_mut().step_once();
     }
     h.run();
     let slot = entering_car(h.state());
-    assert_eq!(h.state().runner().world().driver(slot), Driver::External, "the car is driven by the policy");
+    assert_eq!(
+        h.state().runner().world().driver(slot),
+        Driver::External,
+        "the car is driven by the policy"
+    );
     let rect = h.get_by_label(&slider_label(slot)).rect();
     let x = if right { rect.right() + 20.0 } else { rect.left() - 20.0 };
     h.hover_at(rect.center());
@@ -42,7 +52,13 @@ fn probs_after_drag(right: bool) -> (usize, f64, [f32; 3]) {
     let beta = h.state().runner().world().beta(slot);
     h.state_mut().runner_mut().step_once();
     h.run();
-    let p = h.state().runner().social_policy().unwrap().probs(0, slot).expect("probabilities for the car");
+    let p = h
+        .state()
+        .runner()
+        .social_policy()
+        .unwrap()
+        .probs(0, slot)
+        .expect("probabilities for the car");
     (slot, beta, p)
 }
 
