@@ -122,6 +122,11 @@ pub struct EgoTrainer {
 impl EgoTrainer {
     /// A fresh model; loads the VAE weights when `vae` is given.
     pub fn new(hidden: usize, vae: Option<(VaeConfig, Vec<u8>)>, lr: f64) -> Result<Self> {
+        Self::new_seeded(hidden, vae, lr, 0)
+    }
+
+    /// A fresh model whose policy weights are drawn from `seed`.
+    pub fn new_seeded(hidden: usize, vae: Option<(VaeConfig, Vec<u8>)>, lr: f64, seed: u64) -> Result<Self> {
         let cfg = EgoModelConfig {
             policy: ego_config(hidden),
             vae: vae.as_ref().map(|v| v.0.clone()),
@@ -130,6 +135,7 @@ impl EgoTrainer {
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         let model = EgoModel::new(&cfg, vb)?;
+        tjunction_core::nets::init::seeded_init(&varmap, "policy.", seed)?;
         if let Some((_, bytes)) = &vae {
             ckpt::load_prefixed(&varmap, "vae.", bytes).context("loading the VAE weights")?;
         }
@@ -370,7 +376,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     };
     cfg.validate().context("scenario")?;
     let vae = load_vae(&args.checkpoints, &args.vae)?;
-    let mut tr = EgoTrainer::new(args.hidden, vae, args.lr)?;
+    let mut tr = EgoTrainer::new_seeded(args.hidden, vae, args.lr, derive_seed(args.seed, 0x1417))?;
     let ppo_cfg = PpoConfig {
         epochs: args.epochs,
         minibatches: args.minibatches,

@@ -121,3 +121,20 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     let csv = std::fs::read_to_string(rp.join("e_train.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 6, "one header and one row per update:\n{csv}");
 }
+
+#[test]
+fn training_is_reproducible_from_its_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |sub: &str, seed: &str| {
+        let ck = dir.path().join(sub);
+        let mut c = bin();
+        c.args(["train-ego", "--vae", "none", "--name", "e", "--envs", "4", "--steps", "8", "--hidden", "8"]);
+        c.args(["--eval-episodes", "0", "--quiet", "--samples", "96", "--seed", seed, "--checkpoints"]);
+        c.arg(&ck).arg("--reports").arg(&ck);
+        assert!(c.output().unwrap().status.success());
+        std::fs::read(ck.join("e.safetensors")).unwrap()
+    };
+    let (a, b, c) = (run("a", "7"), run("b", "7"), run("c", "8"));
+    assert_eq!(a, b, "same seed, same weights bit for bit");
+    assert_ne!(a, c, "another seed, other weights");
+}

@@ -390,6 +390,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
     let net = PolicyNet::new(&model.policy, vb.pp("policy"))?;
+    tjunction_core::nets::init::seeded_init(&varmap, "policy.", derive_seed(job.seed, 0x1417))?;
     let vars = trainable(&varmap, "policy.")?;
     let mut opt = Adam::new(&vars, job.lr, 1e-5)?;
     let teacher = job
