@@ -128,8 +128,29 @@ fn training_is_reproducible_from_its_seed() {
     let run = |sub: &str, seed: &str| {
         let ck = dir.path().join(sub);
         let mut c = bin();
-        c.args(["train-ego", "--vae", "none", "--name", "e", "--envs", "4", "--steps", "8", "--hidden", "8"]);
-        c.args(["--eval-episodes", "0", "--quiet", "--samples", "96", "--seed", seed, "--checkpoints"]);
+        c.args([
+            "train-ego",
+            "--vae",
+            "none",
+            "--name",
+            "e",
+            "--envs",
+            "4",
+            "--steps",
+            "8",
+            "--hidden",
+            "8",
+        ]);
+        c.args([
+            "--eval-episodes",
+            "0",
+            "--quiet",
+            "--samples",
+            "96",
+            "--seed",
+            seed,
+            "--checkpoints",
+        ]);
         c.arg(&ck).arg("--reports").arg(&ck);
         assert!(c.output().unwrap().status.success());
         std::fs::read(ck.join("e.safetensors")).unwrap()
