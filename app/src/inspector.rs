@@ -126,13 +126,26 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
             probs_ui(ui, runner.ego_probs(), &none);
             ui.separator();
             ui.strong("inferred latent traits");
-            if runner.ego_is_learned() {
-                ui.weak(
-                    "no trait inference for this driver (a learned ego's latents are not exposed \
-                     through the Policy interface yet)",
-                );
-            } else {
-                ui.weak("no trait inference for this driver");
+            match runner.ego_latents() {
+                Some(z) => {
+                    egui::Grid::new("latents").num_columns(3).show(ui, |ui| {
+                        ui.weak("car");
+                        ui.weak("z₁");
+                        ui.weak("z₂");
+                        ui.end_row();
+                        for (k, zk) in z.chunks_exact(2).enumerate() {
+                            if world.is_present(k + 1) {
+                                ui.label(format!("#{}", k + 1));
+                                ui.label(format!("{:+.2}", zk[0]));
+                                ui.label(format!("{:+.2}", zk[1]));
+                                ui.end_row();
+                            }
+                        }
+                    });
+                }
+                None => {
+                    ui.weak("no trait inference for this driver");
+                }
             }
         } else if world.driver(slot) == Driver::Idm {
             ui.weak("IDM driver: no action distribution");

@@ -285,6 +285,14 @@ impl Runner {
         self.reset(self.seed);
     }
 
+    /// The ego policy's inferred latent traits per social slot (`[12 × 2]`), if it infers traits.
+    pub fn ego_latents(&self) -> Option<&[f32]> {
+        match &self.ego {
+            EgoDriver::Manual => None,
+            EgoDriver::Policy(p) => p.latents(0),
+        }
+    }
+
     /// The ego's action probabilities behind its last action, if its driver has them.
     pub fn ego_probs(&self) -> Option<[f32; 3]> {
         match &self.ego {

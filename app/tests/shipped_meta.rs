@@ -72,3 +72,31 @@ fn sliders_drive_the_shipped_meta_policy() {
     let diff: f32 = pa.iter().zip(&pb).map(|(a, b)| (a - b).abs()).sum();
     assert!(diff > 1e-3, "β had no effect on the meta-policy: {pa:?} vs {pb:?}");
 }
+
+#[test]
+fn the_inspector_shows_the_shipped_egos_inferred_traits() {
+    let mut o = options(5);
+    o.checkpoint_dir = shipped_dir();
+    o.ego = EgoChoice::Checkpoint("ego_liu2022".into());
+    o.inspect = Some(0);
+    let mut h = harness(o, 0.1);
+    h.run();
+    // The VAE refreshes the latents every 20 steps; the ego waits at first.
+    for _ in 0..21 {
+        h.state_mut().runner_mut().step_once();
+    }
+    h.run();
+    let z = h
+        .state()
+        .runner()
+        .ego_latents()
+        .expect("ego_liu2022 infers traits")
+        .to_vec();
+    let w = h.state().runner().world();
+    assert!(
+        (1..=12).any(|s| w.is_present(s) && z[2 * (s - 1)] != 0.0),
+        "some car has a latent: {z:?}"
+    );
+    assert!(h.query_by_label_contains("inferred latent traits").is_some());
+    assert!(h.query_by_label_contains("z₁").is_some(), "the latent table is shown");
+}

@@ -213,4 +213,12 @@ impl Policy for LearnedEgo {
     fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
         (slot == 0).then(|| self.probs.get(env).copied()).flatten()
     }
+
+    fn latents(&self, env: usize) -> Option<&[f32]> {
+        if self.infers_traits() {
+            LearnedEgo::latents(self, env)
+        } else {
+            None
+        }
+    }
 }

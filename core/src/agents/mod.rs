@@ -86,6 +86,12 @@ pub trait Policy: Send {
     fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; 3]> {
         None
     }
+
+    /// The latent traits this policy inferred for the social cars of world
+    /// `env` (`[12 × 2]`, slot k + 1 at k), if it infers traits.
+    fn latents(&self, _env: usize) -> Option<&[f32]> {
+        None
+    }
 }
 
 /// Checks an action buffer's length for a role.
