@@ -75,44 +75,7 @@ pub fn read_tensors(bytes: &[u8], device: &Device) -> Result<HashMap<String, Ten
 /// requiring exactly the same set of names and shapes and finite values.
 /// Nothing is changed unless every check passes.
 pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
-    let data = varmap
-        .data()
-        .lock()
-        .map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
-    let device = data.values().next().map(|v| v.device().clone()).unwrap_or(Device::Cpu);
-    let tensors = read_tensors(bytes, &device)?;
-    let mut names: Vec<&String> = tensors.keys().collect();
-    names.sort();
-    for name in names {
-        if !data.contains_key(name) {
-            return Err(CheckpointError::Unexpected(name.clone()));
-        }
-    }
-    let mut checked = Vec::with_capacity(data.len());
-    let mut model_names: Vec<&String> = data.keys().collect();
-    model_names.sort();
-    for name in model_names {
-        let var = &data[name];
-        let t = tensors
-            .get(name)
-            .ok_or_else(|| CheckpointError::Missing(name.clone()))?;
-        if t.dims() != var.dims() {
-            return Err(CheckpointError::Shape {
-                name: name.clone(),
-                expected: var.dims().to_vec(),
-                got: t.dims().to_vec(),
-            });
-        }
-        let finite = t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite());
-        if !finite {
-            return Err(CheckpointError::NonFinite(name.clone()));
-        }
-        checked.push((var, t.to_dtype(var.dtype())?));
-    }
-    for (var, t) in checked {
-        var.set(&t)?;
-    }
-    Ok(())
+    load_prefixed(varmap, "", bytes)
 }
 
 /// Loads `bytes` into the variables of `varmap` whose names start with
@@ -152,7 +115,7 @@ pub fn load_prefixed(varmap: &VarMap, prefix: &str, bytes: &[u8]) -> Result<(), 
         if !t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite()) {
             return Err(CheckpointError::NonFinite(name.into()));
         }
-        checked.push((var, t.clone()));
+        checked.push((var, t.to_dtype(var.dtype())?));
     }
     for (var, t) in checked {
         var.set(&t)?;

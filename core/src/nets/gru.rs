@@ -7,6 +7,7 @@
 //! r = σ(x W_r + h U_r), z = σ(x W_z + h U_z), n = tanh(x W_n + r ⊙ (h U_n)),
 //! h' = (1 − z) ⊙ n + z ⊙ h.
 
+use super::fused_agg::contiguous;
 use candle_core::{CpuStorage, CustomOp3, D, Layout, Module, Result, Shape, Tensor};
 use candle_nn::{Init, VarBuilder};
 
@@ -18,13 +19,6 @@ struct GruGates;
 
 fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
-}
-
-fn slice<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
-    match l.contiguous_offsets() {
-        Some((a, b)) => Ok(&s.as_slice::<f32>()?[a..b]),
-        None => candle_core::bail!("gru gates: inputs must be contiguous"),
-    }
 }
 
 impl CustomOp3 for GruGates {
@@ -45,7 +39,11 @@ impl CustomOp3 for GruGates {
         if l1.shape().dims() != [b, 3 * h] || l2.shape().dims() != [b, 3 * h] {
             candle_core::bail!("gru gates: shapes {:?} {:?} {:?}", l1.shape(), l2.shape(), l3.shape());
         }
-        let (xi, hh, hp) = (slice(s1, l1)?, slice(s2, l2)?, slice(s3, l3)?);
+        let (xi, hh, hp) = (
+            contiguous(s1, l1, "xi")?,
+            contiguous(s2, l2, "hh")?,
+            contiguous(s3, l3, "h")?,
+        );
         let mut out = vec![0f32; b * h];
         for i in 0..b {
             let (x, g, hr) = (
