@@ -6,12 +6,6 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use tjunction_policies::{bench, cli_eval, pipeline, social, train_ego, vae};
 
-// Candle allocates a fresh buffer per op; glibc's allocator hands large ones
-// back to the kernel on free, so every op paid page faults (40% of an update
-// in a profile). mimalloc keeps them.
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 #[derive(Parser, Debug)]
 #[command(
     name = "tjunction-policies",
