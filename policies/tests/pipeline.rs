@@ -79,37 +79,35 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     );
 }
 
+/// A tiny `train-ego` run (no VAE, 4 envs × 8 steps, hidden 8) writing
+/// checkpoint `e` into `ck` and its curves into `rp`.
+fn tiny_train_ego(ck: &std::path::Path, rp: &std::path::Path, samples: &str, extra: &[&str]) -> std::process::Output {
+    let mut c = bin();
+    c.args([
+        "train-ego",
+        "--vae",
+        "none",
+        "--name",
+        "e",
+        "--envs",
+        "4",
+        "--steps",
+        "8",
+        "--hidden",
+        "8",
+    ]);
+    c.args(["--eval-episodes", "0", "--quiet", "--samples", samples]);
+    c.args(extra).arg("--checkpoints").arg(ck).arg("--reports").arg(rp);
+    c.output().unwrap()
+}
+
 #[test]
 fn a_killed_run_resumes_from_its_last_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("ck");
     let rp = dir.path().join("rp");
     let run = |samples: &str, extra: &[&str]| {
-        let mut c = bin();
-        c.args([
-            "train-ego",
-            "--vae",
-            "none",
-            "--name",
-            "e",
-            "--envs",
-            "4",
-            "--steps",
-            "8",
-            "--hidden",
-            "8",
-        ]);
-        c.args([
-            "--checkpoint-every",
-            "1",
-            "--eval-episodes",
-            "0",
-            "--quiet",
-            "--samples",
-            samples,
-        ]);
-        c.args(extra).arg("--checkpoints").arg(&ck).arg("--reports").arg(&rp);
-        c.output().unwrap()
+        tiny_train_ego(&ck, &rp, samples, &[&["--checkpoint-every", "1"], extra].concat())
     };
     // "Kill" after 3 updates: a run that stops there leaves its checkpoint and resume state.
     assert!(run("96", &[]).status.success());
@@ -127,32 +125,7 @@ fn training_is_reproducible_from_its_seed() {
     let dir = tempfile::tempdir().unwrap();
     let run = |sub: &str, seed: &str| {
         let ck = dir.path().join(sub);
-        let mut c = bin();
-        c.args([
-            "train-ego",
-            "--vae",
-            "none",
-            "--name",
-            "e",
-            "--envs",
-            "4",
-            "--steps",
-            "8",
-            "--hidden",
-            "8",
-        ]);
-        c.args([
-            "--eval-episodes",
-            "0",
-            "--quiet",
-            "--samples",
-            "96",
-            "--seed",
-            seed,
-            "--checkpoints",
-        ]);
-        c.arg(&ck).arg("--reports").arg(&ck);
-        assert!(c.output().unwrap().status.success());
+        assert!(tiny_train_ego(&ck, &ck, "96", &["--seed", seed]).status.success());
         std::fs::read(ck.join("e.safetensors")).unwrap()
     };
     let (a, b, c) = (run("a", "7"), run("b", "7"), run("c", "8"));
