@@ -17,7 +17,7 @@ use plotters::style::full_palette::{BLUE, GREEN_700, RED};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tjunction_core::agents::{EgoModel, EgoModelConfig, LearnedEgo, Sampling, TraitTracker};
+use tjunction_core::agents::{EgoModel, EgoModelConfig, LearnedEgo, Policy, Sampling, TraitTracker};
 use tjunction_core::env::BatchEnv;
 use tjunction_core::nets::checkpoint as ckpt;
 use tjunction_core::nets::inputs::{LATENT_DIM, ego_config, ego_inputs};
@@ -64,6 +64,16 @@ pub struct TrainEgoArgs {
     /// P(conservative) of spawned IDM cars.
     #[arg(long, default_value_t = 0.75)]
     pub con_prob: f64,
+    /// Social cars of the training episodes: `idm`, or a learned set
+    /// (`meta`, `meta_wo_guides`, ...; see `social::social_set`) used in a
+    /// share `--social-episode-prob` of the episodes, the rest IDM
+    /// (`method.md` §6 step 6).
+    #[arg(long, default_value = "idm")]
+    pub social: String,
+    /// With a learned `--social` set: the probability that an episode's cars
+    /// are learned (otherwise all IDM).
+    #[arg(long, default_value_t = 0.5)]
+    pub social_episode_prob: f64,
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
@@ -191,6 +201,7 @@ pub struct EgoCollector {
     hidden: Vec<f32>,
     rng: Rng,
     social: Vec<u8>,
+    social_policy: Option<Box<dyn Policy>>,
     /// Episodes ended since the last drain: (outcome, steps, return).
     pub finished: Vec<(Outcome, u32, f64)>,
     /// Time spent stepping worlds and writing observations (s).
@@ -208,10 +219,18 @@ impl EgoCollector {
             hidden: vec![0.0; envs * hidden],
             rng: Rng::new(derive_seed(seed, 0xAC710)),
             social: vec![0; envs * MAX_SOCIAL],
+            social_policy: None,
             finished: Vec::new(),
             sim_s: 0.0,
             infer_s: 0.0,
         })
+    }
+
+    /// Drives the worlds' externally driven social cars with `policy`
+    /// (the config's social mix decides which cars those are).
+    pub fn with_social(mut self, policy: Box<dyn Policy>) -> Self {
+        self.social_policy = Some(policy);
+        self
     }
 
     /// Fills `r` with `r.t_len` steps of every world.
@@ -251,6 +270,9 @@ impl EgoCollector {
                 r.actions[i] = a;
                 r.logp[i] = p[a as usize].max(1e-12).ln();
                 r.values[i] = values[e];
+            }
+            if let Some(p) = self.social_policy.as_mut() {
+                p.act(self.env.worlds(), &mut self.social)?;
             }
             self.env.step(&actions, &self.social)?;
             for e in 0..b {
@@ -369,11 +391,19 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     );
     anyhow::ensure!(args.samples > 0, "--samples must be positive");
     anyhow::ensure!(args.checkpoint_every > 0, "--checkpoint-every must be at least 1");
-    let cfg = ScenarioConfig {
+    let mut cfg = ScenarioConfig {
         con_prob: args.con_prob,
         traffic: !args.clear_road,
         ..ScenarioConfig::default()
     };
+    let mut social_policy = None;
+    if args.social != "idm" {
+        let (mix, policy) = crate::social::social_set(&args.social, &args.checkpoints, derive_seed(args.seed, 0x50C1))
+            .with_context(|| format!("the social set `{}` of the training episodes", args.social))?;
+        cfg.social = mix;
+        cfg.social_episode_prob = args.social_episode_prob;
+        social_policy = Some(policy);
+    }
     cfg.validate().context("scenario")?;
     let vae = load_vae(&args.checkpoints, &args.vae)?;
     let mut tr = EgoTrainer::new_seeded(args.hidden, vae, args.lr, derive_seed(args.seed, 0x1417))?;
@@ -440,6 +470,9 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         args.hidden,
         derive_seed(args.seed, meta.updates),
     )?;
+    if let Some(p) = social_policy {
+        col = col.with_social(p);
+    }
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
     let bar = if args.quiet {
@@ -534,7 +567,13 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     )?;
     let evaluation = if args.eval_episodes > 0 {
         let mut ego = LearnedEgo::from_model(&args.name, tr.cfg.clone(), tr.model.clone(), Sampling::Greedy);
-        let r = eval::evaluate(&cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
+        // Against IDM traffic, as [L] reports; `cross-eval` covers the learned sets.
+        let idm_cfg = ScenarioConfig {
+            social: Default::default(),
+            social_episode_prob: 1.0,
+            ..cfg.clone()
+        };
+        let r = eval::evaluate(&idm_cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
         println!("{}", r.table(&args.name, "idm"));
         serde_json::json!({ "social": "idm", "con_prob": args.con_prob, "result": r })
     } else {
@@ -561,7 +600,8 @@ fn write_checkpoint(
         wall_time_s: meta.wall_time_s,
         evaluation,
         notes: serde_json::json!({
-            "social": "idm",
+            "social": args.social,
+            "social_episode_prob": if args.social == "idm" { serde_json::Value::Null } else { args.social_episode_prob.into() },
             "con_prob": args.con_prob,
             "vae": args.vae,
             "updates": meta.updates,

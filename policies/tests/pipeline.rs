@@ -132,3 +132,32 @@ fn training_is_reproducible_from_its_seed() {
     assert_eq!(a, b, "same seed, same weights bit for bit");
     assert_ne!(a, c, "another seed, other weights");
 }
+
+#[test]
+fn the_robust_ego_trains_among_learned_social_cars() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("ck");
+    std::fs::create_dir_all(&ck).unwrap();
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("checkpoints");
+    for f in ["social_meta.safetensors", "social_meta.json"] {
+        std::fs::copy(shipped.join(f), ck.join(f)).unwrap();
+    }
+    let out = tiny_train_ego(&ck, &ck, "64", &["--social", "meta", "--social-episode-prob", "0.5"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("e.json")).unwrap()).unwrap();
+    assert_eq!(m["notes"]["social"], "meta");
+    assert_eq!(m["notes"]["social_episode_prob"], 0.5);
+
+    let bad = tiny_train_ego(&ck, &ck, "64", &["--social", "nobody", "--fresh"]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("unknown social set `nobody`"), "{err}");
+    let bad = tiny_train_ego(
+        &ck,
+        &ck,
+        "64",
+        &["--social", "meta", "--social-episode-prob", "2", "--fresh"],
+    );
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("social_episode_prob"));
+}

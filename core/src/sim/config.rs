@@ -143,6 +143,11 @@ pub struct ScenarioConfig {
     pub brake_enabled: bool,
     /// How spawned social cars are driven.
     pub social: SocialMix,
+    /// Probability that an episode uses `social` at all: otherwise every car
+    /// of that episode is an IDM trait driver. The robust ego trains with ½
+    /// (`method.md` §6 step 6: each episode's cars are IDM or meta-policy).
+    /// At 1 (the default) no draw is made, so existing seeds are unchanged.
+    pub social_episode_prob: f64,
     /// Reward constants.
     pub reward: RewardConfig,
 }
@@ -160,6 +165,7 @@ impl Default for ScenarioConfig {
             brake_safe: 0.8,
             brake_enabled: true,
             social: SocialMix::default(),
+            social_episode_prob: 1.0,
             reward: RewardConfig::default(),
         }
     }
@@ -199,6 +205,7 @@ impl ScenarioConfig {
         prob("con_prob", self.con_prob)?;
         prob("reset_con_prob", self.reset_con_prob)?;
         prob("social.learned_prob", self.social.learned_prob)?;
+        prob("social_episode_prob", self.social_episode_prob)?;
         check(
             self.idm_noise.is_finite() && self.idm_noise >= 0.0,
             "idm_noise",

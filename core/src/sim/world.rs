@@ -166,6 +166,8 @@ pub struct World {
     pub(crate) out: StepOutput,
     pub(crate) history: History,
     pub(crate) done: bool,
+    // Whether this episode's spawns follow `cfg.social` (see `social_episode_prob`).
+    pub(crate) episode_social: bool,
 }
 
 /// The ego's box and its projections, kept in step with the ego's state.
@@ -221,6 +223,7 @@ impl World {
             out: StepOutput::default(),
             history: History::default(),
             done: false,
+            episode_social: true,
         };
         w.reset(seed);
         Ok(w)
@@ -238,6 +241,9 @@ impl World {
         self.last_entered = [None; 2];
         self.next_id = [0; 2];
         self.history.clear();
+        let p = self.cfg.social_episode_prob;
+        // No draw at 1, so the streams of every other configuration are unchanged.
+        self.episode_social = p >= 1.0 || self.rng.bernoulli(p);
         self.set_ego_state(EgoPathState {
             s: START_S,
             t: 0.0,
@@ -265,6 +271,12 @@ impl World {
     /// The seed the episode was reset with.
     pub fn seed(&self) -> u64 {
         self.seed
+    }
+
+    /// Whether this episode's spawns follow the config's social mix (drawn
+    /// at reset with `social_episode_prob`); otherwise all its cars are IDM.
+    pub fn episode_uses_social_mix(&self) -> bool {
+        self.episode_social
     }
 
     /// Whether the episode has ended (further steps are refused).
@@ -848,7 +860,7 @@ impl World {
 
     fn draw_driver(&mut self) -> (Driver, f64) {
         let mix = &self.cfg.social;
-        if mix.learned_prob > 0.0 && self.rng.bernoulli(mix.learned_prob) {
+        if self.episode_social && mix.learned_prob > 0.0 && self.rng.bernoulli(mix.learned_prob) {
             let b = mix.beta.sample(&mut self.rng);
             (Driver::External, b)
         } else {

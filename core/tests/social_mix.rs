@@ -1,0 +1,78 @@
+//! The per-episode social mix of the robust ego's training (`method.md` §6
+//! step 6): with `social_episode_prob` = ½ every episode's cars are either
+//! all learned or all IDM, in about half the episodes each.
+
+#![allow(clippy::unwrap_used)] // tests fail loudly by design
+
+use tjunction_core::rng::derive_seed;
+use tjunction_core::sim::{BetaDist, Driver, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
+
+fn mixed(p: f64) -> ScenarioConfig {
+    ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 1.0,
+            beta: BetaDist::Uniform { lo: -1.0, hi: 3.0 },
+        },
+        social_episode_prob: p,
+        ..ScenarioConfig::default()
+    }
+}
+
+/// Counts (learned, idm) cars seen over `steps` steps of an episode.
+fn drivers(w: &mut World, steps: u32) -> (usize, usize) {
+    let (mut learned, mut idm) = (0, 0);
+    let acts = [0u8; MAX_SOCIAL];
+    for _ in 0..steps {
+        for slot in 1..=MAX_SOCIAL {
+            if w.is_present(slot) {
+                match w.driver(slot) {
+                    Driver::External => learned += 1,
+                    Driver::Idm => idm += 1,
+                }
+            }
+        }
+        if w.is_done() {
+            break;
+        }
+        w.step(0, &acts).unwrap();
+    }
+    (learned, idm)
+}
+
+#[test]
+fn episodes_are_all_learned_or_all_idm_in_the_given_share() {
+    let n = 400;
+    let mut w = World::new(mixed(0.5), 0).unwrap();
+    let mut learned_episodes = 0;
+    for k in 0..n {
+        w.reset(derive_seed(7, k));
+        let (l, i) = drivers(&mut w, 60);
+        assert!(l + i > 0, "episode {k} has no cars");
+        assert!(l == 0 || i == 0, "episode {k} mixes {l} learned and {i} IDM car-steps");
+        assert_eq!(l > 0, w.episode_uses_social_mix(), "episode {k}");
+        learned_episodes += usize::from(l > 0);
+    }
+    let share = learned_episodes as f64 / n as f64;
+    // Binomial(400, ½): 4.5 standard deviations is ±0.1125.
+    assert!((share - 0.5).abs() < 0.11, "learned share {share}");
+}
+
+#[test]
+fn the_extreme_shares_are_all_or_nothing() {
+    for (p, want_learned) in [(0.0, false), (1.0, true)] {
+        let mut w = World::new(mixed(p), 3).unwrap();
+        for k in 0..20 {
+            w.reset(derive_seed(11, k));
+            let (l, i) = drivers(&mut w, 30);
+            assert_eq!((l > 0, i > 0), (want_learned, !want_learned), "p {p} episode {k}");
+        }
+    }
+}
+
+#[test]
+fn a_share_outside_zero_one_is_refused() {
+    for p in [-0.1, 1.5, f64::NAN] {
+        let err = World::new(mixed(p), 0).expect_err("invalid share accepted");
+        assert!(err.to_string().contains("social_episode_prob"), "{err}");
+    }
+}
