@@ -5,6 +5,7 @@ pub mod adam;
 pub mod bench;
 pub mod checkpoint;
 pub mod cli_eval;
+pub mod cross_eval;
 pub mod eval;
 pub mod pipeline;
 pub mod plot;

@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use tjunction_policies::{bench, cli_eval, pipeline, social, train_ego, vae};
+use tjunction_policies::{bench, cli_eval, cross_eval, pipeline, social, train_ego, vae};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -29,6 +29,8 @@ enum Command {
     TrainEgo(train_ego::TrainEgoArgs),
     /// Evaluate an ego driver over seeded episodes.
     Eval(cli_eval::EvalArgs),
+    /// Every ego method against every social set (the paper's Fig. 7).
+    CrossEval(cross_eval::CrossEvalArgs),
     /// Measure the trainer's throughput.
     BenchTrain(bench::BenchTrainArgs),
     /// Reproduce every checkpoint and report, skipping finished stages.
@@ -53,6 +55,7 @@ fn main() -> Result<()> {
         Command::Pipeline(a) => pipeline::run(&a),
         Command::TrainEgo(a) => train_ego::train_ego(&a),
         Command::Eval(a) => cli_eval::run(&a),
+        Command::CrossEval(a) => cross_eval::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),
         Command::TrainSocialGuides(a) => social::train::train_guides(&a).map(|_| ()),
         Command::TrainSocialMeta(a) => social::train::train_meta(&a).map(|_| ()),

@@ -1,0 +1,444 @@
+//! `cross-eval`: the paper's main result (§V-C, Fig. 7): every ego method
+//! against every social set over the same seeded episodes, which no
+//! training used, with out-of-distribution cells marked.
+//!
+//! Writes `cross_eval.csv` (`ego,social,success,collision,timeout,ood`),
+//! `cross_eval.json` (the same with 95% intervals and mean time to goal) and
+//! `cross_eval.png` (stacked outcome bars per cell, out-of-distribution
+//! labels in red) into the report directory.
+
+use crate::checkpoint;
+use crate::cli_eval::ego_policy;
+use crate::eval::{self, EVAL_SEED_BASE, EvalResult};
+use crate::plot::register_font;
+use crate::social::{SOCIAL_SETS, social_set};
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use plotters::style::full_palette::{BLUE_300, GREEN_600, GREY_700, RED_400};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+use tjunction_core::agents::Policy;
+use tjunction_core::sim::ScenarioConfig;
+
+/// The ego methods of the cross-evaluation, as (short name, checkpoint).
+pub const EGOS: &[(&str, &str)] = &[
+    ("ma2020", "ego_ma2020"),
+    ("liu2022", "ego_liu2022"),
+    ("ours_wo_guides", "ego_ours_wo_guides"),
+    ("ours", "ego_ours"),
+];
+
+/// The columns of `cross_eval.csv`.
+pub const CSV_HEADER: &str = "ego,social,success,collision,timeout,ood";
+
+/// Options of `cross-eval`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CrossEvalArgs {
+    /// Ego methods (short names: ma2020, liu2022, ours_wo_guides, ours).
+    #[arg(long, value_delimiter = ',', default_value = "ma2020,liu2022,ours_wo_guides,ours")]
+    pub egos: Vec<String>,
+    /// Social sets (idm and the learned sets).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "idm,meta,meta_wo_guides,a2c_u-1_3,meta_u-3_3,a2c_u-3_3"
+    )]
+    pub socials: Vec<String>,
+    /// Episodes per cell.
+    #[arg(long, default_value_t = 500)]
+    pub episodes: usize,
+    /// Base seed of the episodes (default: the evaluation base, which training never uses).
+    #[arg(long, default_value_t = EVAL_SEED_BASE)]
+    pub seed: u64,
+    /// P(conservative) of spawned IDM cars.
+    #[arg(long, default_value_t = 0.75)]
+    pub con_prob: f64,
+    /// Cells evaluated at once (threads).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Checkpoint directory.
+    #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
+    pub checkpoints: PathBuf,
+    /// Report directory.
+    #[arg(long, default_value = "policies/reports")]
+    pub reports: PathBuf,
+}
+
+/// One cell of the table.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Cell {
+    /// Ego method (short name).
+    pub ego: String,
+    /// Social set.
+    pub social: String,
+    /// Whether the ego never trained against this set.
+    pub ood: bool,
+    /// The evaluation.
+    pub result: EvalResult,
+}
+
+/// The checkpoint of an ego method given by its short name.
+pub fn ego_checkpoint(short: &str) -> Result<&'static str> {
+    EGOS.iter().find(|(s, _)| *s == short).map(|(_, c)| *c).ok_or_else(|| {
+        let names: Vec<&str> = EGOS.iter().map(|(s, _)| *s).collect();
+        anyhow::anyhow!("unknown ego method `{short}` (available: {})", names.join(", "))
+    })
+}
+
+/// The social sets an ego checkpoint trained against, from its manifest:
+/// IDM always, plus the learned set named in its notes (`train-ego --social`).
+pub fn trained_sets(manifest: &tjunction_core::nets::manifest::Manifest) -> Vec<String> {
+    let mut sets = vec!["idm".to_string()];
+    if let Some(s) = manifest.notes.get("social").and_then(|v| v.as_str())
+        && s != "idm"
+    {
+        sets.push(s.to_string());
+    }
+    sets
+}
+
+fn check_social(name: &str) -> Result<()> {
+    anyhow::ensure!(
+        name == "idm" || SOCIAL_SETS.contains(&name),
+        "unknown social set `{name}` (available: idm, {})",
+        SOCIAL_SETS.join(", ")
+    );
+    Ok(())
+}
+
+/// Evaluates one cell.
+fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result<Cell> {
+    let mut cfg = ScenarioConfig {
+        con_prob: args.con_prob,
+        ..ScenarioConfig::default()
+    };
+    let mut social_policy: Option<Box<dyn Policy>> = None;
+    if social != "idm" {
+        let (mix, p) = social_set(social, &args.checkpoints, args.seed)?;
+        cfg.social = mix;
+        social_policy = Some(p);
+    }
+    let mut ego_p = ego_policy(ego_checkpoint(ego)?, &args.checkpoints, args.seed)?;
+    let social_ref: Option<&mut dyn Policy> = match social_policy.as_mut() {
+        Some(s) => Some(s.as_mut()),
+        None => None,
+    };
+    let r = eval::evaluate(&cfg, ego_p.as_mut(), social_ref, args.episodes, args.seed, 50, |_| {})
+        .with_context(|| format!("evaluating {ego} against {social}"))?;
+    Ok(Cell {
+        ego: ego.into(),
+        social: social.into(),
+        ood,
+        result: r,
+    })
+}
+
+/// Runs every cell, `jobs` at a time, in table order.
+pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
+    anyhow::ensure!(args.episodes > 0, "--episodes must be at least 1");
+    anyhow::ensure!(!args.egos.is_empty() && !args.socials.is_empty(), "nothing to evaluate");
+    let mut todo = Vec::new();
+    for ego in &args.egos {
+        let ckpt = ego_checkpoint(ego)?;
+        let (manifest, _) = checkpoint::read(&args.checkpoints, ckpt)
+            .with_context(|| format!("the ego `{ego}` (checkpoint `{ckpt}`): train it first"))?;
+        let trained = trained_sets(&manifest);
+        for social in &args.socials {
+            check_social(social)?;
+            todo.push((ego.clone(), social.clone(), !trained.contains(social)));
+        }
+    }
+    let n = todo.len();
+    let next = Mutex::new(0usize);
+    let done: Mutex<Vec<Option<Cell>>> = Mutex::new(vec![None; n]);
+    let start = Instant::now();
+    let finished = Mutex::new(0usize);
+    let jobs = args.jobs.clamp(1, n);
+    std::thread::scope(|s| -> Result<()> {
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                s.spawn(|| -> Result<()> {
+                    loop {
+                        let k = {
+                            let mut g = next.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?;
+                            if *g >= n {
+                                return Ok(());
+                            }
+                            *g += 1;
+                            *g - 1
+                        };
+                        let (ego, social, ood) = &todo[k];
+                        let cell = eval_cell(args, ego, social, *ood)?;
+                        let r = &cell.result;
+                        let mut f = finished.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?;
+                        *f += 1;
+                        let el = start.elapsed().as_secs_f64();
+                        eprintln!(
+                            "[{}/{n}] {ego:<15} vs {social:<15}{} success {:.3} collision {:.3} timeout {:.3}   \
+                             ({el:.0} s, about {:.0} s left)",
+                            *f,
+                            if *ood { " (ood)" } else { "      " },
+                            r.success.p,
+                            r.collision.p,
+                            r.timeout.p,
+                            el / *f as f64 * (n - *f) as f64
+                        );
+                        drop(f);
+                        done.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?[k] = Some(cell);
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            w.join()
+                .map_err(|_| anyhow::anyhow!("an evaluation thread panicked"))??;
+        }
+        Ok(())
+    })?;
+    done.into_inner()
+        .map_err(|_| anyhow::anyhow!("worker lock poisoned"))?
+        .into_iter()
+        .map(|c| c.ok_or_else(|| anyhow::anyhow!("a cell was not evaluated")))
+        .collect()
+}
+
+/// The CSV text of the cells.
+pub fn csv(cells: &[Cell]) -> String {
+    let mut s = format!("{CSV_HEADER}\n");
+    for c in cells {
+        s += &format!(
+            "{},{},{:.3},{:.3},{:.3},{}\n",
+            c.ego,
+            c.social,
+            c.result.success.p,
+            c.result.collision.p,
+            c.result.timeout.p,
+            u8::from(c.ood)
+        );
+    }
+    s
+}
+
+/// A Markdown table (egos as rows, sets as columns; `s/c/t`, OOD marked *).
+pub fn markdown(cells: &[Cell]) -> String {
+    let mut socials: Vec<&str> = Vec::new();
+    let mut egos: Vec<&str> = Vec::new();
+    for c in cells {
+        if !socials.contains(&c.social.as_str()) {
+            socials.push(&c.social);
+        }
+        if !egos.contains(&c.ego.as_str()) {
+            egos.push(&c.ego);
+        }
+    }
+    let mut s = format!("| ego \\ social | {} |\n", socials.join(" | "));
+    s += &format!("|---|{}\n", "---|".repeat(socials.len()));
+    for e in &egos {
+        s += &format!("| {e} |");
+        for so in &socials {
+            match cells.iter().find(|c| c.ego == *e && c.social == *so) {
+                Some(c) => {
+                    s += &format!(
+                        " {:.3} / {:.3} / {:.3}{} |",
+                        c.result.success.p,
+                        c.result.collision.p,
+                        c.result.timeout.p,
+                        if c.ood { " *" } else { "" }
+                    )
+                }
+                None => s += " |",
+            }
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// Stacked outcome bars per cell, grouped by ego, in the style of the
+/// paper's Fig. 7; the social-set labels of out-of-distribution cells are red.
+pub fn plot(cells: &[Cell], path: &Path) -> Result<()> {
+    register_font();
+    let mut egos: Vec<&str> = Vec::new();
+    for c in cells {
+        if !egos.contains(&c.ego.as_str()) {
+            egos.push(&c.ego);
+        }
+    }
+    let per = cells.len().div_ceil(egos.len().max(1));
+    let gap = 1.0;
+    let width = egos.len() as f64 * (per as f64 + gap);
+    let err = |e: String| anyhow::anyhow!("plotting {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (1400, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (top, bottom) = root.split_vertically(520);
+    let mut chart = ChartBuilder::on(&top)
+        .caption(
+            "cross-evaluation: success / collision / timeout (labels in red: out of distribution)",
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .y_label_area_size(50)
+        .x_label_area_size(10)
+        .build_cartesian_2d(0.0..width, 0.0..1.0)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .disable_x_axis()
+        .y_desc("rate")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    let x_of = |c: &Cell, idx_in_group: usize| -> f64 {
+        let g = egos.iter().position(|e| *e == c.ego).unwrap_or(0);
+        g as f64 * (per as f64 + gap) + gap / 2.0 + idx_in_group as f64
+    };
+    let mut idx = vec![0usize; egos.len()];
+    let mut label_pos = Vec::new();
+    for c in cells {
+        let g = egos.iter().position(|e| *e == c.ego).unwrap_or(0);
+        let x = x_of(c, idx[g]);
+        idx[g] += 1;
+        let r = &c.result;
+        let segs = [
+            (0.0, r.success.p, GREEN_600),
+            (r.success.p, r.success.p + r.collision.p, RED_400),
+            (r.success.p + r.collision.p, 1.0, BLUE_300),
+        ];
+        for (lo, hi, col) in segs {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x + 0.08, lo), (x + 0.92, hi)],
+                    col.filled(),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        label_pos.push((chart.backend_coord(&(x + 0.5, 0.0)).0, c.social.clone(), c.ood));
+    }
+    // Legend.
+    for (i, (name, col)) in [("success", GREEN_600), ("collision", RED_400), ("timeout", BLUE_300)]
+        .iter()
+        .enumerate()
+    {
+        let x0 = 1000 + i as i32 * 120;
+        bottom
+            .draw(&Rectangle::new([(x0, 78), (x0 + 16, 92)], col.filled()))
+            .map_err(|e| err(e.to_string()))?;
+        bottom
+            .draw(&Text::new(*name, (x0 + 22, 77), ("sans-serif", 15)))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    // Set labels, rotated, and the ego names under each group.
+    for (px, name, ood) in &label_pos {
+        let color = if *ood { RED } else { BLACK };
+        let style = TextStyle::from(("sans-serif", 13).into_font())
+            .color(&color)
+            .transform(FontTransform::Rotate90);
+        bottom
+            .draw(&Text::new(name.clone(), (*px - 6, 2), style))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    for (g, e) in egos.iter().enumerate() {
+        let mid = g as f64 * (per as f64 + gap) + gap / 2.0 + per as f64 / 2.0;
+        let px = chart.backend_coord(&(mid, 0.0)).0;
+        let style = TextStyle::from(("sans-serif", 18).into_font()).color(&GREY_700);
+        bottom
+            .draw(&Text::new(e.to_string(), (px - 4 * e.len() as i32, 80), style))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+/// Runs `cross-eval`.
+pub fn run(args: &CrossEvalArgs) -> Result<()> {
+    let cells = run_cells(args)?;
+    std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
+    let csv_path = args.reports.join("cross_eval.csv");
+    checkpoint::write_atomic(&csv_path, csv(&cells).as_bytes())?;
+    let json = serde_json::json!({
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "con_prob": args.con_prob,
+        "command": checkpoint::command_line(),
+        "git_rev": checkpoint::git_rev(),
+        "cells": cells,
+    });
+    checkpoint::write_atomic(
+        &args.reports.join("cross_eval.json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    plot(&cells, &args.reports.join("cross_eval.png"))?;
+    println!("{}", markdown(&cells));
+    println!("wrote {} and cross_eval.json/png", csv_path.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::Rate;
+
+    fn cell(ego: &str, social: &str, ood: bool, s: f64) -> Cell {
+        let r = |p| Rate { p, lo: p, hi: p };
+        Cell {
+            ego: ego.into(),
+            social: social.into(),
+            ood,
+            result: EvalResult {
+                episodes: 10,
+                seed: 1,
+                success: r(s),
+                collision: r((0.9 - s).max(0.0)),
+                timeout: r(0.1),
+                mean_time_to_goal_s: 20.0,
+            },
+        }
+    }
+
+    #[test]
+    fn the_csv_has_the_issue_columns_and_one_row_per_cell() {
+        let cells = [
+            cell("liu2022", "idm", false, 0.9),
+            cell("ours", "meta_u-3_3", true, 0.5),
+        ];
+        let text = csv(&cells);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "ego,social,success,collision,timeout,ood");
+        assert_eq!(lines[1], "liu2022,idm,0.900,0.000,0.100,0");
+        assert_eq!(lines[2], "ours,meta_u-3_3,0.500,0.400,0.100,1");
+        assert_eq!(lines.len(), 3);
+        let md = markdown(&cells);
+        assert!(
+            md.contains("| ours |") && md.contains("0.500 / 0.400 / 0.100 *"),
+            "{md}"
+        );
+    }
+
+    #[test]
+    fn unknown_names_are_refused_clearly() {
+        assert!(ego_checkpoint("ours").is_ok());
+        let e = ego_checkpoint("theirs").unwrap_err().to_string();
+        assert!(e.contains("unknown ego method `theirs`"), "{e}");
+        assert!(check_social("meta").is_ok() && check_social("idm").is_ok());
+        assert!(
+            check_social("a2c")
+                .unwrap_err()
+                .to_string()
+                .contains("unknown social set")
+        );
+    }
+
+    #[test]
+    fn the_plot_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.png");
+        plot(
+            &[cell("liu2022", "idm", false, 0.9), cell("liu2022", "meta", true, 0.3)],
+            &p,
+        )
+        .unwrap();
+        assert!(std::fs::metadata(&p).unwrap().len() > 1000);
+    }
+}
