@@ -10,6 +10,7 @@ pub mod eval;
 pub mod pipeline;
 pub mod plot;
 pub mod ppo;
+pub mod qualitative;
 pub mod rollout;
 pub mod social;
 pub mod train_ego;

@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use tjunction_policies::{bench, cli_eval, cross_eval, pipeline, social, train_ego, vae};
+use tjunction_policies::{bench, cli_eval, cross_eval, pipeline, qualitative, social, train_ego, vae};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -31,6 +31,8 @@ enum Command {
     Eval(cli_eval::EvalArgs),
     /// Every ego method against every social set (the paper's Fig. 7).
     CrossEval(cross_eval::CrossEvalArgs),
+    /// One seeded episode per ego as a strip of frames (the paper's Fig. 8).
+    Qualitative(qualitative::QualitativeArgs),
     /// Measure the trainer's throughput.
     BenchTrain(bench::BenchTrainArgs),
     /// Reproduce every checkpoint and report, skipping finished stages.
@@ -56,6 +58,7 @@ fn main() -> Result<()> {
         Command::TrainEgo(a) => train_ego::train_ego(&a),
         Command::Eval(a) => cli_eval::run(&a),
         Command::CrossEval(a) => cross_eval::run(&a),
+        Command::Qualitative(a) => qualitative::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),
         Command::TrainSocialGuides(a) => social::train::train_guides(&a).map(|_| ()),
         Command::TrainSocialMeta(a) => social::train::train_meta(&a).map(|_| ()),
