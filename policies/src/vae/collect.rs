@@ -7,6 +7,11 @@
 //!
 //! Whole episodes are assigned to the held-out split by a seeded draw, so
 //! no held-out car ever contributes a training window.
+//!
+//! With `--social SET` (the mixed VAE of `method.md` §6 step 5) a share
+//! `--social-episode-prob` of the episodes has every car driven by that
+//! learned set (β across its range), the rest IDM; windows of learned cars
+//! are flagged so the trait reports score IDM cars only.
 
 use super::{DEFAULT_DATA, WindowSet, valid_steps};
 use anyhow::{Context, Result, ensure};
@@ -16,7 +21,7 @@ use std::time::Instant;
 use tjunction_core::env::BatchEnv;
 use tjunction_core::obs::HIST_OBS_DIM;
 use tjunction_core::rng::{Rng, derive_seed};
-use tjunction_core::sim::{MAX_SOCIAL, ScenarioConfig, Trait};
+use tjunction_core::sim::{Driver, MAX_SOCIAL, ScenarioConfig, Trait};
 
 /// Salt of the held-out draw, so it is independent of the world's own draws.
 const HELD_OUT_SALT: u64 = 0x5ae4_e1d0_u64;
@@ -49,6 +54,16 @@ pub struct CollectArgs {
     /// Take windows every this many steps.
     #[arg(long, default_value_t = 20)]
     pub every: u32,
+    /// Social cars: `idm`, or a learned set (`meta`, ...; see
+    /// `social::social_set`) in a share `--social-episode-prob` of the episodes.
+    #[arg(long, default_value = "idm")]
+    pub social: String,
+    /// With a learned `--social` set: the probability that an episode's cars are learned.
+    #[arg(long, default_value_t = 0.5)]
+    pub social_episode_prob: f64,
+    /// Checkpoint directory (for a learned `--social` set).
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_DIR)]
+    pub checkpoints: PathBuf,
 }
 
 impl CollectArgs {
@@ -84,14 +99,22 @@ pub fn is_held_out(episode_seed: u64, fraction: f64) -> bool {
 /// Collects windows until `args.windows` are gathered; returns them.
 pub fn collect_windows(args: &CollectArgs, progress: &ProgressBar) -> Result<(WindowSet, u64)> {
     args.validate()?;
-    let cfg = ScenarioConfig {
+    let mut cfg = ScenarioConfig {
         con_prob: args.con_prob,
         ..ScenarioConfig::default()
     };
+    let mut policy = None;
+    if args.social != "idm" {
+        let (mix, p) = crate::social::social_set(&args.social, &args.checkpoints, derive_seed(args.seed, 0x50C1))
+            .with_context(|| format!("the social set `{}` of the collection", args.social))?;
+        cfg.social = mix;
+        cfg.social_episode_prob = args.social_episode_prob;
+        policy = Some(p);
+    }
     let n = args.envs;
     let mut env = BatchEnv::new(cfg, n, args.seed).context("building the batch of worlds")?;
     let ego = vec![0u8; n];
-    let social = vec![0u8; n * MAX_SOCIAL];
+    let mut social = vec![0u8; n * MAX_SOCIAL];
     let mut hist = vec![0.0f32; n * MAX_SOCIAL * HIST_OBS_DIM];
     let mut infer = vec![0.0f32; n * MAX_SOCIAL];
     let mut episode: Vec<u32> = (0..n as u32).collect();
@@ -99,6 +122,9 @@ pub fn collect_windows(args: &CollectArgs, progress: &ProgressBar) -> Result<(Wi
     let mut set = WindowSet::default();
     let mut steps: u64 = 0;
     while set.len() < args.windows {
+        if let Some(p) = policy.as_mut() {
+            p.act(env.worlds(), &mut social)?;
+        }
         env.step(&ego, &social).context("stepping the worlds")?;
         steps += 1;
         for e in 0..n {
@@ -121,9 +147,13 @@ pub fn collect_windows(args: &CollectArgs, progress: &ProgressBar) -> Result<(Wi
                     continue;
                 }
                 let slot = k + 1;
-                let label = (w.trait_of(slot) == Trait::Conservative) as u8;
                 let upper = (w.direction(slot) > 0.0) as u8;
-                set.push(row, label, held, upper, episode[e]);
+                if w.driver(slot) == Driver::External {
+                    set.push_learned(row, held, upper, episode[e]);
+                } else {
+                    let label = (w.trait_of(slot) == Trait::Conservative) as u8;
+                    set.push(row, label, held, upper, episode[e]);
+                }
                 if set.len() >= args.windows {
                     break;
                 }
@@ -155,11 +185,12 @@ pub fn collect(args: &CollectArgs) -> Result<()> {
         .count();
     let episodes = set.episode.iter().max().map_or(0, |m| *m as usize + 1);
     println!(
-        "wrote {} windows ({} training, {held} held-out; {:.3} conservative; {:.3} full 20-step; \
-         {:.3} upper lane) from {world_steps} world steps over {episodes} episodes to {} in {:.1} s",
+        "wrote {} windows ({} training, {held} held-out; {:.3} from learned cars; IDM cars {:.3} conservative; \
+         {:.3} full 20-step; {:.3} upper lane) from {world_steps} world steps over {episodes} episodes to {} in {:.1} s",
         set.len(),
         set.len() - held,
-        set.conservative_fraction(),
+        set.learned_fraction(),
+        set.idm_only().conservative_fraction(),
         full as f64 / set.len() as f64,
         set.upper_lane.iter().map(|&u| u as f64).sum::<f64>() / set.len() as f64,
         args.out.display(),
@@ -182,7 +213,39 @@ mod tests {
             held_out: 0.3,
             min_steps: 5,
             every: 20,
+            social: "idm".into(),
+            social_episode_prob: 0.5,
+            checkpoints: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("checkpoints"),
         }
+    }
+
+    #[test]
+    fn a_learned_set_contributes_flagged_windows_in_its_share_of_episodes() {
+        let bar = ProgressBar::hidden();
+        let a = CollectArgs {
+            social: "meta".into(),
+            ..args(1500)
+        };
+        let (set, _) = collect_windows(&a, &bar).unwrap();
+        let f = set.learned_fraction();
+        assert!(f > 0.15 && f < 0.85, "learned fraction {f}");
+        // An episode's windows are all learned or all IDM.
+        for i in 0..set.len() {
+            for j in 0..set.len() {
+                if set.episode[i] == set.episode[j] {
+                    assert_eq!(set.learned[i], set.learned[j], "episode {}", set.episode[i]);
+                }
+            }
+        }
+        assert_eq!(
+            set.idm_only().len() + (f * set.len() as f64).round() as usize,
+            set.len()
+        );
+        let bad = CollectArgs {
+            social: "nobody".into(),
+            ..args(10)
+        };
+        assert!(collect_windows(&bad, &bar).is_err());
     }
 
     #[test]

@@ -39,6 +39,10 @@ pub struct WindowSet {
     /// Episode the window came from (unique within the file), so splits
     /// can keep a car's windows together.
     pub episode: Vec<u32>,
+    /// 1 for a car driven by a learned social policy (its `label` is then
+    /// meaningless: the trait reports score IDM cars only), 0 for IDM.
+    /// Sets written before this field existed load as all IDM.
+    pub learned: Vec<u8>,
 }
 
 impl WindowSet {
@@ -64,6 +68,29 @@ impl WindowSet {
         self.held_out.push(held_out);
         self.upper_lane.push(upper_lane);
         self.episode.push(episode);
+        self.learned.push(0);
+    }
+
+    /// Appends one window of a learned social car.
+    pub fn push_learned(&mut self, row: &[f32], held_out: u8, upper_lane: u8, episode: u32) {
+        self.push(row, 0, held_out, upper_lane, episode);
+        if let Some(l) = self.learned.last_mut() {
+            *l = 1;
+        }
+    }
+
+    /// The windows of IDM cars (the ones with a trait label).
+    pub fn idm_only(&self) -> WindowSet {
+        let idx: Vec<usize> = (0..self.len()).filter(|&i| self.learned[i] == 0).collect();
+        self.select(&idx)
+    }
+
+    /// Fraction of windows from learned cars.
+    pub fn learned_fraction(&self) -> f64 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        self.learned.iter().map(|&l| l as f64).sum::<f64>() / self.len() as f64
     }
 
     /// The windows at `idx`, in that order.
@@ -80,6 +107,9 @@ impl WindowSet {
                 self.upper_lane[i],
                 self.episode[i],
             );
+            if let Some(l) = out.learned.last_mut() {
+                *l = self.learned[i];
+            }
         }
         out
     }
@@ -106,10 +136,14 @@ impl WindowSet {
             self.rows.len()
         );
         ensure!(
-            self.held_out.len() == n && self.upper_lane.len() == n && self.episode.len() == n,
+            self.held_out.len() == n
+                && self.upper_lane.len() == n
+                && self.episode.len() == n
+                && self.learned.len() == n,
             "the arrays of the window set have different lengths"
         );
         ensure!(self.label.iter().all(|&l| l <= 1), "labels must be 0 or 1");
+        ensure!(self.learned.iter().all(|&l| l <= 1), "learned flags must be 0 or 1");
         ensure!(
             self.rows.iter().all(|v| v.is_finite()),
             "history rows hold non-finite values"
@@ -130,6 +164,7 @@ impl WindowSet {
         t.insert("held_out", Tensor::from_slice(&self.held_out, n, &dev)?);
         t.insert("upper_lane", Tensor::from_slice(&self.upper_lane, n, &dev)?);
         t.insert("episode", Tensor::from_slice(&self.episode, n, &dev)?);
+        t.insert("learned", Tensor::from_slice(&self.learned, n, &dev)?);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
         }
@@ -169,12 +204,19 @@ impl WindowSet {
             "rows in {} have width {w}, expected {HIST_OBS_DIM}",
             path.display()
         );
+        let label: Vec<u8> = get("label", DType::U8)?.to_vec1()?;
+        let learned = if t.contains_key("learned") {
+            get("learned", DType::U8)?.to_vec1()?
+        } else {
+            vec![0; label.len()]
+        };
         let set = WindowSet {
             rows: rows.flatten_all()?.to_vec1()?,
-            label: get("label", DType::U8)?.to_vec1()?,
+            label,
             held_out: get("held_out", DType::U8)?.to_vec1()?,
             upper_lane: get("upper_lane", DType::U8)?.to_vec1()?,
             episode: get("episode", DType::U32)?.to_vec1()?,
+            learned,
         };
         set.check()
             .with_context(|| format!("window set {} is inconsistent", path.display()))?;
@@ -202,11 +244,14 @@ mod tests {
         let row: Vec<f32> = (0..HIST_OBS_DIM).map(|i| i as f32 * 0.01).collect();
         s.push(&row, 1, 0, 1, 7);
         s.push(&row, 0, 1, 0, 9);
+        s.push_learned(&row, 1, 1, 10);
         s.save(&path).unwrap();
         let back = WindowSet::load(&path).unwrap();
         assert_eq!(back, s);
-        assert_eq!(back.split(1).episode, vec![9]);
-        assert!((s.conservative_fraction() - 0.5).abs() < 1e-12);
+        assert_eq!(back.split(1).episode, vec![9, 10]);
+        assert_eq!(back.split(1).learned, vec![0, 1]);
+        assert_eq!(back.idm_only().episode, vec![7, 9]);
+        assert!((s.idm_only().conservative_fraction() - 0.5).abs() < 1e-12);
         assert!(WindowSet::load(&dir.path().join("missing.safetensors")).is_err());
         std::fs::write(&path, b"junk").unwrap();
         assert!(WindowSet::load(&path).is_err());

@@ -6,9 +6,11 @@
 //! window (its speed and front gap), which says how much of the trait the
 //! 20-step windows reveal at all.
 //!
-//! Writes `vae_separation.csv` (one row per classifier and subset) and
-//! `vae_latent.png` (μ coloured by trait, with the fitted boundary), after
-//! training or (`vae-report`) for a saved checkpoint.
+//! Writes `{name}_separation.csv` (one row per classifier and subset) and
+//! `{name}_latent.png` (μ coloured by trait, with the fitted boundary) for
+//! checkpoint `name` (`vae_separation.csv` for `vae`), after training or
+//! (`vae-report`) for a saved checkpoint. Only IDM cars have a trait, so a
+//! mixed window set is scored on its IDM windows.
 
 use super::{DEFAULT_DATA, WindowSet, valid_steps};
 use crate::checkpoint;
@@ -33,7 +35,7 @@ pub struct VaeReportArgs {
     /// Checkpoint name.
     #[arg(long, default_value = "vae")]
     pub name: String,
-    /// Where to write `vae_separation.csv` and `vae_latent.png`.
+    /// Where to write `{name}_separation.csv` and `{name}_latent.png`.
     #[arg(long, default_value = "policies/reports")]
     pub reports: PathBuf,
 }
@@ -55,12 +57,14 @@ pub fn load_vae(dir: &Path, name: &str) -> Result<Vae> {
 /// depend on the trainer's batch size).
 pub const REPORT_BATCH: usize = 1024;
 
-/// Scores `vae` on `heldout` and writes the CSV and the PNG into `dir`.
-pub fn write_reports(vae: &Vae, heldout: &WindowSet, dir: &Path) -> Result<Separation> {
-    let mu = latent_means(vae, heldout, REPORT_BATCH)?;
-    let sep = separation(heldout, &mu)?;
-    write_separation_csv(&dir.join("vae_separation.csv"), &sep)?;
-    plot_latent(&dir.join("vae_latent.png"), heldout, &mu, &sep, 6000)?;
+/// Scores `vae` on the IDM windows of `heldout` (the ones with a trait)
+/// and writes `{name}_separation.csv` and `{name}_latent.png` into `dir`.
+pub fn write_reports(vae: &Vae, heldout: &WindowSet, dir: &Path, name: &str) -> Result<Separation> {
+    let idm = heldout.idm_only();
+    let mu = latent_means(vae, &idm, REPORT_BATCH)?;
+    let sep = separation(&idm, &mu)?;
+    write_separation_csv(&dir.join(format!("{name}_separation.csv")), &sep)?;
+    plot_latent(&dir.join(format!("{name}_latent.png")), &idm, &mu, &sep, 6000)?;
     Ok(sep)
 }
 
@@ -74,7 +78,7 @@ pub fn vae_report(args: &VaeReportArgs) -> Result<()> {
         args.data.display(),
         heldout.len()
     );
-    let sep = write_reports(&vae, &heldout, &args.reports)?;
+    let sep = write_reports(&vae, &heldout, &args.reports, &args.name)?;
     println!(
         "{}: held-out trait accuracy {:.4} (k-NN {:.4}, majority {:.4}) on {} windows; reports in {}",
         args.name,

@@ -177,10 +177,14 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
         heldout.len()
     );
     let eval_set = subsample(&heldout, args.eval_windows);
+    // The trait accuracy is measured on IDM cars, the ones with a trait.
+    let eval_idm = eval_set.idm_only();
     println!(
-        "{} training windows ({:.3} conservative), {} held-out ({} in the per-epoch evaluation)",
+        "{} training windows ({:.3} from learned cars; IDM cars {:.3} conservative), {} held-out ({} in the \
+         per-epoch evaluation)",
         train.len(),
-        train.conservative_fraction(),
+        train.learned_fraction(),
+        train.idm_only().conservative_fraction(),
         heldout.len(),
         eval_set.len()
     );
@@ -219,7 +223,7 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
         }
     }
 
-    let csv_path = args.reports.join("vae_train.csv");
+    let csv_path = args.reports.join(format!("{}_train.csv", args.name));
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
     let mut csv = if first_epoch > 0 && csv_path.is_file() {
         std::fs::read_to_string(&csv_path).with_context(|| format!("reading {}", csv_path.display()))?
@@ -289,8 +293,8 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
             kl: sum.kl / n,
         };
         let ho = evaluate_loss(&vae, &eval_set, args.batch)?;
-        let mu = report::latent_means(&vae, &eval_set, args.batch)?;
-        let sep = report::separation(&eval_set, &mu)?;
+        let mu = report::latent_means(&vae, &eval_idm, args.batch)?;
+        let sep = report::separation(&eval_idm, &mu)?;
         epochs_done = epoch + 1;
         let wall = prior_wall + start.elapsed().as_secs_f64();
         csv.push_str(&format!(
@@ -330,7 +334,7 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
 
     // Final evaluation on every held-out window.
     let ho = evaluate_loss(&vae, &heldout, args.batch)?;
-    let sep = report::write_reports(&vae, &heldout, &args.reports)?;
+    let sep = report::write_reports(&vae, &heldout, &args.reports, &args.name)?;
     let wall = prior_wall + start.elapsed().as_secs_f64();
     let manifest = make_manifest(
         args,
@@ -353,7 +357,10 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
         args.reports.display()
     );
     if sep.accuracy < 0.85 {
-        println!("note: the held-out trait accuracy is below the 0.85 target; see vae_separation.csv");
+        println!(
+            "note: the held-out trait accuracy is below the 0.85 target; see {}_separation.csv",
+            args.name
+        );
     }
     Ok(())
 }
@@ -479,6 +486,9 @@ mod tests {
             held_out: 0.4,
             min_steps: 5,
             every: 20,
+            social: "idm".into(),
+            social_episode_prob: 0.5,
+            checkpoints: PathBuf::from("unused"),
         })
         .unwrap();
         let args = PretrainVaeArgs {
@@ -507,9 +517,9 @@ mod tests {
         let vm = VarMap::new();
         let _ = Vae::new(cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
         tjunction_core::nets::checkpoint::load_into(&vm, &bytes).unwrap();
-        assert!(args.reports.join("vae_latent.png").is_file());
-        assert!(args.reports.join("vae_separation.csv").is_file());
-        let before = std::fs::read_to_string(args.reports.join("vae_separation.csv")).unwrap();
+        assert!(args.reports.join("vae_test_latent.png").is_file());
+        assert!(args.reports.join("vae_test_separation.csv").is_file());
+        let before = std::fs::read_to_string(args.reports.join("vae_test_separation.csv")).unwrap();
         let rep = report::VaeReportArgs {
             data: args.data.clone(),
             checkpoints: args.out_dir.clone(),
@@ -517,7 +527,7 @@ mod tests {
             reports: dir.path().join("rep2"),
         };
         report::vae_report(&rep).unwrap();
-        let again = std::fs::read_to_string(rep.reports.join("vae_separation.csv")).unwrap();
+        let again = std::fs::read_to_string(rep.reports.join("vae_test_separation.csv")).unwrap();
         assert_eq!(
             before, again,
             "the report of the saved checkpoint reproduces the training-time report"
@@ -529,7 +539,7 @@ mod tests {
             ..args.clone()
         })
         .unwrap();
-        let csv = std::fs::read_to_string(args.reports.join("vae_train.csv")).unwrap();
+        let csv = std::fs::read_to_string(args.reports.join("vae_test_train.csv")).unwrap();
         assert_eq!(csv.lines().count(), 3, "{csv}");
         let fields: Vec<usize> = csv.lines().map(|l| l.split(',').count()).collect();
         assert!(fields.iter().all(|&f| f == fields[0]), "header and rows differ: {csv}");
