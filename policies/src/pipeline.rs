@@ -1,14 +1,24 @@
-//! `pipeline`: reproduces the project's checkpoints and reports from
-//! nothing, stage by stage, skipping stages whose outputs exist (unless
-//! `--force`). Stages so far: trait-window collection, VAE pretraining and
-//! the baseline ego `ego_liu2022` (Liu et al. 2022) against IDM traffic.
+//! `pipeline`: reproduces every checkpoint and report of the project from
+//! nothing, stage by stage in the order of `method.md` §6, skipping stages
+//! whose outputs exist (unless `--force`), with the elapsed time and an
+//! estimate of the time left before every stage.
+//!
+//! Stages: IDM trait windows → the VAE → the baseline ego `ego_liu2022` →
+//! the social drivers and their reports (`train-social`) → mixed windows
+//! (IDM and meta-policy cars) → `vae_mixed` → the robust egos `ego_ours`
+//! and `ego_ours_wo_guides` → the cross-evaluation → the qualitative
+//! figure.
 
 use crate::checkpoint;
+use crate::cross_eval::{self, CrossEvalArgs};
+use crate::qualitative::{self, QualitativeArgs};
+use crate::social::train::{self as social_train, TrainSocialArgs};
+use crate::social::{A2C_BETAS, a2c_name};
 use crate::train_ego::{self, TrainEgoArgs};
 use crate::vae::{self, CollectArgs, PretrainVaeArgs};
 use anyhow::{Context, Result};
 use clap::Parser;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Options of `pipeline`.
@@ -46,82 +56,285 @@ fn defaults<T: clap::Args>(extra: &[String]) -> Result<T> {
         .inner)
 }
 
+fn strings(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+/// What marks a stage as done.
+enum Output {
+    /// Checkpoints in the checkpoint directory.
+    Checkpoints(Vec<String>),
+    /// A file, or a checkpoint made from it (collected data is not kept
+    /// once the VAE trained on it exists).
+    FileOr(PathBuf, &'static str),
+    /// A report file.
+    Report(PathBuf),
+}
+
+/// One stage: its name, what marks it done, and its measured wall time at
+/// scale 1 on this machine (for the estimate).
+struct Stage {
+    title: &'static str,
+    output: Output,
+    expected_s: f64,
+}
+
+/// The shipped training budgets (samples), used at `--scale 1`.
+mod budget {
+    pub const VAE_WINDOWS: u64 = 500_000;
+    pub const EGO_LIU: u64 = 10_000_000;
+    pub const GUIDES: u64 = 1_000_000;
+    pub const META: u64 = 500_000;
+    pub const A2C: u64 = 300_000;
+    pub const SOCIAL_EVAL: u64 = 100_000;
+    pub const EGO_OURS: u64 = 6_000_000;
+    pub const CROSS_EVAL_EPISODES: u64 = 500;
+}
+
 /// Runs `pipeline`.
 pub fn run(args: &PipelineArgs) -> Result<()> {
     anyhow::ensure!(args.scale > 0.0 && args.scale.is_finite(), "--scale must be positive");
     let start = Instant::now();
-    let dirs = |a: &mut Vec<String>, ckpt_flag: &str| {
-        a.extend([ckpt_flag.to_string(), args.checkpoints.display().to_string()]);
-        a.extend(["--reports".into(), args.reports.display().to_string()]);
-    };
+    let tiny = args.scale < 1.0;
     let scaled = |n: u64| ((n as f64 * args.scale).round() as u64).max(1);
-    let stages = 3;
-    let stage = |k: usize, name: &str| {
-        eprintln!(
-            "\n== stage {k}/{stages}: {name}  (elapsed {:.0} s)",
-            start.elapsed().as_secs_f64()
-        );
+    let ck = args.checkpoints.display().to_string();
+    let rp = args.reports.display().to_string();
+    let with_dirs = |mut a: Vec<String>, ckpt_flag: &str| {
+        a.extend([ckpt_flag.to_string(), ck.clone(), "--reports".into(), rp.clone()]);
+        a
     };
-
-    // The settings of the shipped checkpoints.
-    let data = args.data.join("vae_windows.safetensors").display().to_string();
-    let mut collect: CollectArgs = defaults(&["--windows", "500000", "--seed", "1", "--out", &data].map(String::from))?;
-    collect.windows = scaled(collect.windows as u64) as usize;
-    stage(1, "collect trait-inference windows");
-    let vae_done = !args.force && checkpoint::exists(&args.checkpoints, "vae");
-    if vae_done {
-        eprintln!("skipped: checkpoint `vae` exists");
-    } else if !args.force && collect.out.is_file() {
-        eprintln!("skipped: {} exists", collect.out.display());
-    } else {
-        vae::collect(&collect)?;
-    }
-
-    stage(2, "pretrain the trait VAE");
-    if !vae_done {
-        let mut a: Vec<String> = [
-            "--data",
-            &collect.out.display().to_string(),
-            "--epochs",
-            "3",
-            "--max-train",
-            "128000",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        a.extend(["--eval-windows", "5000", "--seed", "0"].map(String::from));
-        dirs(&mut a, "--out-dir");
-        let mut pre: PretrainVaeArgs = defaults(&a)?;
-        pre.epochs = pre.epochs.max(1);
-        if args.scale < 1.0 {
-            pre.epochs = 1;
-            pre.max_train = pre.max_train.map(|m| scaled(m as u64) as usize);
-            pre.eval_windows = pre.eval_windows.min(2_000);
+    let idm_data = args.data.join("vae_windows.safetensors");
+    let mixed_data = args.data.join("vae_mixed_windows.safetensors");
+    let mut social_outputs = strings(&["social_guides", "social_meta", "social_meta_wo_guides"]);
+    social_outputs.extend(A2C_BETAS.iter().map(|b| a2c_name(*b)));
+    let cks = |v: &[&str]| Output::Checkpoints(strings(v));
+    let stages = [
+        Stage {
+            title: "collect IDM trait-inference windows",
+            output: Output::FileOr(idm_data.clone(), "vae"),
+            expected_s: 150.0,
+        },
+        Stage {
+            title: "pretrain the trait VAE `vae`",
+            output: cks(&["vae"]),
+            expected_s: 330.0,
+        },
+        Stage {
+            title: "train the baseline ego `ego_liu2022` against IDM traffic",
+            output: cks(&["ego_liu2022"]),
+            expected_s: 2600.0,
+        },
+        Stage {
+            title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
+            output: Output::Checkpoints(social_outputs),
+            expected_s: 2300.0,
+        },
+        Stage {
+            title: "collect mixed windows (IDM and meta-policy cars)",
+            output: Output::FileOr(mixed_data.clone(), "vae_mixed"),
+            expected_s: 300.0,
+        },
+        Stage {
+            title: "pretrain the mixed trait VAE `vae_mixed`",
+            output: cks(&["vae_mixed"]),
+            expected_s: 330.0,
+        },
+        Stage {
+            title: "train the robust ego `ego_ours` (IDM or meta-policy episodes)",
+            output: cks(&["ego_ours"]),
+            expected_s: 2400.0,
+        },
+        Stage {
+            title: "train `ego_ours_wo_guides` (IDM or ablation episodes)",
+            output: cks(&["ego_ours_wo_guides"]),
+            expected_s: 2400.0,
+        },
+        Stage {
+            title: "cross-evaluation (egos × 6 social sets)",
+            output: Output::Report(args.reports.join("cross_eval.csv")),
+            expected_s: 900.0,
+        },
+        Stage {
+            title: "qualitative figure",
+            output: Output::Report(args.reports.join("qualitative.png")),
+            expected_s: 10.0,
+        },
+    ];
+    let n = stages.len();
+    // The estimate: the remaining stages' scale-1 times, times the scale,
+    // corrected by how the finished stages compared with theirs.
+    let (mut spent_expected, mut spent_actual) = (0.0f64, 0.0f64);
+    let done = |s: &Stage| -> bool {
+        !args.force
+            && match &s.output {
+                Output::Checkpoints(v) => v.iter().all(|o| checkpoint::exists(&args.checkpoints, o)),
+                Output::FileOr(f, c) => f.is_file() || checkpoint::exists(&args.checkpoints, c),
+                Output::Report(f) => f.is_file(),
+            }
+    };
+    for (k, stage) in stages.iter().enumerate() {
+        let left: f64 = stages[k..]
+            .iter()
+            .filter(|s| !done(s))
+            .map(|s| s.expected_s)
+            .sum::<f64>()
+            * args.scale;
+        let ratio = if spent_expected > 0.0 {
+            spent_actual / spent_expected
+        } else {
+            1.0
+        };
+        eprintln!(
+            "\n== stage {}/{n}: {}  (elapsed {:.0} s, about {:.0} min left)",
+            k + 1,
+            stage.title,
+            start.elapsed().as_secs_f64(),
+            left * ratio / 60.0
+        );
+        if done(stage) {
+            let what = match &stage.output {
+                Output::Checkpoints(v) => v.join(", "),
+                Output::FileOr(f, c) => format!("{} or checkpoint `{c}`", f.display()),
+                Output::Report(f) => f.display().to_string(),
+            };
+            eprintln!("skipped: {what} exists");
+            continue;
         }
-        vae::pretrain_vae(&pre)?;
-    } else {
-        eprintln!("skipped: checkpoint `vae` exists");
-    }
-
-    stage(3, "train the baseline ego ego_liu2022 against IDM traffic");
-    if args.force || !checkpoint::exists(&args.checkpoints, "ego_liu2022") {
-        let mut a: Vec<String> = ["--fresh", "--samples", "4000000", "--lr", "1e-3", "--seed", "50"]
-            .map(String::from)
-            .to_vec();
-        dirs(&mut a, "--checkpoints");
-        let mut ego: TrainEgoArgs = defaults(&a)?;
-        ego.samples = scaled(ego.samples);
-        if args.scale < 1.0 {
-            ego.eval_episodes = ego.eval_episodes.min(20);
-            ego.envs = ego.envs.min(8);
-            ego.steps = ego.steps.min(16);
-            ego.checkpoint_every = 1;
+        let t0 = Instant::now();
+        match k {
+            0 => {
+                let mut c: CollectArgs = defaults(&strings(&["--seed", "1"]))?;
+                c.out = idm_data.clone();
+                c.windows = scaled(budget::VAE_WINDOWS) as usize;
+                vae::collect(&c)?;
+            }
+            1 => pretrain(args, &idm_data, "vae", tiny, scaled)?,
+            2 => {
+                let a = with_dirs(
+                    strings(&["--fresh", "--samples", "1", "--lr", "1e-3", "--seed", "50"]),
+                    "--checkpoints",
+                );
+                let mut ego: TrainEgoArgs = defaults(&a)?;
+                ego.samples = scaled(budget::EGO_LIU);
+                shrink_ego(&mut ego, tiny);
+                train_ego::train_ego(&ego)?;
+            }
+            3 => {
+                let mut s: TrainSocialArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
+                s.guide_samples = scaled(budget::GUIDES);
+                s.meta_samples = scaled(budget::META);
+                s.a2c_samples = scaled(budget::A2C);
+                s.eval_samples = scaled(budget::SOCIAL_EVAL);
+                s.skip_existing = !args.force;
+                if tiny {
+                    s.common.envs = s.common.envs.min(4);
+                    s.common.steps = s.common.steps.min(8);
+                    s.common.hidden = s.common.hidden.min(16);
+                    s.common.quiet = true;
+                }
+                social_train::train_social(&s)?;
+            }
+            4 => {
+                let mut c: CollectArgs = defaults(&strings(&[
+                    "--seed",
+                    "2",
+                    "--social",
+                    "meta",
+                    "--social-episode-prob",
+                    "0.5",
+                    "--checkpoints",
+                    &ck,
+                ]))?;
+                c.out = mixed_data.clone();
+                c.windows = scaled(budget::VAE_WINDOWS) as usize;
+                vae::collect(&c)?;
+            }
+            5 => pretrain(args, &mixed_data, "vae_mixed", tiny, scaled)?,
+            6 | 7 => {
+                let (name, set) = if k == 6 {
+                    ("ego_ours", "meta")
+                } else {
+                    ("ego_ours_wo_guides", "meta_wo_guides")
+                };
+                let a = with_dirs(
+                    strings(&[
+                        "--fresh",
+                        "--name",
+                        name,
+                        "--vae",
+                        "vae_mixed",
+                        "--social",
+                        set,
+                        "--social-episode-prob",
+                        "0.5",
+                        "--seed",
+                        "51",
+                    ]),
+                    "--checkpoints",
+                );
+                let mut ego: TrainEgoArgs = defaults(&a)?;
+                ego.samples = scaled(budget::EGO_OURS);
+                shrink_ego(&mut ego, tiny);
+                train_ego::train_ego(&ego)?;
+            }
+            8 => {
+                // The Ma et al. 2020 baseline joins when its trainer lands.
+                let mut c: CrossEvalArgs = defaults(&with_dirs(
+                    strings(&["--egos", "liu2022,ours_wo_guides,ours"]),
+                    "--checkpoints",
+                ))?;
+                c.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
+                cross_eval::run(&c)?;
+            }
+            _ => {
+                let mut q: QualitativeArgs = defaults(&strings(&["--checkpoints", &ck]))?;
+                q.out = args.reports.join("qualitative.png");
+                qualitative::run(&q)?;
+            }
         }
-        train_ego::train_ego(&ego)?;
-    } else {
-        eprintln!("skipped: checkpoint `ego_liu2022` exists");
+        spent_expected += stage.expected_s * args.scale;
+        spent_actual += t0.elapsed().as_secs_f64();
     }
     eprintln!("\npipeline done in {:.0} s", start.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Small worlds and evaluations for a scaled-down (CI) run.
+fn shrink_ego(ego: &mut TrainEgoArgs, tiny: bool) {
+    if tiny {
+        ego.eval_episodes = ego.eval_episodes.min(20);
+        ego.envs = ego.envs.min(8);
+        ego.steps = ego.steps.min(16);
+        ego.checkpoint_every = 1;
+        ego.quiet = true;
+    }
+}
+
+/// Pretrains VAE `name` on `data` with the shipped settings.
+fn pretrain(args: &PipelineArgs, data: &Path, name: &str, tiny: bool, scaled: impl Fn(u64) -> u64) -> Result<()> {
+    let mut a = strings(&[
+        "--epochs",
+        "3",
+        "--max-train",
+        "128000",
+        "--eval-windows",
+        "5000",
+        "--seed",
+        "0",
+        "--max-minutes",
+        "6",
+        "--name",
+        name,
+    ]);
+    a.extend(["--data".into(), data.display().to_string()]);
+    a.extend(["--out-dir".into(), args.checkpoints.display().to_string()]);
+    a.extend(["--reports".into(), args.reports.display().to_string()]);
+    let mut pre: PretrainVaeArgs = defaults(&a)?;
+    if tiny {
+        pre.epochs = 1;
+        pre.max_train = pre.max_train.map(|m| scaled(m as u64) as usize);
+        pre.eval_windows = pre.eval_windows.min(2_000);
+        pre.hidden = pre.hidden.min(16);
+    }
+    vae::pretrain_vae(&pre)
 }

@@ -31,7 +31,17 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     let out = bin().args(args(&[])).output().unwrap();
     let log = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{log}");
-    for name in ["vae", "ego_liu2022"] {
+    for name in [
+        "vae",
+        "ego_liu2022",
+        "social_guides",
+        "social_meta",
+        "social_meta_wo_guides",
+        "social_a2c_b-3",
+        "vae_mixed",
+        "ego_ours",
+        "ego_ours_wo_guides",
+    ] {
         let manifest = std::fs::read_to_string(ck.join(format!("{name}.json"))).unwrap();
         let m: serde_json::Value = serde_json::from_str(&manifest).unwrap();
         assert!(m["samples"].as_u64().unwrap() > 0, "{name}: {m}");
@@ -43,12 +53,37 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         serde_json::from_str(&std::fs::read_to_string(ck.join("ego_liu2022.json")).unwrap()).unwrap();
     assert!(ego["evaluation"]["result"]["success"]["p"].is_number(), "{ego}");
     assert!(rp.join("ego_liu2022_train.csv").is_file() && rp.join("ego_liu2022_train.png").is_file());
+    let ours: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ck.join("ego_ours.json")).unwrap()).unwrap();
+    assert_eq!(ours["notes"]["social"], "meta");
+    assert_eq!(ours["notes"]["vae"], "vae_mixed");
+    for f in [
+        "vae_mixed_separation.csv",
+        "kl_vs_beta.csv",
+        "reward_vs_beta.csv",
+        "speed_vs_beta.csv",
+        "cross_eval.csv",
+        "cross_eval.png",
+        "qualitative.png",
+    ] {
+        assert!(rp.join(f).is_file(), "{f} missing");
+    }
+    let table = std::fs::read_to_string(rp.join("cross_eval.csv")).unwrap();
+    assert_eq!(table.lines().next(), Some("ego,social,success,collision,timeout,ood"));
+    assert_eq!(table.lines().count(), 1 + 3 * 6, "{table}");
+    assert!(table.contains("ours,meta,") && table.contains("liu2022,a2c_u-3_3,"));
+    let ood = |ego: &str, set: &str| {
+        let row = table.lines().find(|l| l.starts_with(&format!("{ego},{set},"))).unwrap();
+        row.ends_with(",1")
+    };
+    assert!(!ood("ours", "meta") && !ood("ours", "idm") && ood("ours", "a2c_u-1_3"));
+    assert!(ood("liu2022", "meta") && !ood("liu2022", "idm"));
 
     // A second run finds everything done.
     let out = bin().args(args(&[])).output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(log.matches("skipped").count(), 3, "{log}");
+    assert_eq!(log.matches("skipped").count(), 10, "every stage skipped:\n{log}");
 
     // The evaluator loads the checkpoint; its last line has the fixed format.
     let out = bin()
