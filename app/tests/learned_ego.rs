@@ -24,6 +24,7 @@ fn config(hidden: usize) -> EgoModelConfig {
         policy: ego_config(hidden),
         vae: None,
         refresh_every: 20,
+        labels: None,
     }
 }
 

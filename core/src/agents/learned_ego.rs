@@ -1,13 +1,18 @@
 //! The learned ego driver: a [`PolicyNet`] over the ego's graph observation
-//! whose social nodes carry latent traits from a frozen [`Vae`] (or zeros,
-//! for an ego trained without trait inference). The VAE's weights travel in
-//! the same checkpoint under `vae.`, the policy's under `policy.`.
+//! whose social nodes carry a 2-wide trait feature per car: the latent of a
+//! frozen [`Vae`] (Liu et al. 2022), the argmax one-hot label of the
+//! supervised [`StgInference`] classifier (Ma et al. 2020, `labels` in the
+//! config), or zeros for an ego trained without trait inference. The
+//! policy's weights travel in the checkpoint under `policy.`, the VAE's
+//! under `vae.`, the classifier's under `infer.`.
 
+use super::label_tracker::LabelTracker;
 use super::trait_tracker::TraitTracker;
 use super::{AgentError, Policy, Role, check_out};
 use crate::nets::checkpoint;
 use crate::nets::inputs::{LATENT_DIM, ego_inputs};
 use crate::nets::policy_net::{PolicyNet, PolicyNetConfig};
+use crate::nets::stg_infer::{StgConfig, StgInference};
 use crate::nets::vae::{Vae, VaeConfig};
 use crate::obs::{EGO_OBS_DIM, ego::write_ego_obs};
 use crate::rng::Rng;
@@ -25,6 +30,11 @@ pub struct EgoModelConfig {
     pub vae: Option<VaeConfig>,
     /// Steps between trait refreshes (the original: 20).
     pub refresh_every: u32,
+    /// The supervised trait classifier, if the ego's trait features are
+    /// inferred binary labels (Ma et al. 2020) instead of VAE latents.
+    /// Absent from older manifests (no classifier).
+    #[serde(default)]
+    pub labels: Option<StgConfig>,
 }
 
 /// The ego's networks.
@@ -32,20 +42,30 @@ pub struct EgoModelConfig {
 pub struct EgoModel {
     /// Policy and value.
     pub policy: PolicyNet,
-    /// Trait inference.
+    /// Trait inference by the VAE.
     pub vae: Option<Vae>,
+    /// Trait inference by the supervised label classifier.
+    pub infer: Option<StgInference>,
 }
 
 impl EgoModel {
-    /// Builds the model under `vb` (`policy.*`, `vae.*`).
+    /// Builds the model under `vb` (`policy.*`, `vae.*`, `infer.*`).
     pub fn new(cfg: &EgoModelConfig, vb: VarBuilder) -> candle_core::Result<Self> {
+        if cfg.vae.is_some() && cfg.labels.is_some() {
+            candle_core::bail!("an ego infers traits with a VAE or with labels, not both");
+        }
+        let infer = cfg
+            .labels
+            .as_ref()
+            .map(|c| StgInference::new(c, vb.pp("infer")))
+            .transpose()?;
         let policy = PolicyNet::new(&cfg.policy, vb.pp("policy"))?;
         let vae = cfg
             .vae
             .as_ref()
             .map(|c| Vae::new(c.clone(), vb.pp("vae")))
             .transpose()?;
-        Ok(Self { policy, vae })
+        Ok(Self { policy, vae, infer })
     }
 }
 
@@ -95,6 +115,7 @@ pub struct LearnedEgo {
     device: Device,
     sampling: Sampling,
     tracker: TraitTracker,
+    labels: LabelTracker,
     hidden: Vec<f32>,
     probs: Vec<[f32; 3]>,
     obs: Vec<f32>,
@@ -131,6 +152,7 @@ impl LearnedEgo {
             device: Device::Cpu,
             sampling,
             tracker: TraitTracker::new(0, refresh),
+            labels: LabelTracker::new(0, 0),
             hidden: Vec::new(),
             probs: Vec::new(),
             obs: Vec::new(),
@@ -142,20 +164,30 @@ impl LearnedEgo {
         &self.cfg
     }
 
-    /// The inferred latent traits of world `env` (`[12 × LATENT_DIM]`).
+    /// The inferred latent traits of world `env` (`[12 × LATENT_DIM]`);
+    /// for a label-inferring ego, the classifier's probabilities
+    /// `[p(aggressive), p(conservative)]` per slot.
     pub fn latents(&self, env: usize) -> Option<&[f32]> {
-        (env < self.probs.len()).then(|| self.tracker.latents_of(env))
+        (env < self.probs.len()).then(|| {
+            if self.model.infer.is_some() {
+                self.labels.probs_of(env)
+            } else {
+                self.tracker.latents_of(env)
+            }
+        })
     }
 
     /// Whether this ego infers traits.
     pub fn infers_traits(&self) -> bool {
-        self.model.vae.is_some()
+        self.model.vae.is_some() || self.model.infer.is_some()
     }
 
     fn resize(&mut self, n: usize) {
         if self.probs.len() != n {
             let h = self.model.policy.hidden();
             self.tracker = TraitTracker::new(n, self.cfg.refresh_every);
+            let state = self.model.infer.as_ref().map_or(0, StgInference::state_dim);
+            self.labels = LabelTracker::new(n, state);
             self.hidden = vec![0.0; n * h];
             self.probs = vec![[1.0 / 3.0; 3]; n];
             self.obs = vec![0.0; n * EGO_OBS_DIM];
@@ -186,10 +218,17 @@ impl Policy for LearnedEgo {
             }
             write_ego_obs(w, &mut self.obs[e * EGO_OBS_DIM..(e + 1) * EGO_OBS_DIM])?;
         }
-        self.tracker.update(worlds, self.model.vae.as_ref(), &self.device)?;
+        let z = if let Some(infer) = &self.model.infer {
+            // Evaluation and the app feed the argmax of the inferred labels.
+            self.labels.update(worlds, &self.obs, infer, &self.device)?;
+            self.labels.labels()
+        } else {
+            self.tracker.update(worlds, self.model.vae.as_ref(), &self.device)?;
+            self.tracker.latents()
+        };
         let dev = &self.device;
         let rows = Tensor::from_slice(&self.obs, (n, EGO_OBS_DIM), dev).map_err(net_err)?;
-        let z = Tensor::from_slice(self.tracker.latents(), (n, MAX_SOCIAL * LATENT_DIM), dev).map_err(net_err)?;
+        let z = Tensor::from_slice(z, (n, MAX_SOCIAL * LATENT_DIM), dev).map_err(net_err)?;
         let h0 = Tensor::from_slice(&self.hidden, (n, h), dev).map_err(net_err)?;
         let inp = ego_inputs(&rows, &z).map_err(net_err)?;
         let o = self.model.policy.step(&inp, &h0).map_err(net_err)?;
@@ -207,6 +246,7 @@ impl Policy for LearnedEgo {
             self.probs[e] = [p[0], p[1], p[2]];
             out[e] = self.sampling.pick(p);
         }
+        self.labels.record_actions(out);
         Ok(())
     }
 

@@ -7,7 +7,8 @@ use super::learned_social::{LearnedSocial, SOCIAL_KINDS, SocialModelConfig};
 use super::{AgentError, Policy, Role};
 use crate::nets::manifest::Manifest;
 
-/// Checkpoint kinds of ego drivers.
+/// Checkpoint kinds of ego drivers. Every ego is kind `ego`; its model
+/// config says where its trait features come from (VAE, labels or none).
 pub const EGO_KINDS: &[&str] = &["ego"];
 
 /// Loads the policy of checkpoint `manifest` for `role` (greedy actions).

@@ -8,6 +8,7 @@
 //! car.
 
 pub mod builtin;
+pub mod label_tracker;
 pub mod learned_ego;
 pub mod learned_social;
 pub mod loader;
@@ -19,6 +20,7 @@ use thiserror::Error;
 pub use builtin::{ConstantPolicy, RandomPolicy};
 pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
 pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
+pub use label_tracker::LabelTracker;
 pub use loader::load_policy;
 pub use trait_tracker::TraitTracker;
 

@@ -7,6 +7,7 @@
 //! - [`gru`]: the recurrent core, with the input projection hoisted out of time.
 //! - [`policy_net`]: encoder + GRU + policy/value heads (single, β-conditioned, per-guide).
 //! - [`vae`]: the trait-inference VAE over 20-step histories.
+//! - [`stg_infer`]: the supervised spatio-temporal graph trait classifier of the Ma et al. 2020 baseline.
 //! - [`checkpoint`], [`manifest`]: safetensors bytes with checks, and their JSON manifests.
 
 pub mod checkpoint;
@@ -17,4 +18,5 @@ pub mod init;
 pub mod inputs;
 pub mod manifest;
 pub mod policy_net;
+pub mod stg_infer;
 pub mod vae;
