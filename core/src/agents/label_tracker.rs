@@ -133,7 +133,11 @@ impl LabelTracker {
         }
         for (e, w) in worlds.iter().enumerate() {
             write_reset_flags(w, &mut self.keep[e * KEEP_DIM..(e + 1) * KEEP_DIM]);
-            write_prev_action(w, self.last_action[e], &mut self.prev[e * N_ACTIONS..(e + 1) * N_ACTIONS]);
+            write_prev_action(
+                w,
+                self.last_action[e],
+                &mut self.prev[e * N_ACTIONS..(e + 1) * N_ACTIONS],
+            );
         }
         let net = |e: candle_core::Error| AgentError::Net(format!("trait classifier: {e}"));
         let (logits, state) = infer
@@ -149,12 +153,17 @@ impl LabelTracker {
             .and_then(|t| t.flatten_all()?.to_vec1::<f32>())
             .map_err(net)?;
         if p.iter().any(|v| !v.is_finite()) {
-            return Err(AgentError::Net("trait classifier produced non-finite probabilities".into()));
+            return Err(AgentError::Net(
+                "trait classifier produced non-finite probabilities".into(),
+            ));
         }
         for (e, w) in worlds.iter().enumerate() {
             for k in 0..MAX_SOCIAL {
                 let at = (e * MAX_SOCIAL + k) * N_CLASSES;
-                let (pr, oh) = (&mut self.probs[at..at + N_CLASSES], &mut self.onehot[at..at + N_CLASSES]);
+                let (pr, oh) = (
+                    &mut self.probs[at..at + N_CLASSES],
+                    &mut self.onehot[at..at + N_CLASSES],
+                );
                 oh.fill(0.0);
                 if w.is_present(k + 1) {
                     pr.copy_from_slice(&p[at..at + N_CLASSES]);
@@ -223,7 +232,8 @@ mod tests {
         let mut tr = LabelTracker::new(1, infer.state_dim());
         let mut rows = vec![0f32; EGO_OBS_DIM];
         write_ego_obs(&w, &mut rows).unwrap();
-        tr.update(std::slice::from_ref(&w), &rows, &infer, &Device::Cpu).unwrap();
+        tr.update(std::slice::from_ref(&w), &rows, &infer, &Device::Cpu)
+            .unwrap();
         tr.record_actions(&[1]);
         for k in 0..MAX_SOCIAL {
             let (p, l) = (&tr.probs_of(0)[2 * k..2 * k + 2], &tr.labels()[2 * k..2 * k + 2]);

@@ -18,9 +18,9 @@ use crate::sim::World;
 use thiserror::Error;
 
 pub use builtin::{ConstantPolicy, RandomPolicy};
+pub use label_tracker::LabelTracker;
 pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
 pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
-pub use label_tracker::LabelTracker;
 pub use loader::load_policy;
 pub use trait_tracker::TraitTracker;
 

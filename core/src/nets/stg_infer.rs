@@ -36,8 +36,8 @@
 
 use super::gru::Gru;
 use crate::obs::{EGO_MASK_OFFSET, EGO_NODE_DIM, EGO_NODES, EGO_NODES_OFFSET, EGO_SELF_DIM};
-use crate::sim::{MAX_SOCIAL, N_ACTIONS, N_SLOTS};
 use crate::sim::world::SLOTS_PER_LANE;
+use crate::sim::{MAX_SOCIAL, N_ACTIONS, N_SLOTS};
 use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
 use serde::{Deserialize, Serialize};
@@ -227,13 +227,15 @@ impl StgInference {
         let keep_ego = keep.narrow(D::Minus1, 0, 1)?.contiguous()?;
         let s_ego = state.narrow(D::Minus1, 0, h)?.contiguous()?;
         let s_first = state.narrow(D::Minus1, h, n_soc * h)?.reshape((b * n_soc, h))?;
-        let s_second = state.narrow(D::Minus1, (1 + n_soc) * h, n_soc * h)?.reshape((b * n_soc, h))?;
+        let s_second = state
+            .narrow(D::Minus1, (1 + n_soc) * h, n_soc * h)?
+            .reshape((b * n_soc, h))?;
 
         // 1. First GRUs.
         let ego_in = Tensor::cat(&[&rows.narrow(D::Minus1, 0, EGO_SELF_DIM)?, prev_action], D::Minus1)?;
-        let (ego_h, ego_last) = self
-            .ego_first
-            .unroll(&self.ego_first.project_input(&ego_in)?, &keep_ego, &s_ego, t_len)?;
+        let (ego_h, ego_last) =
+            self.ego_first
+                .unroll(&self.ego_first.project_input(&ego_in)?, &keep_ego, &s_ego, t_len)?;
         let nodes = rows
             .narrow(D::Minus1, EGO_NODES_OFFSET, n_soc * EGO_NODE_DIM)?
             .reshape((r * n_soc, EGO_NODE_DIM))?;
@@ -378,7 +380,9 @@ mod tests {
         let data = vm.data().lock().unwrap();
         assert_eq!(data.len(), 4 * 3 + 3 * 3 + 2);
         for (name, var) in data.iter() {
-            let g = grads.get(var.as_tensor()).unwrap_or_else(|| panic!("no gradient for {name}"));
+            let g = grads
+                .get(var.as_tensor())
+                .unwrap_or_else(|| panic!("no gradient for {name}"));
             assert_eq!(g.dims(), var.dims());
             let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
             assert!(norm.is_finite() && norm > 0.0, "{name}: {norm}");
@@ -421,7 +425,11 @@ mod tests {
         let s_dirty = Tensor::new(s_dirty, &dev).unwrap();
         let run = |rows: Vec<f32>, s: &Tensor| {
             let x = Tensor::from_vec(rows, (r, EGO_OBS_DIM), &dev).unwrap();
-            inf.unroll(&x, &act, &keep, s, t_len).unwrap().0.to_vec3::<f32>().unwrap()
+            inf.unroll(&x, &act, &keep, s, t_len)
+                .unwrap()
+                .0
+                .to_vec3::<f32>()
+                .unwrap()
         };
         let (a, c) = (run(clean, &s0), run(dirty, &s_dirty));
         for i in 0..r {
