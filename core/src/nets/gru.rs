@@ -173,12 +173,34 @@ impl Gru {
         let b = h0.dim(0)?;
         let mut h = h0.clone();
         let mut outs = Vec::with_capacity(t_len);
-        for t in 0..t_len {
+        let mut steps = Vec::with_capacity(t_len);
+        time_slices(xi, t_len, b, &mut steps)?;
+        for (t, x) in steps.iter().enumerate() {
             let k = keep.narrow(0, t * b, b)?;
-            h = self.step_projected(&xi.narrow(0, t * b, b)?, &h.broadcast_mul(&k)?)?;
+            h = self.step_projected(x, &h.broadcast_mul(&k)?)?;
             outs.push(h.clone());
         }
         Ok((Tensor::cat(&outs, 0)?, h))
+    }
+}
+
+/// The `t_len` per-step `[B, ·]` slices of a time-major `[T·B, ·]` tensor,
+/// cut by halving. The backward pass of a `narrow` pads its gradient to the full size of what it narrowed, so
+/// cutting T steps straight off `x` costs T full-size gradients; halving
+/// costs one full size per level, log₂ T in all. The gradients are the same
+/// (each element receives exactly one nonzero term).
+fn time_slices(x: &Tensor, t_len: usize, b: usize, out: &mut Vec<Tensor>) -> Result<()> {
+    match t_len {
+        0 => Ok(()),
+        1 => {
+            out.push(x.narrow(0, 0, b)?);
+            Ok(())
+        }
+        _ => {
+            let mid = t_len / 2;
+            time_slices(&x.narrow(0, 0, mid * b)?, mid, b, out)?;
+            time_slices(&x.narrow(0, mid * b, (t_len - mid) * b)?, t_len - mid, b, out)
+        }
     }
 }
 
