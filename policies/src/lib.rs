@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod cli_eval;
 pub mod cross_eval;
 pub mod eval;
+pub mod ma2020;
 pub mod pipeline;
 pub mod plot;
 pub mod ppo;

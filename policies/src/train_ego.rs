@@ -1,11 +1,14 @@
 //! `train-ego`: PPO for the ego driver (`method.md` §6 step 1 and, with a
 //! social mix, steps 6–7), with the frozen trait VAE feeding latent traits
-//! per social car. Checkpoints are written atomically every few updates
+//! per social car, or (`--traits labels`, step 7, the Ma et al. 2020
+//! baseline) binary trait labels with a supervised classifier trained
+//! beside it (see [`crate::ma2020`]). Checkpoints are written atomically every few updates
 //! with the optimiser state, so a killed run resumes where it stopped.
 
 use crate::adam::Adam;
 use crate::checkpoint;
 use crate::eval::{self, EVAL_SEED_BASE};
+use crate::ma2020::{self, LabelLearner, LabelRecorder, TraitSource};
 use crate::plot::{self, CsvLog, Series};
 use crate::ppo::{self, PpoConfig, UpdateStats};
 use crate::rollout::Rollout;
@@ -23,6 +26,7 @@ use tjunction_core::nets::checkpoint as ckpt;
 use tjunction_core::nets::inputs::{LATENT_DIM, ego_config, ego_inputs};
 use tjunction_core::nets::manifest::Manifest;
 use tjunction_core::nets::policy_net::PolicyNet;
+use tjunction_core::nets::stg_infer::StgConfig;
 use tjunction_core::nets::vae::VaeConfig;
 use tjunction_core::obs::EGO_OBS_DIM;
 use tjunction_core::rng::{Rng, derive_seed};
@@ -41,8 +45,26 @@ pub struct TrainEgoArgs {
     #[arg(long, default_value = "policies/reports")]
     pub reports: PathBuf,
     /// Trait VAE checkpoint to use, frozen; `none` trains an ego without trait inference.
+    /// Ignored with `--traits labels`.
     #[arg(long, default_value = "vae")]
     pub vae: String,
+    /// Where the per-car trait features come from: `vae` (Liu et al. 2022:
+    /// latents of the frozen `--vae`) or `labels` (Ma et al. 2020: true
+    /// labels in training, a supervised classifier's argmax at evaluation).
+    #[arg(long, value_enum, default_value_t = TraitSource::Vae)]
+    pub traits: TraitSource,
+    /// With `--traits labels`: supervised classifier steps per PPO update.
+    #[arg(long, default_value_t = 2)]
+    pub sup_steps: usize,
+    /// With `--traits labels`: the classifier's Adam learning rate ([M]: 1e-3).
+    #[arg(long, default_value_t = 1e-3)]
+    pub sup_lr: f64,
+    /// With `--traits labels`: the classifier's hidden units ([M]: 18).
+    #[arg(long, default_value_t = 18)]
+    pub stg_hidden: usize,
+    /// With `--traits labels`: the classifier's graph layers ([M]: 3).
+    #[arg(long, default_value_t = 3)]
+    pub stg_layers: usize,
     /// Environment samples (ego steps) to train for.
     #[arg(long, default_value_t = 4_000_000)]
     pub samples: u64,
@@ -110,6 +132,9 @@ struct ResumeMeta {
     samples: u64,
     wall_time_s: f64,
     adam_t: u64,
+    /// Steps of the trait classifier's Adam (`--traits labels`).
+    #[serde(default)]
+    label_adam_t: u64,
     /// Every invocation that trained this checkpoint: (update it started at, command line).
     #[serde(default)]
     history: Vec<(u64, String)>,
@@ -127,6 +152,8 @@ pub struct EgoTrainer {
     pub vars: Vec<Var>,
     /// Optimiser.
     pub opt: Adam,
+    /// The trait classifier's optimiser (`--traits labels`).
+    pub labels: Option<LabelLearner>,
 }
 
 impl EgoTrainer {
@@ -137,10 +164,24 @@ impl EgoTrainer {
 
     /// A fresh model whose policy weights are drawn from `seed`.
     pub fn new_seeded(hidden: usize, vae: Option<(VaeConfig, Vec<u8>)>, lr: f64, seed: u64) -> Result<Self> {
+        Self::with_traits(hidden, vae, None, lr, seed)
+    }
+
+    /// A fresh model whose trait features are VAE latents (`vae`), inferred
+    /// labels (`labels`: the classifier's sizes, learning rate and steps per
+    /// update) or neither.
+    pub fn with_traits(
+        hidden: usize,
+        vae: Option<(VaeConfig, Vec<u8>)>,
+        labels: Option<(StgConfig, f64, usize)>,
+        lr: f64,
+        seed: u64,
+    ) -> Result<Self> {
         let cfg = EgoModelConfig {
             policy: ego_config(hidden),
             vae: vae.as_ref().map(|v| v.0.clone()),
             refresh_every: 20,
+            labels: labels.as_ref().map(|l| l.0.clone()),
         };
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
@@ -149,6 +190,13 @@ impl EgoTrainer {
         if let Some((_, bytes)) = &vae {
             ckpt::load_prefixed(&varmap, "vae.", bytes).context("loading the VAE weights")?;
         }
+        let labels = match labels {
+            Some((_, sup_lr, steps)) => {
+                tjunction_core::nets::init::seeded_init(&varmap, "infer.", derive_seed(seed, 0x1ABE1))?;
+                Some(LabelLearner::new(&varmap, sup_lr, steps)?)
+            }
+            None => None,
+        };
         let vars = trainable(&varmap, "policy.")?;
         let opt = Adam::new(&vars, lr, 1e-5)?;
         Ok(Self {
@@ -157,6 +205,7 @@ impl EgoTrainer {
             model,
             vars,
             opt,
+            labels,
         })
     }
 
@@ -202,6 +251,8 @@ pub struct EgoCollector {
     rng: Rng,
     social: Vec<u8>,
     social_policy: Option<Box<dyn Policy>>,
+    /// With `--traits labels`: feeds the true labels and records what the classifier trains on.
+    pub labels: Option<LabelRecorder>,
     /// Episodes ended since the last drain: (outcome, steps, return).
     pub finished: Vec<(Outcome, u32, f64)>,
     /// Time spent stepping worlds and writing observations (s).
@@ -220,6 +271,7 @@ impl EgoCollector {
             rng: Rng::new(derive_seed(seed, 0xAC710)),
             social: vec![0; envs * MAX_SOCIAL],
             social_policy: None,
+            labels: None,
             finished: Vec::new(),
             sim_s: 0.0,
             infer_s: 0.0,
@@ -239,12 +291,19 @@ impl EgoCollector {
         let b = self.env.len();
         let h = net.hidden();
         r.h0.copy_from_slice(&self.hidden);
+        if let Some(l) = self.labels.as_mut() {
+            l.begin();
+        }
         let mut actions = vec![0u8; b];
         for t in 0..r.t_len {
             let t0 = Instant::now();
             self.env.write_ego_obs(r.obs_at(t))?;
-            self.tracker.update(self.env.worlds(), model.vae.as_ref(), &dev)?;
-            r.extra_at(t).copy_from_slice(self.tracker.latents());
+            if let Some(l) = self.labels.as_mut() {
+                l.record(t, self.env.worlds(), r.extra_at(t))?;
+            } else {
+                self.tracker.update(self.env.worlds(), model.vae.as_ref(), &dev)?;
+                r.extra_at(t).copy_from_slice(self.tracker.latents());
+            }
             for (e, w) in self.env.worlds().iter().enumerate() {
                 let keep = if w.step_count() == 0 { 0.0 } else { 1.0 };
                 r.keep[t * b + e] = keep;
@@ -275,6 +334,9 @@ impl EgoCollector {
                 p.act(self.env.worlds(), &mut self.social)?;
             }
             self.env.step(&actions, &self.social)?;
+            if let Some(l) = self.labels.as_mut() {
+                l.record_actions(&actions);
+            }
             for e in 0..b {
                 let i = t * b + e;
                 r.rewards[i] = self.env.reward[e * N_SLOTS];
@@ -290,7 +352,13 @@ impl EgoCollector {
         let t0 = Instant::now();
         let mut obs = vec![0f32; b * EGO_OBS_DIM];
         self.env.write_ego_obs(&mut obs)?;
-        self.tracker.update(self.env.worlds(), model.vae.as_ref(), &dev)?;
+        let mut extra = vec![0f32; b * MAX_SOCIAL * LATENT_DIM];
+        if let Some(l) = self.labels.as_mut() {
+            l.true_labels(self.env.worlds(), &mut extra);
+        } else {
+            self.tracker.update(self.env.worlds(), model.vae.as_ref(), &dev)?;
+            extra.copy_from_slice(self.tracker.latents());
+        }
         let mut hid = self.hidden.clone();
         for (e, w) in self.env.worlds().iter().enumerate() {
             if w.step_count() == 0 {
@@ -299,7 +367,7 @@ impl EgoCollector {
         }
         let inp = ego_inputs(
             &Tensor::from_slice(&obs, (b, EGO_OBS_DIM), &dev)?,
-            &Tensor::from_slice(self.tracker.latents(), (b, MAX_SOCIAL * LATENT_DIM), &dev)?,
+            &Tensor::from_slice(&extra, (b, MAX_SOCIAL * LATENT_DIM), &dev)?,
         )?;
         let out = net.step(&inp, &Tensor::from_slice(&hid, (b, h), &dev)?)?;
         r.last_values.copy_from_slice(&out.values.to_vec1::<f32>()?);
@@ -356,6 +424,9 @@ fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta) -> Re
     for (i, v) in tr.vars.iter().enumerate() {
         tensors.insert(format!("var.{i}"), v.as_tensor().clone());
     }
+    if let Some(l) = &tr.labels {
+        l.save_state(&mut tensors);
+    }
     let mut named: Vec<(String, Tensor)> = tensors.into_iter().collect();
     named.sort_by(|a, b| a.0.cmp(&b.0));
     let views: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
@@ -380,6 +451,9 @@ fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<Res
         v.set(t)?;
     }
     tr.opt.restore(&tensors, meta.adam_t)?;
+    if let Some(l) = tr.labels.as_mut() {
+        l.restore_state(&tensors, meta.label_adam_t)?;
+    }
     Ok(Some(meta))
 }
 
@@ -405,8 +479,19 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         social_policy = Some(policy);
     }
     cfg.validate().context("scenario")?;
-    let vae = load_vae(&args.checkpoints, &args.vae)?;
-    let mut tr = EgoTrainer::new_seeded(args.hidden, vae, args.lr, derive_seed(args.seed, 0x1417))?;
+    let labels = (args.traits == TraitSource::Labels).then(|| {
+        let stg = StgConfig {
+            hidden: args.stg_hidden,
+            graph_layers: args.stg_layers,
+        };
+        (stg, args.sup_lr, args.sup_steps)
+    });
+    // The label baseline infers traits with its own classifier, never a VAE.
+    let vae = match labels {
+        Some(_) => None,
+        None => load_vae(&args.checkpoints, &args.vae)?,
+    };
+    let mut tr = EgoTrainer::with_traits(args.hidden, vae, labels, args.lr, derive_seed(args.seed, 0x1417))?;
     let ppo_cfg = PpoConfig {
         epochs: args.epochs,
         minibatches: args.minibatches,
@@ -421,6 +506,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         samples: 0,
         wall_time_s: 0.0,
         adam_t: 0,
+        label_adam_t: 0,
         history: Vec::new(),
     };
     if !args.fresh
@@ -442,7 +528,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     }
     meta.history.push((meta.updates, checkpoint::command_line()));
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
-    let header = [
+    let mut header = vec![
         "update",
         "samples",
         "wall_s",
@@ -460,6 +546,9 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         "grad_norm",
         "lr",
     ];
+    if tr.labels.is_some() {
+        header.extend(ma2020::CSV_COLUMNS);
+    }
     if meta.updates > 0 {
         plot::truncate_csv(&csv_path, meta.updates as f64)?;
     }
@@ -472,6 +561,9 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     )?;
     if let Some(p) = social_policy {
         col = col.with_social(p);
+    }
+    if let Some(infer) = &tr.model.infer {
+        col.labels = Some(LabelRecorder::new(args.steps, args.envs, infer.state_dim()));
     }
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
@@ -488,6 +580,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     let start = Instant::now();
     let wall0 = meta.wall_time_s;
     let mut recent: Vec<(Outcome, u32, f64)> = Vec::new();
+    let (mut ppo_s, mut sup_s) = (0.0, 0.0);
     while meta.updates < total_updates {
         let net = tr.rollout_net()?;
         col.collect(&net, &tr.model, &mut rollout)?;
@@ -495,6 +588,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         let frac = meta.updates as f64 / total_updates as f64;
         tr.opt.lr = args.lr * (1.0 - frac);
         let policy = &tr.model.policy;
+        let t_ppo = Instant::now();
         let stats: UpdateStats = ppo::update(
             policy,
             &tr.vars,
@@ -505,9 +599,17 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             None,
             &mut rng,
         )?;
+        let t_sup = Instant::now();
+        ppo_s += (t_sup - t_ppo).as_secs_f64();
+        let sup = match (tr.labels.as_mut(), tr.model.infer.as_ref(), col.labels.as_mut()) {
+            (Some(learner), Some(infer), Some(rec)) => Some(learner.update(infer, &rollout, rec)?),
+            _ => None,
+        };
+        sup_s += t_sup.elapsed().as_secs_f64();
         meta.updates += 1;
         meta.samples += per_update;
         meta.adam_t = tr.opt.t;
+        meta.label_adam_t = tr.labels.as_ref().map_or(0, |l| l.opt.t);
         meta.wall_time_s = wall0 + start.elapsed().as_secs_f64();
         recent.append(&mut col.finished);
         let window = 200;
@@ -523,7 +625,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         );
         let ret = recent.iter().map(|e| e.2).sum::<f64>() / n;
         let sps = (meta.samples as f64) / meta.wall_time_s.max(1e-9);
-        log.row(&[
+        let mut row = vec![
             meta.updates as f64,
             meta.samples as f64,
             meta.wall_time_s,
@@ -540,7 +642,11 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             stats.clip_frac as f64,
             stats.grad_norm as f64,
             tr.opt.lr,
-        ])?;
+        ];
+        if let Some(s) = sup {
+            row.extend([s.loss as f64, s.accuracy as f64]);
+        }
+        log.row(&row)?;
         bar.set_position(meta.samples.min(args.samples));
         bar.set_message(format!(
             "success {succ:.2} collision {coll:.2} timeout {tout:.2} H {:.2}",
@@ -553,12 +659,14 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     }
     bar.finish();
     eprintln!(
-        "trained {} samples in {:.0} s ({:.0} samples/s; sim {:.0} s, inference {:.0} s this run)",
+        "trained {} samples in {:.0} s ({:.0} samples/s; sim {:.0} s, inference {:.0} s, PPO {:.0} s, classifier {:.0} s this run)",
         meta.samples,
         meta.wall_time_s,
         meta.samples as f64 / meta.wall_time_s.max(1e-9),
         col.sim_s,
-        col.infer_s
+        col.infer_s,
+        ppo_s,
+        sup_s
     );
     plot_curves(
         &csv_path,
@@ -573,9 +681,23 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             social_episode_prob: 1.0,
             ..cfg.clone()
         };
-        let r = eval::evaluate(&idm_cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
+        // A label-inferring ego runs on its inferred labels; the probe also
+        // scores the classifier on these held-out episodes.
+        let (r, accuracy) = if tr.labels.is_some() {
+            let (r, a) = ma2020::evaluate_with_accuracy(&idm_cfg, &mut ego, args.eval_episodes, EVAL_SEED_BASE)?;
+            eprintln!("held-out trait inference accuracy: {a:.4}");
+            (r, Some(a))
+        } else {
+            let r = eval::evaluate(&idm_cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
+            (r, None)
+        };
         println!("{}", r.table(&args.name, "idm"));
-        serde_json::json!({ "social": "idm", "con_prob": args.con_prob, "result": r })
+        let mut ev = serde_json::json!({ "social": "idm", "con_prob": args.con_prob, "result": r });
+        if let Some(a) = accuracy {
+            ev["trait_labels"] = serde_json::json!("inferred (argmax of the classifier)");
+            ev["heldout_infer_accuracy"] = serde_json::json!(a);
+        }
+        ev
     } else {
         serde_json::Value::Null
     };
@@ -589,6 +711,9 @@ fn write_checkpoint(
     meta: &ResumeMeta,
     evaluation: serde_json::Value,
 ) -> Result<()> {
+    // The label baseline never uses a VAE, whatever `--vae` says.
+    let vae_note = if tr.labels.is_some() { "none" } else { args.vae.as_str() };
+    let heldout_accuracy = evaluation["heldout_infer_accuracy"].as_f64();
     let manifest = Manifest {
         name: args.name.clone(),
         kind: "ego".into(),
@@ -603,7 +728,8 @@ fn write_checkpoint(
             "social": args.social,
             "social_episode_prob": if args.social == "idm" { serde_json::Value::Null } else { args.social_episode_prob.into() },
             "con_prob": args.con_prob,
-            "vae": args.vae,
+            "vae": vae_note,
+            "traits": ma2020::notes(args, tr, heldout_accuracy),
             "updates": meta.updates,
             "envs": args.envs,
             "rollout_steps": args.steps,
