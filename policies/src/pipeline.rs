@@ -6,8 +6,8 @@
 //! Stages: IDM trait windows → the VAE → the baseline ego `ego_liu2022` →
 //! the social drivers and their reports (`train-social`) → mixed windows
 //! (IDM and meta-policy cars) → `vae_mixed` → the robust egos `ego_ours`
-//! and `ego_ours_wo_guides` → the cross-evaluation → the qualitative
-//! figure.
+//! and `ego_ours_wo_guides` → the Ma et al. 2020 baseline `ego_ma2020` →
+//! the cross-evaluation → the qualitative figure.
 
 use crate::checkpoint;
 use crate::cross_eval::{self, CrossEvalArgs};
@@ -88,6 +88,7 @@ mod budget {
     pub const A2C: u64 = 300_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
     pub const EGO_OURS: u64 = 6_000_000;
+    pub const EGO_MA: u64 = 3_000_000;
     pub const CROSS_EVAL_EPISODES: u64 = 500;
 }
 
@@ -150,7 +151,12 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             expected_s: 2400.0,
         },
         Stage {
-            title: "cross-evaluation (egos × 6 social sets)",
+            title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
+            output: cks(&["ego_ma2020"]),
+            expected_s: 1700.0,
+        },
+        Stage {
+            title: "cross-evaluation (4 egos × 6 social sets)",
             output: Output::Report(args.reports.join("cross_eval.csv")),
             expected_s: 900.0,
         },
@@ -278,11 +284,27 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 train_ego::train_ego(&ego)?;
             }
             8 => {
-                // The Ma et al. 2020 baseline joins when its trainer lands.
-                let mut c: CrossEvalArgs = defaults(&with_dirs(
-                    strings(&["--egos", "liu2022,ours_wo_guides,ours"]),
+                let a = with_dirs(
+                    strings(&[
+                        "--fresh",
+                        "--name",
+                        "ego_ma2020",
+                        "--traits",
+                        "labels",
+                        "--vae",
+                        "none",
+                        "--seed",
+                        "52",
+                    ]),
                     "--checkpoints",
-                ))?;
+                );
+                let mut ego: TrainEgoArgs = defaults(&a)?;
+                ego.samples = scaled(budget::EGO_MA);
+                shrink_ego(&mut ego, tiny);
+                train_ego::train_ego(&ego)?;
+            }
+            9 => {
+                let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 c.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
                 cross_eval::run(&c)?;
             }
