@@ -159,10 +159,18 @@ mod tests {
     #[test]
     fn forward_matches_composed_ops_and_gradients_match_finite_differences() {
         let dev = Device::Cpu;
-        let src = Var::from_tensor(&Tensor::randn(0f32, 1.0, (3, 4, 5), &dev).unwrap()).unwrap();
-        let dst = Var::from_tensor(&Tensor::randn(0f32, 1.0, (3, 5), &dev).unwrap()).unwrap();
+        // Seeded data (candle's randn is not): a finite difference that
+        // straddles a relu kink or a change of the max would fail at random.
+        let mut rng = crate::rng::Rng::new(7);
+        let mut randn = |shape: &[usize]| {
+            let n: usize = shape.iter().product();
+            let v: Vec<f32> = (0..n).map(|_| rng.normal() as f32).collect();
+            Tensor::from_vec(v, shape, &dev).unwrap()
+        };
+        let src = Var::from_tensor(&randn(&[3, 4, 5])).unwrap();
+        let dst = Var::from_tensor(&randn(&[3, 5])).unwrap();
+        let w = randn(&[3, 10]);
         let mask = Tensor::new(&[[1f32, 0., 1., 1.], [0., 0., 0., 0.], [1., 1., 1., 1.]], &dev).unwrap();
-        let w = Tensor::randn(0f32, 1.0, (3, 10), &dev).unwrap();
         let fused = masked_max_mean(src.as_tensor(), dst.as_tensor(), &mask).unwrap();
         let refd = reference(src.as_tensor(), dst.as_tensor(), &mask);
         let diff = (&fused - &refd)
