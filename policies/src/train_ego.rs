@@ -470,14 +470,14 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         traffic: !args.clear_road,
         ..ScenarioConfig::default()
     };
-    let mut social_policy = None;
-    if args.social != "idm" {
-        let (mix, policy) = crate::social::social_set(&args.social, &args.checkpoints, derive_seed(args.seed, 0x50C1))
-            .with_context(|| format!("the social set `{}` of the training episodes", args.social))?;
-        cfg.social = mix;
-        cfg.social_episode_prob = args.social_episode_prob;
-        social_policy = Some(policy);
-    }
+    let social_policy = crate::social::use_social_set(
+        &mut cfg,
+        &args.social,
+        &args.checkpoints,
+        args.seed,
+        args.social_episode_prob,
+        "the training episodes",
+    )?;
     cfg.validate().context("scenario")?;
     let labels = (args.traits == TraitSource::Labels).then(|| {
         let stg = StgConfig {

@@ -21,7 +21,7 @@ use std::path::Path;
 use tjunction_core::agents::learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
 use tjunction_core::agents::{Policy, Role, Sampling, load_policy};
 use tjunction_core::nets::policy_net::PolicyNet;
-use tjunction_core::rng::Rng;
+use tjunction_core::rng::{Rng, derive_seed};
 use tjunction_core::sim::{BetaDist, SocialMix};
 
 /// The guide preferences B̄.
@@ -65,6 +65,27 @@ pub fn load_guides(dir: &Path, name: &str) -> Result<PolicyNet> {
 
 /// The names of the learned social sets of the cross-evaluation.
 pub const SOCIAL_SETS: &[&str] = &["meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3"];
+
+/// Makes `cfg`'s social cars the learned set `name` in a share `episode_prob`
+/// of the episodes (a no-op for `idm`), and returns the policy that drives
+/// them; `what` names the run in the error (the collection, the training).
+pub fn use_social_set(
+    cfg: &mut tjunction_core::sim::ScenarioConfig,
+    name: &str,
+    dir: &Path,
+    seed: u64,
+    episode_prob: f64,
+    what: &str,
+) -> Result<Option<Box<dyn Policy>>> {
+    if name == "idm" {
+        return Ok(None);
+    }
+    let (mix, policy) = social_set(name, dir, derive_seed(seed, 0x50C1))
+        .with_context(|| format!("the social set `{name}` of {what}"))?;
+    cfg.social = mix;
+    cfg.social_episode_prob = episode_prob;
+    Ok(Some(policy))
+}
 
 /// A learned social set of the cross-evaluation (paper §V-C): how cars are
 /// drawn at spawn and the policy driving them, sampling its actions from a

@@ -103,14 +103,14 @@ pub fn collect_windows(args: &CollectArgs, progress: &ProgressBar) -> Result<(Wi
         con_prob: args.con_prob,
         ..ScenarioConfig::default()
     };
-    let mut policy = None;
-    if args.social != "idm" {
-        let (mix, p) = crate::social::social_set(&args.social, &args.checkpoints, derive_seed(args.seed, 0x50C1))
-            .with_context(|| format!("the social set `{}` of the collection", args.social))?;
-        cfg.social = mix;
-        cfg.social_episode_prob = args.social_episode_prob;
-        policy = Some(p);
-    }
+    let mut policy = crate::social::use_social_set(
+        &mut cfg,
+        &args.social,
+        &args.checkpoints,
+        args.seed,
+        args.social_episode_prob,
+        "the collection",
+    )?;
     let n = args.envs;
     let mut env = BatchEnv::new(cfg, n, args.seed).context("building the batch of worlds")?;
     let ego = vec![0u8; n];
