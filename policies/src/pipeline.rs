@@ -104,6 +104,15 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         a.extend([ckpt_flag.to_string(), ck.clone(), "--reports".into(), rp.clone()]);
         a
     };
+    // One `train-ego` stage: fresh, in the pipeline's directories, `samples` scaled.
+    let train = |flags: &[&str], samples: u64| -> Result<()> {
+        let mut a = strings(&["--fresh"]);
+        a.extend(strings(flags));
+        let mut ego: TrainEgoArgs = defaults(&with_dirs(a, "--checkpoints"))?;
+        ego.samples = scaled(samples);
+        shrink_ego(&mut ego, tiny);
+        train_ego::train_ego(&ego)
+    };
     let idm_data = args.data.join("vae_windows.safetensors");
     let mixed_data = args.data.join("vae_mixed_windows.safetensors");
     let mut social_outputs = strings(&["social_guides", "social_meta", "social_meta_wo_guides"]);
@@ -215,16 +224,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 vae::collect(&c)?;
             }
             1 => pretrain(args, &idm_data, "vae", tiny, scaled)?,
-            2 => {
-                let a = with_dirs(
-                    strings(&["--fresh", "--samples", "1", "--lr", "1e-3", "--seed", "50"]),
-                    "--checkpoints",
-                );
-                let mut ego: TrainEgoArgs = defaults(&a)?;
-                ego.samples = scaled(budget::EGO_LIU);
-                shrink_ego(&mut ego, tiny);
-                train_ego::train_ego(&ego)?;
-            }
+            2 => train(&["--lr", "1e-3", "--seed", "50"], budget::EGO_LIU)?,
             3 => {
                 let mut s: TrainSocialArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 s.guide_samples = scaled(budget::GUIDES);
@@ -262,46 +262,32 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 } else {
                     ("ego_ours_wo_guides", "meta_wo_guides")
                 };
-                let a = with_dirs(
-                    strings(&[
-                        "--fresh",
-                        "--name",
-                        name,
-                        "--vae",
-                        "vae_mixed",
-                        "--social",
-                        set,
-                        "--social-episode-prob",
-                        "0.5",
-                        "--seed",
-                        "51",
-                    ]),
-                    "--checkpoints",
-                );
-                let mut ego: TrainEgoArgs = defaults(&a)?;
-                ego.samples = scaled(budget::EGO_OURS);
-                shrink_ego(&mut ego, tiny);
-                train_ego::train_ego(&ego)?;
+                let flags = [
+                    "--name",
+                    name,
+                    "--vae",
+                    "vae_mixed",
+                    "--social",
+                    set,
+                    "--social-episode-prob",
+                    "0.5",
+                    "--seed",
+                    "51",
+                ];
+                train(&flags, budget::EGO_OURS)?;
             }
             8 => {
-                let a = with_dirs(
-                    strings(&[
-                        "--fresh",
-                        "--name",
-                        "ego_ma2020",
-                        "--traits",
-                        "labels",
-                        "--vae",
-                        "none",
-                        "--seed",
-                        "52",
-                    ]),
-                    "--checkpoints",
-                );
-                let mut ego: TrainEgoArgs = defaults(&a)?;
-                ego.samples = scaled(budget::EGO_MA);
-                shrink_ego(&mut ego, tiny);
-                train_ego::train_ego(&ego)?;
+                let flags = [
+                    "--name",
+                    "ego_ma2020",
+                    "--traits",
+                    "labels",
+                    "--vae",
+                    "none",
+                    "--seed",
+                    "52",
+                ];
+                train(&flags, budget::EGO_MA)?;
             }
             9 => {
                 let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
