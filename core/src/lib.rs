@@ -9,12 +9,14 @@
 //! - [`env`]: many independent worlds stepped in one call, writing
 //!   observations straight into flat network-ready buffers.
 //! - [`rng`]: the seeded generator behind every random draw.
+//! - [`determinism`]: the pinned trajectory hash every platform must reproduce.
 //!
 //! The crate is portable (it builds for `wasm32-unknown-unknown`): it uses
 //! no threads, clocks or files, and transcendental functions come from
 //! `libm`, so a seed gives the same episode bit for bit on every platform.
 
 pub mod agents;
+pub mod determinism;
 pub mod env;
 pub mod error;
 pub mod nets;
