@@ -40,10 +40,18 @@ pub struct SandboxApp {
 }
 
 impl SandboxApp {
-    /// The app for `options`. Never fails: a bad β distribution falls back
-    /// to β = 0, bad drivers to IDM or the constant ego, each with a message.
+    /// The app for `options`, with the checkpoints of its checkpoint
+    /// directory. Never fails: a bad β distribution falls back to β = 0, bad
+    /// drivers to IDM or the constant ego, each with a message.
     pub fn new(options: AppOptions) -> Self {
         let catalogue = Catalogue::scan(&options.checkpoint_dir);
+        Self::with_catalogue(options, catalogue)
+    }
+
+    /// The app for `options` with the checkpoints of `catalogue` (the web
+    /// build passes the embedded ones; `options.checkpoint_dir` is unused).
+    /// Never fails, as [`SandboxApp::new`].
+    pub fn with_catalogue(options: AppOptions, catalogue: Catalogue) -> Self {
         let mut message = None;
         let runner = match Runner::new(
             options.seed,
@@ -127,6 +135,15 @@ impl SandboxApp {
         self.selected.map(|(s, _)| s)
     }
 
+    /// Shows `message` in the control bar, as a bad seed's is (after the
+    /// message already shown, if any), until a command replaces it.
+    pub fn show_message(&mut self, message: &str) {
+        self.message = Some(match self.message.take() {
+            Some(m) => format!("{m}; {message}"),
+            None => message.to_string(),
+        });
+    }
+
     /// The UI-level message (a bad seed, a bad β distribution), if any.
     pub fn message(&self) -> Option<&str> {
         self.message.as_deref()
@@ -193,7 +210,7 @@ impl SandboxApp {
             }
             Command::SetLock(slot, l) => self.runner.set_locked(slot, l),
             Command::Select(s) => self.select(s),
-            Command::Rescan => self.catalogue = Catalogue::scan(&self.catalogue.dir.clone()),
+            Command::Rescan => self.catalogue = self.catalogue.rescan(),
         }
     }
 

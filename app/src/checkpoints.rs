@@ -1,8 +1,10 @@
 //! The checkpoint catalogue: the manifests (`*.json`) in the checkpoint
-//! directory (not the trainer's `*.resume.json` resume states), which of
-//! them drive the ego or the social cars, and reading a checkpoint's
-//! manifest and weights. A missing directory, an unreadable or
-//! corrupt manifest or a missing weights file is a message, not a panic.
+//! directory (not the trainer's `*.resume.json` resume states), or the
+//! checkpoints compiled into the binary (the web build), which of them drive
+//! the ego or the social cars, and reading a checkpoint's manifest and
+//! weights. A missing directory, an unreadable or corrupt manifest or a
+//! missing weights file is a message, not a panic; embedded checkpoints go
+//! through the same manifest and role checks as files.
 
 use std::path::{Path, PathBuf};
 use tjunction_core::agents::Role;
@@ -17,8 +19,24 @@ pub struct CheckpointEntry {
     pub manifest: Result<Manifest, String>,
     /// The manifest file.
     pub manifest_path: PathBuf,
-    /// The weights file beside it (`NAME.safetensors`).
+    /// The weights file beside it (`NAME.safetensors`); for an embedded
+    /// checkpoint, the file its bytes were compiled from.
     pub weights_path: PathBuf,
+    /// The weights compiled into the binary, for an embedded checkpoint
+    /// (then nothing is read from disk).
+    pub embedded_weights: Option<&'static [u8]>,
+}
+
+/// One checkpoint compiled into the binary: its manifest text and weight
+/// bytes (for example from `include_str!` and `include_bytes!`).
+#[derive(Clone, Copy, Debug)]
+pub struct EmbeddedCheckpoint {
+    /// The checkpoint's name (the files' stem).
+    pub name: &'static str,
+    /// The manifest's JSON text.
+    pub manifest: &'static str,
+    /// The safetensors weight bytes.
+    pub weights: &'static [u8],
 }
 
 impl CheckpointEntry {
@@ -50,11 +68,14 @@ pub fn kind_role(kind: &str) -> Option<Role> {
     }
 }
 
-/// The checkpoints found in one directory.
+/// The checkpoints found in one directory, or compiled into the binary.
 #[derive(Clone, Debug, Default)]
 pub struct Catalogue {
-    /// The directory scanned.
+    /// The directory scanned (for embedded checkpoints, the one they were
+    /// compiled from, as shown to the user).
     pub dir: PathBuf,
+    /// The embedded checkpoints this catalogue was made from, if it was.
+    pub embedded: Option<&'static [EmbeddedCheckpoint]>,
     /// Its manifests, sorted by name.
     pub entries: Vec<CheckpointEntry>,
     /// Why the directory could not be listed, if it could not.
@@ -86,18 +107,52 @@ impl Catalogue {
             };
             let manifest = std::fs::read_to_string(&path)
                 .map_err(|e| format!("cannot read manifest {}: {e}", path.display()))
-                .and_then(|text| {
-                    Manifest::from_json(&text).map_err(|e| format!("corrupt manifest {}: {e}", path.display()))
-                });
+                .and_then(|text| parse_manifest(&text, &path));
             cat.entries.push(CheckpointEntry {
                 weights_path: dir.join(format!("{name}.safetensors")),
                 manifest_path: path,
                 name,
                 manifest,
+                embedded_weights: None,
             });
         }
         cat.entries.sort_by(|a, b| a.name.cmp(&b.name));
         cat
+    }
+
+    /// The catalogue of checkpoints compiled into the binary, shown as
+    /// coming from `dir`. Each manifest is parsed as a scanned one is, so a
+    /// corrupt one is listed with its error.
+    pub fn from_embedded(dir: &Path, checkpoints: &'static [EmbeddedCheckpoint]) -> Self {
+        let mut entries: Vec<CheckpointEntry> = checkpoints
+            .iter()
+            .map(|c| {
+                let manifest_path = dir.join(format!("{}.json", c.name));
+                CheckpointEntry {
+                    name: c.name.to_string(),
+                    manifest: parse_manifest(c.manifest, &manifest_path),
+                    weights_path: dir.join(format!("{}.safetensors", c.name)),
+                    manifest_path,
+                    embedded_weights: Some(c.weights),
+                }
+            })
+            .collect();
+        entries.sort_by(|a, b| a.name.cmp(&b.name));
+        Catalogue {
+            dir: dir.to_path_buf(),
+            embedded: Some(checkpoints),
+            entries,
+            scan_error: None,
+        }
+    }
+
+    /// The catalogue read again from where this one came from: the
+    /// directory, or the embedded checkpoints.
+    pub fn rescan(&self) -> Self {
+        match self.embedded {
+            Some(checkpoints) => Self::from_embedded(&self.dir, checkpoints),
+            None => Self::scan(&self.dir),
+        }
     }
 
     /// The entry named `name`.
@@ -132,10 +187,18 @@ impl Catalogue {
                 ));
             }
         }
-        let bytes = std::fs::read(&entry.weights_path)
-            .map_err(|e| format!("cannot read weights {}: {e}", entry.weights_path.display()))?;
+        let bytes = match entry.embedded_weights {
+            Some(bytes) => bytes.to_vec(),
+            None => std::fs::read(&entry.weights_path)
+                .map_err(|e| format!("cannot read weights {}: {e}", entry.weights_path.display()))?,
+        };
         Ok((manifest, bytes))
     }
+}
+
+/// Parses the manifest text read from `path`, with a corrupt one as a message.
+fn parse_manifest(text: &str, path: &Path) -> Result<Manifest, String> {
+    Manifest::from_json(text).map_err(|e| format!("corrupt manifest {}: {e}", path.display()))
 }
 
 #[cfg(test)]
@@ -182,5 +245,40 @@ mod tests {
         let missing = Catalogue::scan(&dir.join("missing"));
         assert!(missing.scan_error.is_some() && missing.entries.is_empty());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn embedded_checkpoints_get_the_same_checks() {
+        static EMBEDDED: [EmbeddedCheckpoint; 3] = [
+            EmbeddedCheckpoint {
+                name: "social_b",
+                manifest: r#"{"name": "social_b", "kind": "social_meta", "command": "", "seed": 0, "samples": 0, "wall_time_s": 0}"#,
+                weights: b"w",
+            },
+            EmbeddedCheckpoint {
+                name: "bad",
+                manifest: "{",
+                weights: b"",
+            },
+            EmbeddedCheckpoint {
+                name: "ego_a",
+                manifest: r#"{"name": "ego_a", "kind": "ego", "command": "", "seed": 0, "samples": 0, "wall_time_s": 0}"#,
+                weights: b"ego weights",
+            },
+        ];
+        let cat = Catalogue::from_embedded(Path::new("embedded"), &EMBEDDED);
+        let names: Vec<&str> = cat.entries.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(names, ["bad", "ego_a", "social_b"]);
+        assert_eq!(cat.read("ego_a", Role::Ego).unwrap().1, b"ego weights");
+        assert!(
+            cat.read("ego_a", Role::Social)
+                .unwrap_err()
+                .contains("not a social policy")
+        );
+        assert!(cat.read("bad", Role::Ego).unwrap_err().contains("corrupt manifest"));
+        assert!(cat.read("nope", Role::Ego).unwrap_err().contains("not found"));
+        let again = cat.rescan();
+        assert_eq!(again.entries.len(), 3);
+        assert!(again.embedded.is_some() && again.scan_error.is_none());
     }
 }

@@ -40,6 +40,7 @@ pub enum Command {
     SetLock(usize, bool),
     /// Select a vehicle for the inspector (None closes it).
     Select(Option<usize>),
-    /// Scan the checkpoint directory again.
+    /// Read the checkpoint catalogue again (the directory, or the embedded
+    /// checkpoints).
     Rescan,
 }

@@ -260,15 +260,19 @@ fn beta_ui(ui: &mut Ui, state: &mut DriverPanelState, out: &mut Vec<Command>) {
     }
 }
 
-/// The checkpoint directory listing, with a rescan button.
+/// The checkpoint directory listing, with a rescan button (not for
+/// embedded checkpoints, which cannot change).
 pub fn checkpoints_ui(ui: &mut Ui, catalogue: &Catalogue, out: &mut Vec<Command>) {
     ui.horizontal(|ui| {
         ui.strong("Checkpoints");
-        if ui.small_button("rescan").clicked() {
+        if catalogue.embedded.is_none() && ui.small_button("rescan").clicked() {
             out.push(Command::Rescan);
         }
     });
     ui.weak(catalogue.dir.display().to_string());
+    if catalogue.embedded.is_some() {
+        ui.weak("embedded in this build");
+    }
     if let Some(e) = &catalogue.scan_error {
         ui.weak(e);
     } else if catalogue.entries.is_empty() {

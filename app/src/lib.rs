@@ -10,6 +10,11 @@
 //!   [`stats`]: the panels; they return [`command::Command`]s.
 //! - [`options`]: what the app starts from.
 //! - `screenshot` (native only): headless rendering to a PNG.
+//!
+//! The library builds for `wasm32-unknown-unknown` too (the web build,
+//! `tjunction-web`, embeds the checkpoints and passes them to
+//! [`SandboxApp::with_catalogue`]); only `screenshot` and the binary's
+//! command line and window are native.
 
 pub mod app;
 pub mod checkpoints;
