@@ -1,0 +1,170 @@
+//! The browser entry (wasm32 only): [`start`] runs eframe's web runner on
+//! the page's canvas with the app built from the URL query and the embedded
+//! checkpoints; [`tjunction_status`] and [`tjunction_set_beta`] are the
+//! page's hooks (the page puts them on `window`). A panic shows its message
+//! in the page's `#error` element.
+
+use crate::embedded;
+use crate::query::{self, Backend};
+use crate::status::{self, PageInfo};
+use std::cell::RefCell;
+use std::rc::Rc;
+use tjunction_app::SandboxApp;
+use tjunction_app::command::Command;
+use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
+
+/// The app and what the page knows about it, shared by the frame and the hooks.
+struct Page {
+    app: SandboxApp,
+    info: PageInfo,
+    pending: Vec<Command>,
+    ctx: Option<egui::Context>,
+}
+
+thread_local! {
+    static PAGE: RefCell<Option<Rc<RefCell<Page>>>> = const { RefCell::new(None) };
+    static RUNNER: RefCell<Option<eframe::WebRunner>> = const { RefCell::new(None) };
+}
+
+/// The frame: the page's β requests, then the sandbox's own frame.
+struct WebApp(Rc<RefCell<Page>>);
+
+impl eframe::App for WebApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let mut page = self.0.borrow_mut();
+        let page = &mut *page;
+        for cmd in std::mem::take(&mut page.pending) {
+            if let Some(applied) = status::apply_set_beta(&mut page.app, cmd) {
+                page.info.last_set_beta = Some(applied);
+            }
+        }
+        page.info.pending = 0;
+        page.app.ui(ui);
+        page.info.frames += 1;
+    }
+}
+
+fn document() -> Option<web_sys::Document> {
+    web_sys::window()?.document()
+}
+
+/// Shows `text` in the page's `#error` element and hides `#loading`.
+fn show_error(text: &str) {
+    let Some(doc) = document() else { return };
+    if let Some(loading) = doc.get_element_by_id("loading") {
+        let _ = loading.set_attribute("hidden", "");
+    }
+    if let Some(error) = doc.get_element_by_id("error") {
+        error.set_text_content(Some(text));
+        let _ = error.remove_attribute("hidden");
+    }
+}
+
+/// Starts the sandbox on the canvas with id `canvas_id`, with the options
+/// of the page's URL query. Resolves once the first frame is scheduled;
+/// rejects (and shows why on the page) if the canvas or the graphics setup
+/// is missing.
+#[wasm_bindgen]
+pub async fn start(canvas_id: String) -> Result<(), JsValue> {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        show_error(&format!("The simulator crashed: {info}"));
+        previous(info);
+    }));
+    let _ = eframe::WebLogger::init(log::LevelFilter::Info);
+    let result = run(&canvas_id).await;
+    if let Err(e) = &result {
+        let text = e.as_string().unwrap_or_else(|| format!("{e:?}"));
+        show_error(&format!("The simulator could not start: {text}"));
+    }
+    result
+}
+
+async fn run(canvas_id: &str) -> Result<(), JsValue> {
+    let window = web_sys::window().ok_or("no window")?;
+    let search = window.location().search().unwrap_or_default();
+    let canvas = document()
+        .and_then(|d| d.get_element_by_id(canvas_id))
+        .ok_or_else(|| format!("no element #{canvas_id}"))?
+        .dyn_into::<web_sys::HtmlCanvasElement>()
+        .map_err(|_| format!("#{canvas_id} is not a canvas"))?;
+    let options = query::parse(&search);
+    let mut app = SandboxApp::with_catalogue(options.app, embedded::catalogue());
+    for e in &options.errors {
+        app.show_message(e);
+    }
+    for e in app.runner().errors() {
+        log::warn!("{e}");
+    }
+    let page = Rc::new(RefCell::new(Page {
+        app,
+        info: PageInfo::default(),
+        pending: Vec::new(),
+        ctx: None,
+    }));
+    PAGE.with(|p| *p.borrow_mut() = Some(page.clone()));
+
+    let mut web_options = eframe::WebOptions::default();
+    if options.backend == Backend::WebGl
+        && let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut web_options.wgpu_options.wgpu_setup
+    {
+        setup.instance_descriptor.backends = eframe::wgpu::Backends::GL;
+    }
+    let runner = eframe::WebRunner::new();
+    runner
+        .start(
+            canvas,
+            web_options,
+            Box::new(move |cc| {
+                {
+                    let mut p = page.borrow_mut();
+                    p.ctx = Some(cc.egui_ctx.clone());
+                    p.info.backend = cc
+                        .wgpu_render_state
+                        .as_ref()
+                        .map(|rs| rs.adapter.get_info().backend.to_str().to_string())
+                        .unwrap_or_default();
+                }
+                Ok(Box::new(WebApp(page)))
+            }),
+        )
+        .await?;
+    RUNNER.with(|r| *r.borrow_mut() = Some(runner));
+    Ok(())
+}
+
+fn with_page<T>(f: impl FnOnce(&mut Page) -> Result<T, String>) -> Result<T, JsError> {
+    let page = PAGE
+        .with(|p| p.borrow().clone())
+        .ok_or_else(|| JsError::new("the simulator has not started"))?;
+    let mut page = page
+        .try_borrow_mut()
+        .map_err(|_| JsError::new("the simulator is busy drawing a frame"))?;
+    f(&mut page).map_err(|e| JsError::new(&e))
+}
+
+/// The simulator's status as JSON: `frames` drawn, the `backend`, the
+/// simulation `step` and `seed`, `playing`, `episodes` by outcome, the
+/// `cars` on the road (`slot`, `beta`, `driver`, `locked`), `message`,
+/// `errors`, and `pending` and `last_set_beta` for [`tjunction_set_beta`].
+#[wasm_bindgen]
+pub fn tjunction_status() -> Result<String, JsError> {
+    with_page(|p| Ok(status::status_json(&p.app, &p.info)))
+}
+
+/// Sets the β of the social car in `slot` (1 to 12) as its slider does,
+/// applied at the next frame (`last_set_beta` in the status then shows
+/// it). Throws for a slot without a car or a β outside −3..3.
+#[wasm_bindgen]
+pub fn tjunction_set_beta(slot: f64, beta: f64) -> Result<(), JsError> {
+    with_page(|p| {
+        let cmd = status::set_beta_command(&p.app, slot, beta)?;
+        p.pending.push(cmd);
+        p.info.pending = p.pending.len();
+        if let Some(ctx) = &p.ctx {
+            ctx.request_repaint();
+        }
+        Ok(())
+    })
+}
