@@ -215,11 +215,11 @@ def run(args):
         assert len(colours) > 10, f"the canvas is (nearly) one colour: {len(colours)} colours"
 
         # Bad requests are errors, not panics: a slot that is no social car's,
-        # and a beta outside the slider's range for a car on the road.
-        present = wait_for("a social car on the road", lambda: wd.js(STATUS)["cars"], 60)
-        for bad in ["window.tjunction_set_beta(0, 1)", f"window.tjunction_set_beta({present[0]['slot']}, 99)"]:
+        # and a beta outside the slider's range.
+        for bad, why in [("window.tjunction_set_beta(0, 1)", "not a social car"),
+                         ("window.tjunction_set_beta(1, 99)", "outside the slider's range")]:
             msg = wd.js(f"try {{ {bad}; return null; }} catch (e) {{ return String(e.message || e); }}")
-            assert msg, f"{bad} should throw"
+            assert msg and why in msg, f"{bad} should throw ({why}); got {msg}"
             print(f"{bad} throws: {msg}")
 
         # Set one car's beta through the page and see the simulation take it:

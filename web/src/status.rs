@@ -85,8 +85,9 @@ pub fn status_json(app: &SandboxApp, info: &PageInfo) -> String {
 }
 
 /// The command for the page's request to set the β of the car in `slot`
-/// (JS numbers, so checked here): a whole slot 1..=12 with a car on the
-/// road, and a finite β within the slider's range.
+/// (JS numbers, so checked here): a whole slot 1..=12, a finite β within
+/// the slider's range (both checked before the road, so a bad request reads
+/// the same whatever the traffic), and a car on the road in that slot.
 pub fn set_beta_command(app: &SandboxApp, slot: f64, beta: f64) -> Result<Command, String> {
     let last = N_SLOTS - 1;
     if !(slot.fract() == 0.0 && (1.0..=last as f64).contains(&slot)) {
@@ -94,15 +95,15 @@ pub fn set_beta_command(app: &SandboxApp, slot: f64, beta: f64) -> Result<Comman
             "slot {slot} is not a social car's slot (a whole number 1 to {last})"
         ));
     }
-    let slot = slot as usize;
-    if !app.runner().world().is_present(slot) {
-        return Err(format!("no car in slot {slot} now"));
-    }
     if !(beta.is_finite() && (BETA_RANGE.0..=BETA_RANGE.1).contains(&beta)) {
         return Err(format!(
             "β {beta} is outside the slider's range {} to {}",
             BETA_RANGE.0, BETA_RANGE.1
         ));
+    }
+    let slot = slot as usize;
+    if !app.runner().world().is_present(slot) {
+        return Err(format!("no car in slot {slot} now"));
     }
     Ok(Command::SetBeta(slot, beta))
 }
@@ -181,6 +182,7 @@ mod tests {
             (1.5, 0.0, "not a social car"),
             (f64::NAN, 0.0, "not a social car"),
             (empty as f64, 0.0, "no car"),
+            (empty as f64, 3.5, "outside"),
             (present, 3.5, "outside"),
             (present, f64::NAN, "outside"),
         ] {
