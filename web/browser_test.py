@@ -202,6 +202,13 @@ def run(args):
         print(f"drawn: {status['frames']} frames, step {status['step']}, backend {status['backend']}, "
               f"{len(status['cars'])} cars, errors {status['errors']}")
         assert not status["errors"], f"driver errors: {status['errors']}"
+        # The policies came from dist/checkpoints/: the index's every
+        # checkpoint is in the catalogue, and the default scene drives with two.
+        index = json.load(open(os.path.join(dist, "checkpoints", "index.json")))
+        assert status["checkpoints"] == index, f"fetched {status['checkpoints']}, the index has {index}"
+        assert "ego_liu2022" in status["ego"], f"ego {status['ego']}"
+        assert "social_meta" in status["social"], f"social {status['social']}"
+        print(f"fetched {len(index)} checkpoints; ego {status['ego']}, social {status['social']}")
         loading_hidden = wd.js("return document.getElementById('loading').hidden;")
         assert loading_hidden, "the loading message is still shown"
 

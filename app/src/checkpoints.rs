@@ -27,8 +27,9 @@ pub struct CheckpointEntry {
     pub embedded_weights: Option<&'static [u8]>,
 }
 
-/// One checkpoint compiled into the binary: its manifest text and weight
-/// bytes (for example from `include_str!` and `include_bytes!`).
+/// One checkpoint held in memory rather than read from a directory: its
+/// manifest text and weight bytes, compiled in (`include_str!`,
+/// `include_bytes!`) or fetched once by the web build.
 #[derive(Clone, Copy, Debug)]
 pub struct EmbeddedCheckpoint {
     /// The checkpoint's name (the files' stem).

@@ -271,7 +271,7 @@ pub fn checkpoints_ui(ui: &mut Ui, catalogue: &Catalogue, out: &mut Vec<Command>
     });
     ui.weak(catalogue.dir.display().to_string());
     if catalogue.embedded.is_some() {
-        ui.weak("embedded in this build");
+        ui.weak("held in memory (no rescan)");
     }
     if let Some(e) = &catalogue.scan_error {
         ui.weak(e);

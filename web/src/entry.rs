@@ -1,11 +1,11 @@
-//! The browser entry (wasm32 only): [`start`] runs eframe's web runner on
-//! the page's canvas with the app built from the URL query and the embedded
-//! checkpoints; [`tjunction_status`] and [`tjunction_set_beta`] are the
+//! The browser entry (wasm32 only): [`start`] fetches the shipped
+//! checkpoints and runs eframe's web runner on the page's canvas with the app
+//! built from the URL query and those checkpoints; [`tjunction_status`] and [`tjunction_set_beta`] are the
 //! page's hooks (the page puts them on `window`). A panic shows its message
 //! in the page's `#error` element.
 
-use crate::embedded;
 use crate::query::{self, Backend};
+use crate::shipped::{self, Fetched};
 use crate::status::{self, PageInfo};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -90,8 +90,9 @@ async fn run(canvas_id: &str) -> Result<(), JsValue> {
         .dyn_into::<web_sys::HtmlCanvasElement>()
         .map_err(|_| format!("#{canvas_id} is not a canvas"))?;
     let options = query::parse(&search);
-    let mut app = SandboxApp::with_catalogue(options.app, embedded::catalogue());
-    for e in &options.errors {
+    let (fetched, fetch_errors) = fetch_checkpoints(&window).await?;
+    let mut app = SandboxApp::with_catalogue(options.app, shipped::catalogue(fetched));
+    for e in options.errors.iter().chain(&fetch_errors) {
         app.show_message(e);
     }
     for e in app.runner().errors() {
@@ -132,6 +133,76 @@ async fn run(canvas_id: &str) -> Result<(), JsValue> {
         .await?;
     RUNNER.with(|r| *r.borrow_mut() = Some(runner));
     Ok(())
+}
+
+/// Shows `text` in the page's `#loading` element.
+fn show_loading(text: &str) {
+    if let Some(loading) = document().and_then(|d| d.get_element_by_id("loading")) {
+        loading.set_text_content(Some(text));
+    }
+}
+
+/// Starts fetching `url` (so several requests overlap); [`bytes_of`]
+/// awaits the answer.
+fn request(window: &web_sys::Window, url: &str) -> (String, wasm_bindgen_futures::JsFuture) {
+    (url.to_string(), window.fetch_with_str(url).into())
+}
+
+/// The body of a requested file, or why there is none (a network error, an
+/// HTTP error status).
+async fn bytes_of((url, answer): (String, wasm_bindgen_futures::JsFuture)) -> Result<Vec<u8>, String> {
+    let fail = |e: JsValue| {
+        format!(
+            "cannot fetch {url}: {}",
+            e.as_string().unwrap_or_else(|| format!("{e:?}"))
+        )
+    };
+    let response: web_sys::Response = answer.await.map_err(fail)?.dyn_into().map_err(fail)?;
+    if !response.ok() {
+        return Err(format!(
+            "cannot fetch {url}: HTTP {} {}",
+            response.status(),
+            response.status_text()
+        ));
+    }
+    let body = wasm_bindgen_futures::JsFuture::from(response.array_buffer().map_err(fail)?)
+        .await
+        .map_err(fail)?;
+    Ok(js_sys::Uint8Array::new(&body).to_vec())
+}
+
+/// The shipped checkpoints of `checkpoints/index.json`, and why any of them
+/// could not be fetched (those are left out, and the viewer says so). No
+/// index is an error: the page has no policies.
+async fn fetch_checkpoints(window: &web_sys::Window) -> Result<(Vec<Fetched>, Vec<String>), JsValue> {
+    show_loading("Loading the policies…");
+    let index = bytes_of(request(window, &shipped::url(shipped::INDEX_FILE))).await?;
+    let names = shipped::parse_index(&String::from_utf8_lossy(&index))?;
+    let requests: Vec<_> = names
+        .iter()
+        .map(|n| {
+            (
+                request(window, &shipped::url(&format!("{n}.json"))),
+                request(window, &shipped::url(&format!("{n}.safetensors"))),
+            )
+        })
+        .collect();
+    let total = names.len();
+    let (mut fetched, mut errors) = (Vec::new(), Vec::new());
+    for (i, (name, (manifest, weights))) in names.into_iter().zip(requests).enumerate() {
+        show_loading(&format!("Loading the policies… {} of {total}", i + 1));
+        let got = async { Ok::<_, String>((bytes_of(manifest).await?, bytes_of(weights).await?)) }.await;
+        match got {
+            Ok((manifest, weights)) => fetched.push(Fetched {
+                name,
+                manifest: String::from_utf8_lossy(&manifest).into_owned(),
+                weights,
+            }),
+            Err(e) => errors.push(format!("checkpoint {name} left out: {e}")),
+        }
+    }
+    show_loading("Starting the simulator…");
+    Ok((fetched, errors))
 }
 
 fn with_page<T>(f: impl FnOnce(&mut Page) -> Result<T, String>) -> Result<T, JsError> {

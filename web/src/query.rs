@@ -6,7 +6,7 @@
 //! (`auto`, WebGPU where present, else WebGL2; or `webgl`). A bad value
 //! keeps the default and becomes a message the viewer shows.
 
-use crate::embedded::EMBEDDED_DIR;
+use crate::shipped::CHECKPOINT_DIR;
 use std::path::PathBuf;
 use tjunction_app::AppOptions;
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice, parse_beta_dist};
@@ -36,7 +36,7 @@ pub struct PageOptions {
 /// half IDM social cars, playing.
 pub fn default_options() -> AppOptions {
     AppOptions {
-        checkpoint_dir: PathBuf::from(EMBEDDED_DIR),
+        checkpoint_dir: PathBuf::from(CHECKPOINT_DIR),
         ego: EgoChoice::Checkpoint("ego_liu2022".into()),
         social: SocialChoice {
             external: Some(ExternalChoice::Checkpoint("social_meta".into())),

@@ -64,6 +64,7 @@ pub fn status_json(app: &SandboxApp, info: &PageInfo) -> String {
         "playing": runner.playing,
         "ego": runner.ego_choice().to_string(),
         "social": runner.social_choice().to_string(),
+        "checkpoints": app.catalogue().entries.iter().map(|e| e.name.as_str()).collect::<Vec<_>>(),
         "episodes": {
             "success": stats.success,
             "collision": stats.collision,
@@ -128,14 +129,14 @@ pub fn apply_set_beta(app: &mut SandboxApp, cmd: Command) -> Option<AppliedBeta>
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
-    use crate::{embedded, query};
+    use crate::{query, shipped};
 
     fn app() -> SandboxApp {
         let mut o = query::default_options();
         o.playing = false;
         // A waiting ego: the episode outlasts the steps.
         o.ego = tjunction_app::drivers::EgoChoice::Constant(0);
-        let mut app = SandboxApp::with_catalogue(o, embedded::catalogue());
+        let mut app = SandboxApp::with_catalogue(o, shipped::catalogue(shipped::tests::shipped()));
         for _ in 0..60 {
             assert!(app.runner_mut().step_once());
         }
@@ -168,6 +169,16 @@ mod tests {
             .unwrap();
         assert_eq!(car["beta"], -2.5);
         assert_eq!(s["social"], "50% checkpoint social_meta, rest IDM");
+        let names: Vec<&str> = s["checkpoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|n| n.as_str())
+            .collect();
+        assert!(
+            names.contains(&"social_meta") && names.contains(&"ego_liu2022"),
+            "{names:?}"
+        );
         assert!(s["errors"].as_array().unwrap().is_empty(), "{s}");
     }
 
