@@ -1,7 +1,11 @@
 //! A GRU shaped for speed in candle: the input projection of a whole
-//! `[T·B, in]` sequence is one matmul outside the time loop, and each step
-//! does one `[B, H] × [H, 3H]` matmul plus the gate arithmetic. Episode
-//! boundaries inside a sequence reset the hidden state through a mask.
+//! `[T·B, in]` sequence is one matmul outside the time loop, and the whole
+//! recurrence over the `T` steps is one fused op ([`GruSeq`]) with a
+//! hand-written backward (BPTT), so an unroll costs a handful of candle ops
+//! instead of ~10 per step (the per-op overhead dominated PPO updates).
+//! Episode boundaries inside a sequence reset the hidden state through a mask.
+//! The step-by-step unroll ([`Gru::unroll_stepwise`]) is kept as the
+//! reference the fused op is tested and benchmarked against.
 //!
 //! Gates follow the standard GRU (as PyTorch's):
 //! r = σ(x W_r + h U_r), z = σ(x W_z + h U_z), n = tanh(x W_n + r ⊙ (h U_n)),
@@ -106,6 +110,228 @@ impl CustomOp3 for GruGates {
     }
 }
 
+/// Slots of the fused sequence op's output `[SEQ_SLOTS, T·B, H]`: the states
+/// and the gate values the backward pass needs (stored rather than recomputed,
+/// which would cost a third matmul per step).
+const SEQ_SLOTS: usize = 5;
+const SLOT_H: usize = 0;
+const SLOT_R: usize = 1;
+const SLOT_Z: usize = 2;
+const SLOT_N: usize = 3;
+/// The recurrent projection's n-part `h U_n + b_n` (r multiplies it).
+const SLOT_GN: usize = 4;
+
+/// The whole GRU recurrence over `T` steps as one op. Inputs: the projected
+/// input `xi [T·B, 3H]` (row t·B + b), the start state `h0 [B, H]` and the
+/// recurrent weights with their bias as a last row, `wb [H + 1, 3H]`. The
+/// keep mask is data, not an input: nothing differentiates it.
+///
+/// The output is `[SEQ_SLOTS, T·B, H]`; only slot [`SLOT_H`] (the states) is
+/// differentiable: the wrapper never exposes the gate slots, and the backward
+/// ignores their gradients.
+struct GruSeq {
+    /// `[T·B]`: the state is multiplied by this before step t (0 = reset).
+    keep: Vec<f32>,
+    t_len: usize,
+}
+
+/// `acc += a · w` over equal-length slices (written so that it vectorises).
+fn axpy(acc: &mut [f32], a: f32, w: &[f32]) {
+    for (y, x) in acc.iter_mut().zip(w) {
+        *y += a * x;
+    }
+}
+
+impl GruSeq {
+    /// `(T, B, H)` from the inputs' shapes, or an error naming them.
+    fn dims(&self, xi: &[usize], h0: &[usize], wb: &[usize]) -> Result<(usize, usize, usize)> {
+        let (t, b, h) = match h0 {
+            &[b, h] => (self.t_len, b, h),
+            _ => candle_core::bail!("gru sequence: h0 must be [B, H], got {h0:?}"),
+        };
+        if t == 0 || xi != [t * b, 3 * h] || wb != [h + 1, 3 * h] || self.keep.len() != t * b {
+            candle_core::bail!(
+                "gru sequence: xi {xi:?}, h0 {h0:?}, wb {wb:?}, keep {} do not fit {t} steps",
+                self.keep.len()
+            );
+        }
+        Ok((t, b, h))
+    }
+
+    /// The masked previous state of row `i` at step `t`.
+    fn prev_state<'a>(t: usize, b: usize, h: usize, i: usize, h0: &'a [f32], states: &'a [f32]) -> &'a [f32] {
+        if t == 0 {
+            &h0[i * h..(i + 1) * h]
+        } else {
+            let row = (t - 1) * b + i;
+            &states[row * h..(row + 1) * h]
+        }
+    }
+}
+
+impl CustomOp3 for GruSeq {
+    fn name(&self) -> &'static str {
+        "gru-sequence"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (t_len, b, h) = self.dims(l1.shape().dims(), l2.shape().dims(), l3.shape().dims())?;
+        let (xi, h0, wb) = (
+            contiguous(s1, l1, "xi")?,
+            contiguous(s2, l2, "h0")?,
+            contiguous(s3, l3, "wb")?,
+        );
+        let h3 = 3 * h;
+        let (w, bias) = wb.split_at(h * h3);
+        let rows = t_len * b;
+        let mut out = vec![0f32; SEQ_SLOTS * rows * h];
+        let (states, gates) = out.split_at_mut(rows * h);
+        let (rs, gates) = gates.split_at_mut(rows * h);
+        let (zs, gates) = gates.split_at_mut(rows * h);
+        let (ns, gns) = gates.split_at_mut(rows * h);
+        // Buffers reused across steps.
+        let mut hp = vec![0f32; b * h];
+        let mut g = vec![0f32; b * h3];
+        for t in 0..t_len {
+            for i in 0..b {
+                let k = self.keep[t * b + i];
+                let prev = GruSeq::prev_state(t, b, h, i, h0, states);
+                for (d, s) in hp[i * h..(i + 1) * h].iter_mut().zip(prev) {
+                    *d = k * s;
+                }
+            }
+            // g = hp W + b, row by row as axpys over W's contiguous rows.
+            for i in 0..b {
+                let gi = &mut g[i * h3..(i + 1) * h3];
+                gi.copy_from_slice(bias);
+                for (k, &a) in hp[i * h..(i + 1) * h].iter().enumerate() {
+                    // Reset rows and absent slots (always reset) are zero.
+                    if a != 0.0 {
+                        axpy(gi, a, &w[k * h3..(k + 1) * h3]);
+                    }
+                }
+            }
+            for i in 0..b {
+                let row = t * b + i;
+                let (x, gi, hpi) = (
+                    &xi[row * h3..(row + 1) * h3],
+                    &g[i * h3..(i + 1) * h3],
+                    &hp[i * h..(i + 1) * h],
+                );
+                for k in 0..h {
+                    let r = sigmoid(x[k] + gi[k]);
+                    let z = sigmoid(x[h + k] + gi[h + k]);
+                    let gn = gi[2 * h + k];
+                    let n = (x[2 * h + k] + r * gn).tanh();
+                    let o = row * h + k;
+                    states[o] = n + z * (hpi[k] - n);
+                    rs[o] = r;
+                    zs[o] = z;
+                    ns[o] = n;
+                    gns[o] = gn;
+                }
+            }
+        }
+        Ok((CpuStorage::F32(out), Shape::from((SEQ_SLOTS, rows, h))))
+    }
+
+    fn bwd(
+        &self,
+        xi: &Tensor,
+        h0: &Tensor,
+        wb: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (t_len, b, h) = self.dims(xi.dims(), h0.dims(), wb.dims())?;
+        let (h3, rows) = (3 * h, t_len * b);
+        let h0v = h0.flatten_all()?.to_vec1::<f32>()?;
+        let wbv = wb.flatten_all()?.to_vec1::<f32>()?;
+        let outv = res.flatten_all()?.to_vec1::<f32>()?;
+        // Only the states' gradient: the gate slots are never exposed.
+        let go = grad.narrow(0, SLOT_H, 1)?.flatten_all()?.to_vec1::<f32>()?;
+        let slot = |s: usize| &outv[s * rows * h..(s + 1) * rows * h];
+        let (states, rs, zs, ns, gns) = (slot(SLOT_H), slot(SLOT_R), slot(SLOT_Z), slot(SLOT_N), slot(SLOT_GN));
+        // Uᵀ [3H, H], so that dg Uᵀ is axpys over contiguous rows too.
+        let mut wt = vec![0f32; h3 * h];
+        for k in 0..h {
+            for j in 0..h3 {
+                wt[j * h + k] = wbv[k * h3 + j];
+            }
+        }
+        let mut dxi = vec![0f32; rows * h3];
+        let mut dwb = vec![0f32; (h + 1) * h3];
+        // carry: dL/dh_{t} from the later steps, already through their keep mask.
+        let mut carry = vec![0f32; b * h];
+        let mut dg = vec![0f32; b * h3];
+        let mut dhp = vec![0f32; b * h];
+        let mut hp = vec![0f32; b * h];
+        for t in (0..t_len).rev() {
+            for i in 0..b {
+                let row = t * b + i;
+                let kp = self.keep[row];
+                let prev = GruSeq::prev_state(t, b, h, i, &h0v, states);
+                for k in 0..h {
+                    let o = row * h + k;
+                    let dh = go[o] + carry[i * h + k];
+                    let (r, z, n, gn) = (rs[o], zs[o], ns[o], gns[o]);
+                    let hpk = kp * prev[k];
+                    hp[i * h + k] = hpk;
+                    let dz = dh * (hpk - n);
+                    let dn = dh * (1.0 - z) * (1.0 - n * n);
+                    let dr = dn * gn * r * (1.0 - r);
+                    let dzp = dz * z * (1.0 - z);
+                    let x = &mut dxi[row * h3..(row + 1) * h3];
+                    x[k] = dr;
+                    x[h + k] = dzp;
+                    x[2 * h + k] = dn;
+                    let gi = &mut dg[i * h3..(i + 1) * h3];
+                    gi[k] = dr;
+                    gi[h + k] = dzp;
+                    gi[2 * h + k] = dn * r;
+                    dhp[i * h + k] = dh * z;
+                }
+            }
+            let (dw, db) = dwb.split_at_mut(h * h3);
+            for i in 0..b {
+                let gi = &dg[i * h3..(i + 1) * h3];
+                let di = &mut dhp[i * h..(i + 1) * h];
+                for (j, &a) in gi.iter().enumerate() {
+                    if a != 0.0 {
+                        axpy(di, a, &wt[j * h..(j + 1) * h]);
+                    }
+                }
+                for (k, &a) in hp[i * h..(i + 1) * h].iter().enumerate() {
+                    if a != 0.0 {
+                        axpy(&mut dw[k * h3..(k + 1) * h3], a, gi);
+                    }
+                }
+                axpy(db, 1.0, gi);
+            }
+            for i in 0..b {
+                let kp = self.keep[t * b + i];
+                for (c, d) in carry[i * h..(i + 1) * h].iter_mut().zip(&dhp[i * h..(i + 1) * h]) {
+                    *c = kp * d;
+                }
+            }
+        }
+        let dev = xi.device();
+        Ok((
+            Some(Tensor::from_vec(dxi, (rows, h3), dev)?),
+            Some(Tensor::from_vec(carry, (b, h), dev)?),
+            Some(Tensor::from_vec(dwb, (h + 1, h3), dev)?),
+        ))
+    }
+}
+
 /// GRU weights: input and hidden projections of all three gates at once.
 #[derive(Clone, Debug)]
 pub struct Gru {
@@ -165,11 +391,32 @@ impl Gru {
         self.step_projected(&self.project_input(x)?, h)
     }
 
-    /// Unrolls over a time-major sequence. `xi` is the projected input
-    /// `[T·B, 3H]` (row t·B + b), `keep` is `[T·B, 1]` with 0 where an episode
-    /// starts at that step (the state is zeroed before the step), `h0` is
-    /// `[B, H]`. Returns all states `[T·B, H]` and the last one.
+    /// Unrolls over a time-major sequence with the fused [`GruSeq`] op.
+    /// `xi` is the projected input `[T·B, 3H]` (row t·B + b), `keep` is
+    /// `[T·B, 1]` with 0 where an episode starts at that step (the state is
+    /// multiplied by it before the step), `h0` is `[B, H]`. Returns all states
+    /// `[T·B, H]` and the last one.
     pub fn unroll(&self, xi: &Tensor, keep: &Tensor, h0: &Tensor, t_len: usize) -> Result<(Tensor, Tensor)> {
+        let b = h0.dim(0)?;
+        if keep.elem_count() != t_len * b {
+            candle_core::bail!("gru unroll: keep {:?} does not fit {t_len} steps of {b}", keep.dims());
+        }
+        let op = GruSeq {
+            keep: keep.flatten_all()?.to_vec1::<f32>()?,
+            t_len,
+        };
+        let wb = Tensor::cat(&[&self.w_hh, &self.b_hh.unsqueeze(0)?], 0)?;
+        let out = xi.contiguous()?.apply_op3(&h0.contiguous()?, &wb, op)?;
+        // Slot 0 of a contiguous [slots, T·B, H] is itself contiguous.
+        let all = out.narrow(0, SLOT_H, 1)?.squeeze(0)?;
+        let last = all.narrow(0, (t_len - 1) * b, b)?;
+        Ok((all, last))
+    }
+
+    /// The same unroll step by step (one matmul and one fused gate op per
+    /// step): the reference [`unroll`](Self::unroll) is tested and
+    /// benchmarked against.
+    pub fn unroll_stepwise(&self, xi: &Tensor, keep: &Tensor, h0: &Tensor, t_len: usize) -> Result<(Tensor, Tensor)> {
         let b = h0.dim(0)?;
         let mut h = h0.clone();
         let mut outs = Vec::with_capacity(t_len);
@@ -215,7 +462,7 @@ impl Module for Gru {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::{DType, Device};
+    use candle_core::{DType, Device, Var};
     use candle_nn::VarMap;
 
     #[test]
@@ -297,6 +544,159 @@ mod tests {
                 .max_all()
                 .unwrap();
             assert!(d.to_scalar::<f32>().unwrap() < 1e-5, "gradient mismatch");
+        }
+    }
+
+    /// A seeded standard-normal tensor (candle's randn is not seeded).
+    fn seeded(rng: &mut crate::rng::Rng, shape: &[usize], scale: f64) -> Tensor {
+        let n: usize = shape.iter().product();
+        let v: Vec<f32> = (0..n).map(|_| (scale * rng.normal()) as f32).collect();
+        Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
+    }
+
+    fn max_rel_diff(a: &Tensor, b: &Tensor) -> f32 {
+        let scale = b
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap()
+            .max(1e-3);
+        let d = (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        d / scale
+    }
+
+    #[test]
+    fn fused_sequence_matches_stepwise_forward_and_gradients() {
+        let dev = Device::Cpu;
+        let mut rng = crate::rng::Rng::new(11);
+        let vm = VarMap::new();
+        let (input, hd, t_len, b) = (5, 7, 6, 4);
+        let gru = Gru::new(input, hd, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        // Non-trivial weights and biases (the init's uniform range is small).
+        for (name, v) in vm.data().lock().unwrap().iter() {
+            v.set(&seeded(&mut rng, v.dims(), 0.5))
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+        let x = Var::from_tensor(&seeded(&mut rng, &[t_len * b, input], 1.0)).unwrap();
+        let h0 = Var::from_tensor(&seeded(&mut rng, &[b, hd], 1.0)).unwrap();
+        // Resets mid-sequence (env 1 at t = 2, env 3 at t = 1 and 4), one at
+        // t = 0 (env 2: h0 is ignored there) and a fractional keep.
+        let mut keep = vec![1f32; t_len * b];
+        for (t, e) in [(2, 1), (1, 3), (4, 3), (0, 2)] {
+            keep[t * b + e] = 0.0;
+        }
+        keep[3 * b] = 0.5;
+        let keep = Tensor::from_vec(keep, (t_len * b, 1), &dev).unwrap();
+        let w_all = seeded(&mut rng, &[t_len * b, hd], 1.0);
+        let w_last = seeded(&mut rng, &[b, hd], 1.0);
+        let run = |fused: bool| {
+            let xi = gru.project_input(x.as_tensor()).unwrap();
+            let (all, last) = if fused {
+                gru.unroll(&xi, &keep, h0.as_tensor(), t_len).unwrap()
+            } else {
+                gru.unroll_stepwise(&xi, &keep, h0.as_tensor(), t_len).unwrap()
+            };
+            // Both outputs carry gradient, as when the last state feeds on.
+            let loss =
+                ((&all * &w_all).unwrap().sum_all().unwrap() + (&last * &w_last).unwrap().sum_all().unwrap()).unwrap();
+            (all, last, loss.backward().unwrap())
+        };
+        let (fa, fl, fg) = run(true);
+        let (sa, sl, sg) = run(false);
+        assert_eq!(fa.dims(), &[t_len * b, hd]);
+        assert_eq!(fl.dims(), &[b, hd]);
+        assert!(max_rel_diff(&fa, &sa) < 1e-4, "states {}", max_rel_diff(&fa, &sa));
+        assert!(max_rel_diff(&fl, &sl) < 1e-4, "last state {}", max_rel_diff(&fl, &sl));
+        let data = vm.data().lock().unwrap();
+        let mut wrt: Vec<(&str, &Tensor)> = vec![("x", x.as_tensor()), ("h0", h0.as_tensor())];
+        for name in ["w_ih", "b_ih", "w_hh", "b_hh"] {
+            wrt.push((name, data[name].as_tensor()));
+        }
+        for (name, t) in wrt {
+            let (a, s) = (fg.get(t).unwrap(), sg.get(t).unwrap());
+            let d = max_rel_diff(a, s);
+            assert!(d < 1e-4, "gradient of {name}: relative difference {d}");
+        }
+        // h0 of the env reset at t = 0 gets no gradient.
+        let dh0 = fg.get(h0.as_tensor()).unwrap().to_vec2::<f32>().unwrap();
+        assert!(dh0[2].iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn fused_sequence_rejects_mismatched_shapes() {
+        let dev = Device::Cpu;
+        let vm = VarMap::new();
+        let gru = Gru::new(2, 3, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let xi = Tensor::zeros((6, 9), DType::F32, &dev).unwrap();
+        let h0 = Tensor::zeros((2, 3), DType::F32, &dev).unwrap();
+        let keep = Tensor::ones((6, 1), DType::F32, &dev).unwrap();
+        assert!(gru.unroll(&xi, &keep, &h0, 3).is_ok());
+        assert!(gru.unroll(&xi, &keep, &h0, 2).is_err());
+        assert!(gru.unroll(&xi, &keep, &h0, 0).is_err());
+        assert!(gru.unroll(&xi.narrow(1, 0, 6).unwrap(), &keep, &h0, 3).is_err());
+        assert!(gru.unroll(&xi, &keep.narrow(0, 0, 4).unwrap(), &h0, 3).is_err());
+    }
+
+    #[test]
+    fn fused_sequence_gradients_match_finite_differences() {
+        let dev = Device::Cpu;
+        let mut rng = crate::rng::Rng::new(5);
+        let (t_len, b, hd) = (3, 2, 2);
+        // Every entry of every differentiable input, on a tiny case with a
+        // reset of env 0 at t = 1.
+        let keep = vec![1f32, 1., 0., 1., 1., 1.];
+        let inputs = [
+            seeded(&mut rng, &[t_len * b, 3 * hd], 1.0),
+            seeded(&mut rng, &[b, hd], 1.0),
+            seeded(&mut rng, &[hd + 1, 3 * hd], 0.7),
+        ];
+        let w = seeded(&mut rng, &[t_len * b, hd], 1.0);
+        let loss = |ts: &[Tensor]| -> Tensor {
+            let op = GruSeq {
+                keep: keep.clone(),
+                t_len,
+            };
+            let out = ts[0].apply_op3(&ts[1], &ts[2], op).unwrap();
+            let all = out.narrow(0, SLOT_H, 1).unwrap().squeeze(0).unwrap();
+            (all * &w).unwrap().sum_all().unwrap()
+        };
+        let vars: Vec<Var> = inputs.iter().map(|t| Var::from_tensor(t).unwrap()).collect();
+        let ts: Vec<Tensor> = vars.iter().map(|v| v.as_tensor().clone()).collect();
+        let grads = loss(&ts).backward().unwrap();
+        let eps = 1e-2f32;
+        for (a, v) in vars.iter().enumerate() {
+            let analytic = grads
+                .get(v.as_tensor())
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            let base = inputs[a].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            for idx in 0..base.len() {
+                let eval = |delta: f32| {
+                    let mut moved = inputs.clone();
+                    let mut x = base.clone();
+                    x[idx] += delta;
+                    moved[a] = Tensor::from_vec(x, inputs[a].dims(), &dev).unwrap();
+                    loss(&moved).to_scalar::<f32>().unwrap()
+                };
+                let numeric = (eval(eps) - eval(-eps)) / (2.0 * eps);
+                assert!(
+                    (numeric - analytic[idx]).abs() < 2e-3,
+                    "input {a} entry {idx}: {numeric} vs {}",
+                    analytic[idx]
+                );
+            }
         }
     }
 
