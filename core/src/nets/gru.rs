@@ -135,10 +135,20 @@ struct GruSeq {
     t_len: usize,
 }
 
-/// `acc += a · w` over equal-length slices (written so that it vectorises).
-fn axpy(acc: &mut [f32], a: f32, w: &[f32]) {
-    for (y, x) in acc.iter_mut().zip(w) {
-        *y += a * x;
+/// `[m, k] × [k, n]` of contiguous row-major f32 storages through candle's
+/// CPU gemm: it picks its SIMD kernels at run time, which plain loops here
+/// cannot (the crate is built for baseline x86-64 and forbids unsafe); with
+/// loops the op was only 1.15× faster than the stepwise unroll.
+fn gemm(lhs: &CpuStorage, rhs: &CpuStorage, m: usize, k: usize, n: usize) -> Result<Vec<f32>> {
+    use candle_core::backend::BackendStorage;
+    match lhs.matmul(
+        rhs,
+        (1, m, n, k),
+        &Layout::contiguous((m, k)),
+        &Layout::contiguous((k, n)),
+    )? {
+        CpuStorage::F32(v) => Ok(v),
+        other => candle_core::bail!("gru sequence: gemm returned {:?}", other.dtype()),
     }
 }
 
@@ -197,10 +207,9 @@ impl CustomOp3 for GruSeq {
         let (rs, gates) = gates.split_at_mut(rows * h);
         let (zs, gates) = gates.split_at_mut(rows * h);
         let (ns, gns) = gates.split_at_mut(rows * h);
-        // Buffers reused across steps.
-        let mut hp = vec![0f32; b * h];
-        let mut g = vec![0f32; b * h3];
+        let w = CpuStorage::F32(w.to_vec());
         for t in 0..t_len {
+            let mut hp = vec![0f32; b * h];
             for i in 0..b {
                 let k = self.keep[t * b + i];
                 let prev = GruSeq::prev_state(t, b, h, i, h0, states);
@@ -208,17 +217,10 @@ impl CustomOp3 for GruSeq {
                     *d = k * s;
                 }
             }
-            // g = hp W + b, row by row as axpys over W's contiguous rows.
-            for i in 0..b {
-                let gi = &mut g[i * h3..(i + 1) * h3];
-                gi.copy_from_slice(bias);
-                for (k, &a) in hp[i * h..(i + 1) * h].iter().enumerate() {
-                    // Reset rows and absent slots (always reset) are zero.
-                    if a != 0.0 {
-                        axpy(gi, a, &w[k * h3..(k + 1) * h3]);
-                    }
-                }
-            }
+            let hp = CpuStorage::F32(hp);
+            // g = hp U (+ the bias below).
+            let g = gemm(&hp, &w, b, h, h3)?;
+            let hp = hp.as_slice::<f32>()?;
             for i in 0..b {
                 let row = t * b + i;
                 let (x, gi, hpi) = (
@@ -227,9 +229,9 @@ impl CustomOp3 for GruSeq {
                     &hp[i * h..(i + 1) * h],
                 );
                 for k in 0..h {
-                    let r = sigmoid(x[k] + gi[k]);
-                    let z = sigmoid(x[h + k] + gi[h + k]);
-                    let gn = gi[2 * h + k];
+                    let r = sigmoid(x[k] + gi[k] + bias[k]);
+                    let z = sigmoid(x[h + k] + gi[h + k] + bias[h + k]);
+                    let gn = gi[2 * h + k] + bias[2 * h + k];
                     let n = (x[2 * h + k] + r * gn).tanh();
                     let o = row * h + k;
                     states[o] = n + z * (hpi[k] - n);
@@ -260,69 +262,66 @@ impl CustomOp3 for GruSeq {
         let go = grad.narrow(0, SLOT_H, 1)?.flatten_all()?.to_vec1::<f32>()?;
         let slot = |s: usize| &outv[s * rows * h..(s + 1) * rows * h];
         let (states, rs, zs, ns, gns) = (slot(SLOT_H), slot(SLOT_R), slot(SLOT_Z), slot(SLOT_N), slot(SLOT_GN));
-        // Uᵀ [3H, H], so that dg Uᵀ is axpys over contiguous rows too.
         let mut wt = vec![0f32; h3 * h];
         for k in 0..h {
             for j in 0..h3 {
                 wt[j * h + k] = wbv[k * h3 + j];
             }
         }
+        let wt = CpuStorage::F32(wt);
         let mut dxi = vec![0f32; rows * h3];
-        let mut dwb = vec![0f32; (h + 1) * h3];
-        // carry: dL/dh_{t} from the later steps, already through their keep mask.
+        // The recurrent weights' gradient Σ_t hp_tᵀ dg_t is one gemm after
+        // the loop, from every step's hp (transposed, [H, T·B]) and dg.
+        let mut hp_t = vec![0f32; h * rows];
+        let mut dg_all = vec![0f32; rows * h3];
+        // carry: dL/dh_t from the later steps, already through their keep mask.
         let mut carry = vec![0f32; b * h];
-        let mut dg = vec![0f32; b * h3];
-        let mut dhp = vec![0f32; b * h];
-        let mut hp = vec![0f32; b * h];
+        let mut dz_h = vec![0f32; b * h];
         for t in (0..t_len).rev() {
+            let mut dg = vec![0f32; b * h3];
             for i in 0..b {
                 let row = t * b + i;
                 let kp = self.keep[row];
                 let prev = GruSeq::prev_state(t, b, h, i, &h0v, states);
+                let x = &mut dxi[row * h3..(row + 1) * h3];
+                let gi = &mut dg[i * h3..(i + 1) * h3];
                 for k in 0..h {
                     let o = row * h + k;
                     let dh = go[o] + carry[i * h + k];
                     let (r, z, n, gn) = (rs[o], zs[o], ns[o], gns[o]);
                     let hpk = kp * prev[k];
-                    hp[i * h + k] = hpk;
+                    hp_t[k * rows + row] = hpk;
                     let dz = dh * (hpk - n);
                     let dn = dh * (1.0 - z) * (1.0 - n * n);
                     let dr = dn * gn * r * (1.0 - r);
                     let dzp = dz * z * (1.0 - z);
-                    let x = &mut dxi[row * h3..(row + 1) * h3];
                     x[k] = dr;
                     x[h + k] = dzp;
                     x[2 * h + k] = dn;
-                    let gi = &mut dg[i * h3..(i + 1) * h3];
                     gi[k] = dr;
                     gi[h + k] = dzp;
                     gi[2 * h + k] = dn * r;
-                    dhp[i * h + k] = dh * z;
+                    dz_h[i * h + k] = dh * z;
                 }
             }
-            let (dw, db) = dwb.split_at_mut(h * h3);
-            for i in 0..b {
-                let gi = &dg[i * h3..(i + 1) * h3];
-                let di = &mut dhp[i * h..(i + 1) * h];
-                for (j, &a) in gi.iter().enumerate() {
-                    if a != 0.0 {
-                        axpy(di, a, &wt[j * h..(j + 1) * h]);
-                    }
-                }
-                for (k, &a) in hp[i * h..(i + 1) * h].iter().enumerate() {
-                    if a != 0.0 {
-                        axpy(&mut dw[k * h3..(k + 1) * h3], a, gi);
-                    }
-                }
-                axpy(db, 1.0, gi);
-            }
+            dg_all[t * b * h3..(t + 1) * b * h3].copy_from_slice(&dg);
+            // dL/dhp = dh ⊙ z + dg Uᵀ, then through this step's keep mask.
+            let dgu = gemm(&CpuStorage::F32(dg), &wt, b, h3, h)?;
             for i in 0..b {
                 let kp = self.keep[t * b + i];
-                for (c, d) in carry[i * h..(i + 1) * h].iter_mut().zip(&dhp[i * h..(i + 1) * h]) {
-                    *c = kp * d;
+                for k in 0..h {
+                    carry[i * h + k] = kp * (dz_h[i * h + k] + dgu[i * h + k]);
                 }
             }
         }
+        let mut db = vec![0f32; h3];
+        for row in dg_all.chunks_exact(h3) {
+            for (d, g) in db.iter_mut().zip(row) {
+                *d += g;
+            }
+        }
+        let mut dwb = gemm(&CpuStorage::F32(hp_t), &CpuStorage::F32(dg_all), h, rows, h3)?;
+        dwb.extend_from_slice(&db);
         let dev = xi.device();
         Ok((
             Some(Tensor::from_vec(dxi, (rows, h3), dev)?),
