@@ -1,6 +1,9 @@
 //! `bench-train`: end-to-end throughput of the PPO loop (rollout + update)
 //! for the default ego network, with a breakdown by stage and the achieved
-//! GFLOP/s against the ~100 GFLOP/s-per-core fp32 roofline of this machine.
+//! GFLOP/s against the ~100 GFLOP/s-per-core fp32 roofline of this machine,
+//! and a same-run comparison of the fused and the stepwise GRU unroll on one
+//! minibatch's shape (the machine is shared, so only ratios within a run are
+//! trustworthy).
 
 use crate::ppo::{self, PpoConfig};
 use crate::rollout::Rollout;
@@ -40,6 +43,51 @@ pub struct BenchTrainArgs {
     /// Benchmark without the trait VAE in the loop.
     #[arg(long)]
     pub no_vae: bool,
+    /// Repetitions of the GRU comparison (0 skips it).
+    #[arg(long, default_value_t = 20)]
+    pub gru_reps: usize,
+}
+
+/// Seconds per forward + backward of one minibatch's GRU unroll
+/// (`[steps × envs/minibatches]` rows), `(stepwise, fused)`, timed
+/// alternately so that load from other jobs hits both alike.
+fn time_gru(args: &BenchTrainArgs) -> Result<(f64, f64)> {
+    use candle_core::{DType, Device, Tensor, Var};
+    let dev = Device::Cpu;
+    let (t_len, b, h) = (args.steps, (args.envs / args.minibatches.max(1)).max(1), args.hidden);
+    let vm = candle_nn::VarMap::new();
+    let gru = tjunction_core::nets::gru::Gru::new(h, h, candle_nn::VarBuilder::from_varmap(&vm, DType::F32, &dev))?;
+    let mut rng = Rng::new(3);
+    let mut randn = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.normal() as f32).collect() };
+    let x = Var::from_tensor(&Tensor::from_vec(randn(t_len * b * h), (t_len * b, h), &dev)?)?;
+    let h0 = Var::from_tensor(&Tensor::from_vec(randn(b * h), (b, h), &dev)?)?;
+    let w = Tensor::from_vec(randn(t_len * b * h), (t_len * b, h), &dev)?;
+    // About one episode start per 100 steps, as in training.
+    let keep: Vec<f32> = randn(t_len * b)
+        .iter()
+        .map(|&v| if v > 2.33 { 0.0 } else { 1.0 })
+        .collect();
+    let keep = Tensor::from_vec(keep, (t_len * b, 1), &dev)?;
+    let run = |fused: bool| -> Result<f64> {
+        let t0 = Instant::now();
+        let xi = gru.project_input(x.as_tensor())?;
+        let (all, _) = if fused {
+            gru.unroll(&xi, &keep, h0.as_tensor(), t_len)?
+        } else {
+            gru.unroll_stepwise(&xi, &keep, h0.as_tensor(), t_len)?
+        };
+        let _ = (all * &w)?.sum_all()?.backward()?;
+        Ok(t0.elapsed().as_secs_f64())
+    };
+    run(false)?;
+    run(true)?;
+    let (mut step_s, mut fused_s) = (0.0, 0.0);
+    for _ in 0..args.gru_reps {
+        step_s += run(false)?;
+        fused_s += run(true)?;
+    }
+    let n = args.gru_reps as f64;
+    Ok((step_s / n, fused_s / n))
 }
 
 /// Runs the benchmark and prints its figures; the last line is
@@ -109,6 +157,19 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         t_rollout, sim, inf
     );
     println!("update: {t_update:.3} s");
+    if args.gru_reps > 0 {
+        let (step_s, fused_s) = time_gru(args)?;
+        let per_update = (args.epochs * args.minibatches) as f64;
+        println!(
+            "gru unroll fwd+bwd per minibatch: stepwise {:.2} ms, fused {:.2} ms, speedup {:.2}x \
+             (stepwise would be {:.3} s of an update, fused {:.3} s)",
+            1e3 * step_s,
+            1e3 * fused_s,
+            step_s / fused_s,
+            step_s * per_update,
+            fused_s * per_update
+        );
+    }
     println!("rollout_samples_per_s: {:.0}", samples / t_rollout);
     println!("update_samples_per_s: {:.0}", samples / t_update);
     println!(
