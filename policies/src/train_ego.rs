@@ -111,6 +111,11 @@ pub struct TrainEgoArgs {
     /// Entropy bonus.
     #[arg(long, default_value_t = 0.01)]
     pub entropy: f32,
+    /// Threads of the PPO update (each minibatch's sequences are split
+    /// between them and their gradients summed; 1: single-threaded). Run
+    /// with `RAYON_NUM_THREADS=1`, or candle's own threading competes for the cores.
+    #[arg(long, default_value_t = crate::ppo::DEFAULT_UPDATE_THREADS)]
+    pub update_threads: usize,
     /// Updates between checkpoints.
     #[arg(long, default_value_t = 25)]
     pub checkpoint_every: usize,
@@ -465,6 +470,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     );
     anyhow::ensure!(args.samples > 0, "--samples must be positive");
     anyhow::ensure!(args.checkpoint_every > 0, "--checkpoint-every must be at least 1");
+    anyhow::ensure!(args.update_threads > 0, "--update-threads must be at least 1");
     let mut cfg = ScenarioConfig {
         con_prob: args.con_prob,
         traffic: !args.clear_road,
@@ -496,6 +502,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         epochs: args.epochs,
         minibatches: args.minibatches,
         entropy_coef: args.entropy,
+        update_threads: args.update_threads,
         ..PpoConfig::default()
     };
     let per_update = (args.envs * args.steps) as u64;
@@ -734,6 +741,7 @@ fn write_checkpoint(
             "envs": args.envs,
             "rollout_steps": args.steps,
             "lr": args.lr,
+            "update_threads": args.update_threads,
             "history": meta.history,
             "history_note": "each entry: the update a run started at, and its command; a resumed run restarts the linear learning-rate schedule at its own position",
         }),

@@ -31,10 +31,18 @@ pub fn kl_rows(guide: &Tensor, logits: &Tensor) -> Result<Tensor> {
     (guide * (logp - logq)?)?.sum(D::Minus1)
 }
 
-/// w_reg · mean over valid rows of weight · KL(guide ‖ π): `weight [R]` is
+/// w_reg · Σ over valid rows of weight · KL(guide ‖ π) / count: `weight [R]` is
 /// the indicator, `guide [R, A]` the guide's probabilities, `valid [R]`.
-pub fn regulariser(logits: &Tensor, weight: &Tensor, guide: &Tensor, valid: &Tensor, w_reg: f64) -> Result<Tensor> {
-    let count = valid.sum_all()?.to_scalar::<f32>()?.max(1.0) as f64;
+/// `count` is the valid samples of the whole minibatch, which may be more
+/// than `valid`'s when PPO splits the minibatch between threads.
+pub fn regulariser(
+    logits: &Tensor,
+    weight: &Tensor,
+    guide: &Tensor,
+    valid: &Tensor,
+    count: f64,
+    w_reg: f64,
+) -> Result<Tensor> {
     let kl = kl_rows(guide, logits)?;
     ((kl * weight)? * valid)?.sum_all()? * (w_reg / count)
 }

@@ -30,7 +30,6 @@ use candle_core::{D, DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::style::full_palette::{BLUE, RED};
-use std::cell::RefCell;
 use std::path::PathBuf;
 use std::time::Instant;
 use tjunction_core::agents::learned_social::SocialModelConfig;
@@ -68,6 +67,11 @@ pub struct SocialCommon {
     /// Updates between checkpoints.
     #[arg(long, default_value_t = 25)]
     pub checkpoint_every: usize,
+    /// Threads of the PPO update (each minibatch's sequences are split
+    /// between them and their gradients summed; 1: single-threaded). Run
+    /// with `RAYON_NUM_THREADS=1`, or candle's own threading competes for the cores.
+    #[arg(long, default_value_t = crate::ppo::DEFAULT_UPDATE_THREADS)]
+    pub update_threads: usize,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -227,6 +231,7 @@ pub fn train_guides(args: &TrainGuidesArgs) -> Result<StageSummary> {
             epochs: args.epochs,
             minibatches: args.minibatches,
             entropy_coef: args.entropy,
+            update_threads: args.common.update_threads,
             ..PpoConfig::default()
         },
         teacher: None,
@@ -272,6 +277,7 @@ pub fn train_meta(args: &TrainMetaArgs) -> Result<StageSummary> {
             epochs: args.epochs,
             minibatches: args.minibatches,
             entropy_coef: args.entropy,
+            update_threads: args.common.update_threads,
             ..PpoConfig::default()
         },
         teacher,
@@ -305,6 +311,7 @@ pub fn train_a2c(args: &TrainA2cArgs) -> Result<Vec<StageSummary>> {
                 minibatches: 1,
                 lambda: 1.0,
                 entropy_coef: args.entropy,
+                update_threads: args.common.update_threads,
                 ..PpoConfig::default()
             },
             teacher: None,
@@ -373,6 +380,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     anyhow::ensure!(c.envs >= 1 && c.steps >= 2, "--envs must be >= 1 and --steps >= 2");
     anyhow::ensure!(job.samples > 0, "--samples must be positive");
     anyhow::ensure!(c.checkpoint_every > 0, "--checkpoint-every must be at least 1");
+    anyhow::ensure!(c.update_threads > 0, "--update-threads must be at least 1");
     let cfg = ScenarioConfig {
         social: SocialMix {
             learned_prob: 1.0,
@@ -430,27 +438,21 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} agent-samples  {per_sec}  eta {eta}  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    // The minibatch's extra columns, handed from the input builder to the
-    // regulariser (PPO calls the two in turn for each minibatch).
-    let current: RefCell<Option<Tensor>> = RefCell::new(None);
     let inputs = |obs: &Tensor, extra: &Tensor| {
-        *current.borrow_mut() = Some(extra.clone());
         let cond = (cw > 0).then(|| extra.narrow(D::Minus1, 0, cw)).transpose()?;
         social_inputs(obs, cond)
     };
     let w_reg = job.teacher.as_ref().map_or(0.0, |t| t.1);
     let reg = |_inp: &tjunction_core::nets::policy_net::NetInputs,
+               extra: &Tensor,
                _gru: &Tensor,
                logits: &Tensor,
-               valid: &Tensor|
+               valid: &Tensor,
+               count: f64|
      -> candle_core::Result<Tensor> {
-        let extra = current
-            .borrow()
-            .clone()
-            .ok_or_else(|| candle_core::Error::Msg("no minibatch extra columns".into()))?;
         let weight = extra.narrow(D::Minus1, cw, 1)?.squeeze(D::Minus1)?;
         let guide = extra.narrow(D::Minus1, cw + 1, 3)?;
-        meta::regulariser(logits, &weight, &guide, valid, w_reg)
+        meta::regulariser(logits, &weight, &guide, valid, count, w_reg)
     };
     let start = Instant::now();
     let (mut samples, mut updates) = (0u64, 0u64);
