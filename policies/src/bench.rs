@@ -2,7 +2,8 @@
 //! for the default ego network, with a breakdown by stage and the achieved
 //! GFLOP/s against the ~100 GFLOP/s-per-core fp32 roofline of this machine,
 //! and a same-run comparison of the fused and the stepwise GRU unroll on one
-//! minibatch's shape (the machine is shared, so only ratios within a run are
+//! minibatch's shape, and of the update on one and on `--update-threads`
+//! threads (the machine is shared, so only ratios within a run are
 //! trustworthy).
 
 use crate::ppo::{self, PpoConfig};
@@ -46,6 +47,13 @@ pub struct BenchTrainArgs {
     /// Repetitions of the GRU comparison (0 skips it).
     #[arg(long, default_value_t = 20)]
     pub gru_reps: usize,
+    /// Threads of the PPO update in the end-to-end loop.
+    #[arg(long, default_value_t = ppo::DEFAULT_UPDATE_THREADS)]
+    pub update_threads: usize,
+    /// Repetitions of the comparison of the update on 1 and on
+    /// `--update-threads` threads (0 skips it).
+    #[arg(long, default_value_t = 5)]
+    pub thread_reps: usize,
 }
 
 /// Seconds per forward + backward of one minibatch's GRU unroll
@@ -90,6 +98,18 @@ fn time_gru(args: &BenchTrainArgs) -> Result<(f64, f64)> {
     Ok((step_s / n, fused_s / n))
 }
 
+/// CPU time of this process, all threads, in clock ticks (`/proc/self/stat`
+/// utime + stime; None where unreadable). Unlike wall time it barely depends
+/// on other jobs, so the CPU time of the threaded update against the
+/// single-threaded one measures the threading's extra work on a shared machine.
+fn cpu_ticks() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which may hold spaces), from field 3 on.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let mut f = rest.split_whitespace().skip(11);
+    Some(f.next()?.parse::<u64>().ok()? + f.next()?.parse::<u64>().ok()?)
+}
+
 /// Runs the benchmark and prints its figures; the last line is
 /// `train_samples_per_s: N`.
 pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
@@ -103,9 +123,11 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
     });
     let vae = vae.transpose()?;
     let mut tr = EgoTrainer::new(args.hidden, vae, 3e-4)?;
+    anyhow::ensure!(args.update_threads > 0, "--update-threads must be at least 1");
     let ppo_cfg = PpoConfig {
         epochs: args.epochs,
         minibatches: args.minibatches,
+        update_threads: args.update_threads,
         ..PpoConfig::default()
     };
     let mut col = EgoCollector::new(ScenarioConfig::default(), args.envs, args.hidden, 1)?;
@@ -170,6 +192,54 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
             fused_s * per_update
         );
     }
+    if args.thread_reps > 0 {
+        // Alternating updates on the last rollout, so load from other jobs
+        // hits both thread counts alike (the weights move, the cost does not).
+        let mut secs = [0.0; 2];
+        let mut ticks = [Some(0u64); 2];
+        for _ in 0..args.thread_reps {
+            for (k, threads) in [1, args.update_threads].into_iter().enumerate() {
+                let cfg = PpoConfig {
+                    update_threads: threads,
+                    ..ppo_cfg.clone()
+                };
+                let (t0, c0) = (Instant::now(), cpu_ticks());
+                ppo::update(
+                    &tr.model.policy,
+                    &tr.vars,
+                    &mut tr.opt,
+                    &rollout,
+                    &cfg,
+                    &|o, e| ego_inputs(o, e),
+                    None,
+                    &mut rng,
+                )?;
+                secs[k] += t0.elapsed().as_secs_f64();
+                ticks[k] = match (ticks[k], c0, cpu_ticks()) {
+                    (Some(acc), Some(a), Some(b)) => Some(acc + b.saturating_sub(a)),
+                    _ => None,
+                };
+            }
+        }
+        let per = (args.thread_reps * args.envs * args.steps) as f64;
+        println!(
+            "update on 1 thread: {:.0} samples/s, on {} threads: {:.0} samples/s, speedup {:.2}x ({} alternating updates each)",
+            per / secs[0],
+            args.update_threads,
+            per / secs[1],
+            secs[0] / secs[1],
+            args.thread_reps
+        );
+        if let [Some(c1), Some(cn)] = ticks
+            && c1 > 0
+        {
+            println!(
+                "update CPU time (all threads) on {} threads / on 1 thread: {:.2} (the threading's extra work)",
+                args.update_threads,
+                cn as f64 / c1 as f64
+            );
+        }
+    }
     println!("rollout_samples_per_s: {:.0}", samples / t_rollout);
     println!("update_samples_per_s: {:.0}", samples / t_update);
     println!(
@@ -178,7 +248,8 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         50.0 * gflops / ROOFLINE_GFLOPS_PER_CORE
     );
     println!(
-        "threads: RAYON_NUM_THREADS={}",
+        "threads: update {}, RAYON_NUM_THREADS={}",
+        args.update_threads,
         std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into())
     );
     println!("train_samples_per_s: {sps:.0}");
