@@ -57,9 +57,9 @@ fn regulariser_is_zero_far_from_every_guide_and_positive_near_one() {
     let valid = Tensor::new(&[1f32, 1.], &dev).unwrap();
     let far = Tensor::new(&[0f32, 0.], &dev).unwrap();
     let near = Tensor::new(&[1f32, 0.], &dev).unwrap();
-    let zero = meta::regulariser(&logits, &far, &guide, &valid, 0.01).unwrap();
+    let zero = meta::regulariser(&logits, &far, &guide, &valid, 2.0, 0.01).unwrap();
     assert_eq!(zero.to_scalar::<f32>().unwrap(), 0.0);
-    let pos = meta::regulariser(&logits, &near, &guide, &valid, 0.01).unwrap();
+    let pos = meta::regulariser(&logits, &near, &guide, &valid, 2.0, 0.01).unwrap();
     assert!(pos.to_scalar::<f32>().unwrap() > 1e-4);
 
     // Through a rollout: a teacher within d = 0.1 of the guides records
@@ -93,7 +93,8 @@ fn regulariser_is_zero_far_from_every_guide_and_positive_near_one() {
         let w = ex.narrow(1, 1, 1).unwrap().squeeze(1).unwrap();
         let gp = ex.narrow(1, 2, 3).unwrap();
         let v = Tensor::from_slice(&r.valid, r.len(), &dev).unwrap();
-        let l = meta::regulariser(&logits, &w, &gp, &v, 0.01)
+        let count = r.valid.iter().sum::<f32>().max(1.0) as f64;
+        let l = meta::regulariser(&logits, &w, &gp, &v, count, 0.01)
             .unwrap()
             .to_scalar::<f32>()
             .unwrap();
@@ -172,6 +173,7 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
         hidden: 16,
         seed: 4,
         checkpoint_every: 1,
+        update_threads: 2,
         quiet: true,
     }
 }
