@@ -51,7 +51,7 @@ pub struct BenchTrainArgs {
     #[arg(long, default_value_t = ppo::DEFAULT_UPDATE_THREADS)]
     pub update_threads: usize,
     /// Repetitions of the comparison of the update on 1 and on
-    /// `--update-threads` threads (0 skips it).
+    /// `--update-threads` threads (at least 2; 0 skips it).
     #[arg(long, default_value_t = 5)]
     pub thread_reps: usize,
 }
@@ -195,10 +195,11 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
     if args.thread_reps > 0 {
         // Alternating updates on the last rollout, so load from other jobs
         // hits both thread counts alike (the weights move, the cost does not).
+        let many = args.update_threads.max(2);
         let mut secs = [0.0; 2];
         let mut ticks = [Some(0u64); 2];
         for _ in 0..args.thread_reps {
-            for (k, threads) in [1, args.update_threads].into_iter().enumerate() {
+            for (k, threads) in [1, many].into_iter().enumerate() {
                 let cfg = PpoConfig {
                     update_threads: threads,
                     ..ppo_cfg.clone()
@@ -225,7 +226,7 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         println!(
             "update on 1 thread: {:.0} samples/s, on {} threads: {:.0} samples/s, speedup {:.2}x ({} alternating updates each)",
             per / secs[0],
-            args.update_threads,
+            many,
             per / secs[1],
             secs[0] / secs[1],
             args.thread_reps
@@ -235,7 +236,7 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         {
             println!(
                 "update CPU time (all threads) on {} threads / on 1 thread: {:.2} (the threading's extra work)",
-                args.update_threads,
+                many,
                 cn as f64 / c1 as f64
             );
         }
