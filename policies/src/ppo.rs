@@ -476,7 +476,14 @@ mod tests {
             .unwrap();
             (tr, stats)
         };
-        let ((t1, s1), (t2, s2)) = (step(1), step(2));
+        let ((t1, s1), (t2, s2), (t3, _)) = (step(1), step(2), step(2));
+        // Two threads sum their parts in a fixed order: a seeded run repeats exactly.
+        for (a, b) in t2.vars.iter().zip(&t3.vars) {
+            assert_eq!(
+                a.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+                b.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()
+            );
+        }
         assert!((s1.grad_norm - s2.grad_norm).abs() <= 1e-4 * s1.grad_norm);
         assert!((s1.policy_loss - s2.policy_loss).abs() <= 1e-4 * s1.policy_loss.abs().max(1e-3));
         let (t0, _) = problem();
