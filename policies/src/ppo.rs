@@ -3,6 +3,11 @@
 //! minibatches of whole `[T, B_mb]` sequences so the GRU is trained by
 //! backpropagation through each rollout chunk. An optional extra loss term
 //! (the guided meta-policy's KL regulariser) hooks in per minibatch.
+//!
+//! The update's gradients are data-parallel: each minibatch's sequences are
+//! split between [`PpoConfig::update_threads`] threads, and since every part
+//! divides by the whole minibatch's valid count, the parts' gradients sum to
+//! the whole minibatch's (candle's own threading was slower on 2 cores).
 
 use crate::adam::Adam;
 use anyhow::{Context, Result, bail};
