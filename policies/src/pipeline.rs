@@ -88,7 +88,7 @@ mod budget {
     pub const A2C: u64 = 300_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
     pub const EGO_OURS: u64 = 12_000_000;
-    pub const EGO_MA: u64 = 3_000_000;
+    pub const EGO_MA: u64 = 10_000_000;
     pub const CROSS_EVAL_EPISODES: u64 = 500;
 }
 
