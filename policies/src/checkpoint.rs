@@ -57,15 +57,10 @@ pub fn exists(dir: &Path, name: &str) -> bool {
     w.is_file() && m.is_file()
 }
 
-/// The git revision of the working tree, or "unknown".
+/// The git revision the trainer was built from (`-dirty` with uncommitted
+/// tracked changes), or "unknown" without git; set by `build.rs`.
 pub fn git_rev() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    env!("TJ_GIT_REV").to_string()
 }
 
 /// The command line of this process, for manifests.
