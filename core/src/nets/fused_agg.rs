@@ -144,6 +144,7 @@ pub fn masked_max_mean(src: &Tensor, dst: &Tensor, mask: &Tensor) -> Result<Tens
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nets::test_util::{max_abs, seeded_normal};
     use candle_core::{D, Device, Var};
 
     /// The same function composed from candle's generic ops.
@@ -162,25 +163,14 @@ mod tests {
         // Seeded data (candle's randn is not): a finite difference that
         // straddles a relu kink or a change of the max would fail at random.
         let mut rng = crate::rng::Rng::new(7);
-        let mut randn = |shape: &[usize]| {
-            let n: usize = shape.iter().product();
-            let v: Vec<f32> = (0..n).map(|_| rng.normal() as f32).collect();
-            Tensor::from_vec(v, shape, &dev).unwrap()
-        };
+        let mut randn = |shape: &[usize]| seeded_normal(&mut rng, shape, 1.0);
         let src = Var::from_tensor(&randn(&[3, 4, 5])).unwrap();
         let dst = Var::from_tensor(&randn(&[3, 5])).unwrap();
         let w = randn(&[3, 10]);
         let mask = Tensor::new(&[[1f32, 0., 1., 1.], [0., 0., 0., 0.], [1., 1., 1., 1.]], &dev).unwrap();
         let fused = masked_max_mean(src.as_tensor(), dst.as_tensor(), &mask).unwrap();
         let refd = reference(src.as_tensor(), dst.as_tensor(), &mask);
-        let diff = (&fused - &refd)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let diff = max_abs(&(&fused - &refd).unwrap());
         assert!(diff < 1e-6, "{diff}");
         // Gradients of a weighted sum, fused vs composed.
         let loss = |t: Tensor| (t * &w).unwrap().sum_all().unwrap();
@@ -189,14 +179,7 @@ mod tests {
         for v in [&src, &dst] {
             let a = gf.get(v.as_tensor()).unwrap();
             let b = gr.get(v.as_tensor()).unwrap();
-            let d = (a - b)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .max_all()
-                .unwrap()
-                .to_scalar::<f32>()
-                .unwrap();
+            let d = max_abs(&(a - b).unwrap());
             assert!(d < 1e-5, "gradient mismatch {d}");
         }
         // And against finite differences on a few entries of src.

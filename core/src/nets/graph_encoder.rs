@@ -78,6 +78,7 @@ impl GraphEncoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nets::test_util::max_abs;
     use candle_core::{DType, Device};
     use candle_nn::VarMap;
 
@@ -100,14 +101,7 @@ mod tests {
         let keep = mask.unsqueeze(2).unwrap().broadcast_as((2, 5, 3)).unwrap();
         let nodes2 = ((&nodes * &keep).unwrap() + (noise * (1.0 - keep).unwrap()).unwrap()).unwrap();
         let b = enc.forward(&s, &nodes2, &mask).unwrap();
-        let diff = (a - b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let diff = max_abs(&(a - b).unwrap());
         assert!(diff < 1e-5, "{diff}");
         assert_eq!(enc.out_dim(), 24);
     }

@@ -461,6 +461,7 @@ impl Module for Gru {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nets::test_util::{max_abs, seeded_normal as seeded};
     use candle_core::{DType, Device, Var};
     use candle_nn::VarMap;
 
@@ -485,24 +486,10 @@ mod tests {
                 .step(&x.narrow(0, t * b, b).unwrap(), &Tensor::new(hs, &dev).unwrap())
                 .unwrap();
             let got = all.narrow(0, t * b, b).unwrap();
-            let diff = (got - &h)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .max_all()
-                .unwrap()
-                .to_scalar::<f32>()
-                .unwrap();
+            let diff = max_abs(&(got - &h).unwrap());
             assert!(diff < 1e-6, "step {t}: {diff}");
         }
-        let diff = (last - h)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let diff = max_abs(&(last - h).unwrap());
         assert!(diff < 1e-6);
     }
 
@@ -517,14 +504,7 @@ mod tests {
         let xi = gru.project_input(x.as_tensor()).unwrap();
         let a = gru.step_projected(&xi, h.as_tensor()).unwrap();
         let b = gru.step_projected_reference(&xi, h.as_tensor()).unwrap();
-        let d = (&a - &b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = max_abs(&(&a - &b).unwrap());
         assert!(d < 1e-6, "forward {d}");
         let ga = (a * &w).unwrap().sum_all().unwrap().backward().unwrap();
         let gb = (b * &w).unwrap().sum_all().unwrap().backward().unwrap();
@@ -536,41 +516,13 @@ mod tests {
             data["b_ih"].as_tensor(),
         ];
         for t in params {
-            let d = (ga.get(t).unwrap() - gb.get(t).unwrap())
-                .unwrap()
-                .abs()
-                .unwrap()
-                .max_all()
-                .unwrap();
-            assert!(d.to_scalar::<f32>().unwrap() < 1e-5, "gradient mismatch");
+            let d = max_abs(&(ga.get(t).unwrap() - gb.get(t).unwrap()).unwrap());
+            assert!(d < 1e-5, "gradient mismatch");
         }
     }
 
-    /// A seeded standard-normal tensor (candle's randn is not seeded).
-    fn seeded(rng: &mut crate::rng::Rng, shape: &[usize], scale: f64) -> Tensor {
-        let n: usize = shape.iter().product();
-        let v: Vec<f32> = (0..n).map(|_| (scale * rng.normal()) as f32).collect();
-        Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
-    }
-
     fn max_rel_diff(a: &Tensor, b: &Tensor) -> f32 {
-        let scale = b
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap()
-            .max(1e-3);
-        let d = (a - b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        d / scale
+        max_abs(&(a - b).unwrap()) / max_abs(b).max(1e-3)
     }
 
     #[test]

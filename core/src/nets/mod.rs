@@ -19,4 +19,6 @@ pub mod inputs;
 pub mod manifest;
 pub mod policy_net;
 pub mod stg_infer;
+#[cfg(test)]
+mod test_util;
 pub mod vae;

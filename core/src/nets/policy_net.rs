@@ -228,6 +228,7 @@ impl PolicyNet {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nets::test_util::max_abs;
     use candle_core::{DType, Device};
     use candle_nn::VarMap;
 
@@ -275,13 +276,8 @@ mod tests {
                 cond: None,
             };
             let out = net.step(&step_inp, &h).unwrap();
-            let d = (out.logits - rows(&all.logits))
-                .unwrap()
-                .abs()
-                .unwrap()
-                .max_all()
-                .unwrap();
-            assert!(d.to_scalar::<f32>().unwrap() < 1e-5);
+            let d = max_abs(&(out.logits - rows(&all.logits)).unwrap());
+            assert!(d < 1e-5);
             h = out.hidden;
         }
         assert_eq!(all.logits.dims(), &[6, 3]);

@@ -312,6 +312,7 @@ pub fn label_nll(logits: &Tensor, labels: &Tensor, mask: &Tensor) -> Result<(Ten
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nets::test_util::max_abs;
     use crate::obs::EGO_OBS_DIM;
     use candle_core::Device;
     use candle_nn::VarMap;
@@ -365,12 +366,12 @@ mod tests {
         for t in 0..t_len {
             let sl = |v: &Tensor| v.narrow(0, t * b, b).unwrap();
             let (l, s2) = inf.step(&sl(&x), &sl(&act), &sl(&keep), &s).unwrap();
-            let d = (l - sl(&logits)).unwrap().abs().unwrap().max_all().unwrap();
-            assert!(d.to_scalar::<f32>().unwrap() < 1e-5);
+            let d = max_abs(&(l - sl(&logits)).unwrap());
+            assert!(d < 1e-5);
             s = s2;
         }
-        let d = (s - &last).unwrap().abs().unwrap().max_all().unwrap();
-        assert!(d.to_scalar::<f32>().unwrap() < 1e-5);
+        let d = max_abs(&(s - &last).unwrap());
+        assert!(d < 1e-5);
         // Every variable gets a gradient from the masked NLL.
         let labels = Tensor::ones((r, MAX_SOCIAL), DType::F32, &dev).unwrap();
         let mask = x.narrow(1, EGO_MASK_OFFSET, EGO_NODES).unwrap();
