@@ -11,7 +11,7 @@
 //! manifest, role, name and shape checks.
 
 use std::path::Path;
-use tjunction_app::checkpoints::{Catalogue, EmbeddedCheckpoint, RESUME_SUFFIX};
+use tjunction_app::checkpoints::{Catalogue, EmbeddedCheckpoint};
 
 /// Where the checkpoints are, relative to the page (and as the viewer shows it).
 pub const CHECKPOINT_DIR: &str = "checkpoints";
@@ -50,26 +50,19 @@ pub fn parse_index(text: &str) -> Result<Vec<String>, String> {
 }
 
 /// The index `web/build.sh` writes for the checkpoint directory `dir`: the
-/// names of its manifests that have weights beside them (not the trainer's
-/// resume states), sorted, as JSON.
+/// checkpoints the desktop's scan finds there (manifests, not the trainer's
+/// resume states) that have weights beside them, sorted, as JSON.
 pub fn index_of_dir(dir: &Path) -> Result<String, String> {
-    let read = std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
-    let mut names = Vec::new();
-    for entry in read {
-        let path = entry.map_err(|e| format!("cannot read {}: {e}", dir.display()))?.path();
-        let Some(file) = path.file_name().and_then(|f| f.to_str()) else {
-            continue;
-        };
-        if file.ends_with(RESUME_SUFFIX) {
-            continue;
-        }
-        if let Some(stem) = file.strip_suffix(".json")
-            && dir.join(format!("{stem}.safetensors")).is_file()
-        {
-            names.push(stem.to_string());
-        }
+    let cat = Catalogue::scan(dir);
+    if let Some(e) = cat.scan_error {
+        return Err(e);
     }
-    names.sort();
+    let names: Vec<String> = cat
+        .entries
+        .into_iter()
+        .filter(|e| e.weights_path.is_file())
+        .map(|e| e.name)
+        .collect();
     serde_json::to_string_pretty(&names).map_err(|e| e.to_string())
 }
 
