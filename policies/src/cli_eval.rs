@@ -3,8 +3,9 @@
 
 use crate::checkpoint;
 use crate::eval::{self, EVAL_SEED_BASE};
+use crate::progress;
 use anyhow::{Context, Result};
-use indicatif::ProgressBar;
+
 use std::path::PathBuf;
 use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
 use tjunction_core::sim::ScenarioConfig;
@@ -69,11 +70,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     cfg.validate().context("scenario")?;
     let mut ego = ego_policy(&args.ego, &args.checkpoints, args.seed)?;
-    let bar = if args.json {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(args.episodes as u64)
-    };
+    let bar = progress::bar_unless(args.json, args.episodes as u64);
     let social_ref: Option<&mut dyn Policy> = match social.as_mut() {
         Some(s) => Some(s.as_mut()),
         None => None,

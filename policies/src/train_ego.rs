@@ -11,11 +11,12 @@ use crate::eval::{self, EVAL_SEED_BASE};
 use crate::ma2020::{self, LabelLearner, LabelRecorder, TraitSource};
 use crate::plot::{self, CsvLog, Series};
 use crate::ppo::{self, PpoConfig, UpdateStats};
+use crate::progress;
 use crate::rollout::Rollout;
 use anyhow::{Context, Result, bail};
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use plotters::style::full_palette::{BLUE, GREEN_700, RED};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -574,11 +575,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     }
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(args.samples)
-    };
+    let bar = progress::bar_unless(args.quiet, args.samples);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} samples  {per_sec}  eta {eta}  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),

@@ -23,12 +23,13 @@ use crate::adam::Adam;
 use crate::checkpoint;
 use crate::plot::{self, CsvLog, Series};
 use crate::ppo::{self, PpoConfig};
+use crate::progress;
 use crate::rollout::Rollout;
 use crate::train_ego::{detached_net, trainable};
 use anyhow::{Context, Result};
 use candle_core::{D, DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use plotters::style::full_palette::{BLUE, RED};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -429,11 +430,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         "lr",
     ];
     let mut log = CsvLog::open(&csv_path, &header, false)?;
-    let bar = if c.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(job.samples)
-    };
+    let bar = progress::bar_unless(c.quiet, job.samples);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} agent-samples  {per_sec}  eta {eta}  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),

@@ -14,6 +14,7 @@
 //! are flagged so the trait reports score IDM cars only.
 
 use super::{DEFAULT_DATA, WindowSet, valid_steps};
+use crate::progress;
 use anyhow::{Context, Result, ensure};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -170,7 +171,7 @@ pub fn collect_windows(args: &CollectArgs, progress: &ProgressBar) -> Result<(Wi
 /// `collect`: gathers the windows and writes them to `args.out`.
 pub fn collect(args: &CollectArgs) -> Result<()> {
     let start = Instant::now();
-    let bar = ProgressBar::new(args.windows as u64);
+    let bar = progress::bar(args.windows as u64);
     bar.set_style(
         ProgressStyle::with_template("collect {bar:40} {pos}/{len} windows [{elapsed_precise}, eta {eta}]")
             .context("progress bar template")?,

@@ -15,10 +15,11 @@
 use super::report::{self, Separation};
 use super::{DEFAULT_DATA, WindowSet};
 use crate::checkpoint;
+use crate::progress;
 use anyhow::{Context, Result, bail, ensure};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tjunction_core::nets::manifest::Manifest;
@@ -247,7 +248,7 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     let mut rng = Rng::new(args.seed ^ 0x7ae1);
     let mut order: Vec<usize> = (0..train.len()).collect();
     let mut buf = Vec::with_capacity(args.batch * HIST_OBS_DIM);
-    let bar = ProgressBar::new(((args.epochs.saturating_sub(first_epoch)) * batches_per_epoch) as u64);
+    let bar = progress::bar(((args.epochs.saturating_sub(first_epoch)) * batches_per_epoch) as u64);
     bar.set_style(
         ProgressStyle::with_template("pretrain-vae {bar:40} {pos}/{len} batches [{elapsed_precise}, eta {eta}] {msg}")
             .context("progress bar template")?,
