@@ -355,6 +355,31 @@ impl Gru {
         })
     }
 
+    /// A GRU over existing weights in PyTorch's (and `candle_nn::rnn::GRU`'s)
+    /// layout: `w_ih [3H, in]`, `w_hh [3H, H]`, biases `[3H]`, gates in the
+    /// same r, z, n order. The weights are used as transposed views, so a
+    /// model whose variables train in place sees their current values.
+    pub fn from_torch_layout(w_ih: &Tensor, b_ih: &Tensor, w_hh: &Tensor, b_hh: &Tensor) -> Result<Self> {
+        let (h3, _) = w_ih.dims2()?;
+        let hidden = h3 / 3;
+        if h3 % 3 != 0 || w_hh.dims() != [h3, hidden] || b_ih.dims() != [h3] || b_hh.dims() != [h3] {
+            candle_core::bail!(
+                "gru weights: w_ih {:?}, w_hh {:?}, b_ih {:?}, b_hh {:?} are not one GRU",
+                w_ih.dims(),
+                w_hh.dims(),
+                b_ih.dims(),
+                b_hh.dims()
+            );
+        }
+        Ok(Self {
+            w_ih: w_ih.t()?,
+            b_ih: b_ih.clone(),
+            w_hh: w_hh.t()?,
+            b_hh: b_hh.clone(),
+            hidden,
+        })
+    }
+
     /// Hidden size.
     pub fn hidden(&self) -> usize {
         self.hidden

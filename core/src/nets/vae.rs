@@ -16,6 +16,8 @@
 //! the encoder too.
 
 use candle_core::{DType, Device, Module, Result, Tensor};
+
+use super::gru::Gru;
 use candle_nn::rnn::{GRU, GRUConfig, GRUState, RNN};
 use candle_nn::{Linear, VarBuilder, linear};
 use serde::{Deserialize, Serialize};
@@ -157,6 +159,9 @@ pub struct Vae {
     enc_in1: Linear,
     enc_in2: Linear,
     enc_gru: GRU,
+    /// The same encoder GRU's weights (shared, not copied) as the fused
+    /// whole-sequence GRU, for inference ([`Vae::encode_rows`]).
+    enc_fused: Gru,
     enc_head: Linear,
     enc_mu: Linear,
     enc_logvar: Linear,
@@ -184,10 +189,21 @@ impl Vae {
         let gru_cfg = GRUConfig::default();
         let enc = vb.pp("enc");
         let dec = vb.pp("dec");
+        let enc_gru = GRU::new(cfg.embed2, cfg.hidden, gru_cfg, enc.pp("gru"))?;
+        // The variables GRU::new just made (or found) under candle_nn's names.
+        let g = enc.pp("gru");
+        let (h3, e2, hd) = (3 * cfg.hidden, cfg.embed2, cfg.hidden);
+        let enc_fused = Gru::from_torch_layout(
+            &g.get((h3, e2), "weight_ih_l0")?,
+            &g.get(h3, "bias_ih_l0")?,
+            &g.get((h3, hd), "weight_hh_l0")?,
+            &g.get(h3, "bias_hh_l0")?,
+        )?;
         Ok(Self {
             enc_in1: linear(cfg.feat_dim, cfg.embed1, enc.pp("in1"))?,
             enc_in2: linear(cfg.embed1, cfg.embed2, enc.pp("in2"))?,
-            enc_gru: GRU::new(cfg.embed2, cfg.hidden, gru_cfg, enc.pp("gru"))?,
+            enc_gru,
+            enc_fused,
             enc_head: linear(cfg.hidden, cfg.enc_head, enc.pp("head"))?,
             enc_mu: linear(cfg.enc_head, cfg.latent_dim, enc.pp("mu"))?,
             enc_logvar: linear(cfg.enc_head, cfg.latent_dim, enc.pp("logvar"))?,
@@ -292,10 +308,71 @@ impl Vae {
 
     /// μ of `n` flat history rows (`n × HIST_OBS_DIM`, as written by
     /// [`crate::obs::history::write_history`]), `[n, latent]`.
+    ///
+    /// The ego's trait tracker calls this every step for the cars due for a
+    /// refresh, a few dozen rows; the step-by-step unroll of [`Vae::encode`]
+    /// costs ~10 candle ops per step there, so windows whose mask is a
+    /// padding prefix followed by valid steps (all that `write_history`
+    /// writes) go through the fused whole-sequence GRU instead: the state is
+    /// reset to zero at the first valid step, which gives the masked
+    /// recurrence's result exactly in exact arithmetic and to float rounding
+    /// here (a test compares them). Other masks take the step-by-step path.
     pub fn encode_rows(&self, rows: &[f32], device: &Device) -> Result<Tensor> {
         let (hist, mask) = split_rows(rows, device)?;
-        Ok(self.encode(&hist.to_dtype(self.enc_mu.weight().dtype())?, &mask)?.0)
+        let dtype = self.enc_mu.weight().dtype();
+        if dtype == DType::F32
+            && let Some((keep, any)) = prefix_padding(&mask.to_vec2::<f32>()?)
+        {
+            return self.encode_prefix_padded(&hist, &keep, &any);
+        }
+        Ok(self.encode(&hist.to_dtype(dtype)?, &mask)?.0)
     }
+
+    /// μ through the fused GRU, from `keep` (time-major `[T·B]`, 0 up to and
+    /// including each row's first valid step) and `any` (`[B]`, 0 for rows
+    /// without a valid step, whose μ is that of the zero state).
+    fn encode_prefix_padded(&self, hist: &Tensor, keep: &[f32], any: &[f32]) -> Result<Tensor> {
+        let (b, t, f) = hist.dims3()?;
+        let dev = hist.device();
+        let x = hist
+            .reshape((b * t, f))?
+            .broadcast_sub(&self.mean)?
+            .broadcast_div(&self.std)?;
+        let emb = mlp2(&self.enc_in1, &self.enc_in2, &x)?
+            .reshape((b, t, self.cfg.embed2))?
+            .transpose(0, 1)?
+            .contiguous()?
+            .reshape((t * b, self.cfg.embed2))?;
+        let xi = self.enc_fused.project_input(&emb)?;
+        let keep = Tensor::from_slice(keep, (t * b, 1), dev)?;
+        let h0 = Tensor::zeros((b, self.cfg.hidden), DType::F32, dev)?;
+        let (_, last) = self.enc_fused.unroll(&xi, &keep, &h0, t)?;
+        let h = last.broadcast_mul(&Tensor::from_slice(any, (b, 1), dev)?)?;
+        self.enc_mu.forward(&self.enc_head.forward(&h)?.relu()?)
+    }
+}
+
+/// For masks `[B][T]` that are each a run of 0s then a run of 1s: the
+/// fused GRU's `keep` column (time-major, 0 through each row's first valid
+/// step) and a per-row 1/0 for "has a valid step"; `None` for other masks.
+fn prefix_padding(mask: &[Vec<f32>]) -> Option<(Vec<f32>, Vec<f32>)> {
+    let b = mask.len();
+    let t = mask.first().map_or(0, Vec::len);
+    let mut keep = vec![0.0; t * b];
+    let mut any = vec![0.0; b];
+    for (i, row) in mask.iter().enumerate() {
+        let first = row.iter().position(|&m| m != 0.0).unwrap_or(t);
+        if row[first..].iter().any(|&m| m != 1.0) || row[..first].iter().any(|&m| m != 0.0) {
+            return None;
+        }
+        if first < t {
+            any[i] = 1.0;
+        }
+        for k in first + 1..t {
+            keep[k * b + i] = 1.0;
+        }
+    }
+    Some((keep, any))
 }
 
 /// Mean squared error of `recon` against `target` (`[B, T, F]`) over the
@@ -399,6 +476,67 @@ mod tests {
         };
         let vm = VarMap::new();
         assert!(Vae::new(bad, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).is_err());
+    }
+
+    /// μ of `rows` through the step-by-step masked recurrence.
+    fn stepwise_mu(vae: &Vae, rows: &[f32]) -> Vec<Vec<f32>> {
+        let (hist, mask) = split_rows(rows, &Device::Cpu).unwrap();
+        vae.encode(&hist, &mask).unwrap().0.to_vec2::<f32>().unwrap()
+    }
+
+    fn max_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn fused_encoder_matches_the_masked_recurrence() {
+        let (varmap, vae) = model(DType::F32);
+        // Biases start at 0; give them values so they are exercised too.
+        for (name, var) in varmap.data().lock().unwrap().iter() {
+            if name.contains("bias") {
+                let n = var.elem_count();
+                let v: Vec<f32> = (0..n).map(|i| ((i * 7919) % 13) as f32 * 0.05 - 0.3).collect();
+                var.set(&Tensor::from_vec(v, var.shape(), &Device::Cpu).unwrap())
+                    .unwrap();
+            }
+        }
+        let r = rows(&[0, 1, 5, 13, 19, 20], 0.0);
+        let fused = vae.encode_rows(&r, &Device::Cpu).unwrap().to_vec2::<f32>().unwrap();
+        let step = stepwise_mu(&vae, &r);
+        assert!(max_diff(&fused, &step) < 1e-5, "{fused:?} vs {step:?}");
+        // A row without a valid step gets the zero state's μ.
+        let zero = rows(&[0], 3.0);
+        assert!(
+            max_diff(
+                &vae.encode_rows(&zero, &Device::Cpu).unwrap().to_vec2().unwrap(),
+                &step[..1]
+            ) < 1e-6
+        );
+        // The fused weights are the model's variables, not a copy: after an
+        // in-place update both paths still agree (and the result moved).
+        for (name, var) in varmap.data().lock().unwrap().iter() {
+            if name == "enc.gru.weight_hh_l0" {
+                var.set(&(var.as_tensor() * 1.5).unwrap()).unwrap();
+            }
+        }
+        let fused2 = vae.encode_rows(&r, &Device::Cpu).unwrap().to_vec2::<f32>().unwrap();
+        assert!(max_diff(&fused2, &stepwise_mu(&vae, &r)) < 1e-5);
+        assert!(max_diff(&fused2, &fused) > 1e-4, "the update had no effect");
+    }
+
+    #[test]
+    fn masks_with_gaps_take_the_stepwise_path() {
+        let (_, vae) = model(DType::F32);
+        let mut r = rows(&[12, 20], 0.0);
+        // Row 1: an invalid step in the middle of valid ones.
+        r[HIST_OBS_DIM + HIST_MASK_OFFSET + 10] = 0.0;
+        assert!(prefix_padding(&split_rows(&r, &Device::Cpu).unwrap().1.to_vec2().unwrap()).is_none());
+        let got = vae.encode_rows(&r, &Device::Cpu).unwrap().to_vec2::<f32>().unwrap();
+        assert_eq!(got, stepwise_mu(&vae, &r));
     }
 
     #[test]
