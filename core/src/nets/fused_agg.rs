@@ -49,24 +49,7 @@ impl CustomOp3 for MaskedMaxMean {
             contiguous(s2, l2, "dst")?,
             contiguous(s3, l3, "mask")?,
         );
-        let mut out = vec![0f32; r * 2 * h];
-        let inv_n = 1.0 / n as f32;
-        for i in 0..r {
-            let d = &dst[i * h..(i + 1) * h];
-            let (mx, rest) = out[i * 2 * h..(i + 1) * 2 * h].split_at_mut(h);
-            for j in 0..n {
-                if mask[i * n + j] <= 0.0 {
-                    continue;
-                }
-                let s = &src[(i * n + j) * h..(i * n + j + 1) * h];
-                for k in 0..h {
-                    let v = (s[k] + d[k]).max(0.0);
-                    mx[k] = mx[k].max(v);
-                    rest[k] += v;
-                }
-            }
-            rest.iter_mut().for_each(|v| *v *= inv_n);
-        }
+        let out = max_mean_forward(src, dst, mask, r, n, h);
         Ok((CpuStorage::F32(out), Shape::from((r, 2 * h))))
     }
 
@@ -83,49 +66,7 @@ impl CustomOp3 for MaskedMaxMean {
         let d = dst.flatten_all()?.to_vec1::<f32>()?;
         let m = mask.flatten_all()?.to_vec1::<f32>()?;
         let g = grad.flatten_all()?.to_vec1::<f32>()?;
-        let mut gs = vec![0f32; r * n * h];
-        let mut gd = vec![0f32; r * h];
-        let inv_n = 1.0 / n as f32;
-        let mut best = vec![0f32; h];
-        let mut arg = vec![usize::MAX; h];
-        for i in 0..r {
-            best.fill(0.0);
-            arg.fill(usize::MAX);
-            let di = &d[i * h..(i + 1) * h];
-            // The max's gradient goes to the first present node attaining it
-            // (none when the max is 0, where the ReLU is flat).
-            for j in 0..n {
-                if m[i * n + j] <= 0.0 {
-                    continue;
-                }
-                let sj = &s[(i * n + j) * h..(i * n + j + 1) * h];
-                for k in 0..h {
-                    let v = sj[k] + di[k];
-                    if v > best[k] {
-                        best[k] = v;
-                        arg[k] = j;
-                    }
-                }
-            }
-            let gmax = &g[i * 2 * h..i * 2 * h + h];
-            let gmean = &g[i * 2 * h + h..(i + 1) * 2 * h];
-            for j in 0..n {
-                if m[i * n + j] <= 0.0 {
-                    continue;
-                }
-                let base = (i * n + j) * h;
-                for k in 0..h {
-                    if s[base + k] + di[k] > 0.0 {
-                        let mut v = gmean[k] * inv_n;
-                        if arg[k] == j {
-                            v += gmax[k];
-                        }
-                        gs[base + k] = v;
-                        gd[i * h + k] += v;
-                    }
-                }
-            }
-        }
+        let (gs, gd) = max_mean_backward(&s, &d, &m, &g, r, n, h);
         let dev = src.device();
         Ok((
             Some(Tensor::from_vec(gs, (r, n, h), dev)?),
@@ -133,6 +74,88 @@ impl CustomOp3 for MaskedMaxMean {
             None,
         ))
     }
+}
+
+/// The aggregation forward on slices: `src [R·N, H]`, `dst [R, H]`,
+/// `mask [R·N]` → `[R, 2H]` (max, then mean over all N slots).
+pub(crate) fn max_mean_forward(src: &[f32], dst: &[f32], mask: &[f32], r: usize, n: usize, h: usize) -> Vec<f32> {
+    let mut out = vec![0f32; r * 2 * h];
+    let inv_n = 1.0 / n as f32;
+    for i in 0..r {
+        let d = &dst[i * h..(i + 1) * h];
+        let (mx, rest) = out[i * 2 * h..(i + 1) * 2 * h].split_at_mut(h);
+        for j in 0..n {
+            if mask[i * n + j] <= 0.0 {
+                continue;
+            }
+            let s = &src[(i * n + j) * h..(i * n + j + 1) * h];
+            for k in 0..h {
+                let v = (s[k] + d[k]).max(0.0);
+                mx[k] = mx[k].max(v);
+                rest[k] += v;
+            }
+        }
+        rest.iter_mut().for_each(|v| *v *= inv_n);
+    }
+    out
+}
+
+/// The aggregation backward on slices: from the forward's inputs and the
+/// output gradient `g [R, 2H]`, the gradients of `src` (zero on absent
+/// nodes) and of `dst`.
+pub(crate) fn max_mean_backward(
+    s: &[f32],
+    d: &[f32],
+    m: &[f32],
+    g: &[f32],
+    r: usize,
+    n: usize,
+    h: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut gs = vec![0f32; r * n * h];
+    let mut gd = vec![0f32; r * h];
+    let inv_n = 1.0 / n as f32;
+    let mut best = vec![0f32; h];
+    let mut arg = vec![usize::MAX; h];
+    for i in 0..r {
+        best.fill(0.0);
+        arg.fill(usize::MAX);
+        let di = &d[i * h..(i + 1) * h];
+        // The max's gradient goes to the first present node attaining it
+        // (none when the max is 0, where the ReLU is flat).
+        for j in 0..n {
+            if m[i * n + j] <= 0.0 {
+                continue;
+            }
+            let sj = &s[(i * n + j) * h..(i * n + j + 1) * h];
+            for k in 0..h {
+                let v = sj[k] + di[k];
+                if v > best[k] {
+                    best[k] = v;
+                    arg[k] = j;
+                }
+            }
+        }
+        let gmax = &g[i * 2 * h..i * 2 * h + h];
+        let gmean = &g[i * 2 * h + h..(i + 1) * 2 * h];
+        for j in 0..n {
+            if m[i * n + j] <= 0.0 {
+                continue;
+            }
+            let base = (i * n + j) * h;
+            for k in 0..h {
+                if s[base + k] + di[k] > 0.0 {
+                    let mut v = gmean[k] * inv_n;
+                    if arg[k] == j {
+                        v += gmax[k];
+                    }
+                    gs[base + k] = v;
+                    gd[i * h + k] += v;
+                }
+            }
+        }
+    }
+    (gs, gd)
 }
 
 /// `[max_n relu(src + dst)·mask, Σ_n relu(src + dst)·mask / N]` → `[R, 2H]`.

@@ -6,7 +6,8 @@
 //! so absent slots never leak into the result.
 
 use super::fused_agg::masked_max_mean;
-use candle_core::{D, Module, Result, Tensor};
+use super::fused_nodes::{node_path, pack_weights};
+use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
 
 /// Shapes of the encoder's input.
@@ -25,6 +26,7 @@ pub struct GraphShape {
 pub struct GraphEncoder {
     shape: GraphShape,
     hidden: usize,
+    node_hidden: usize,
     self_enc: Linear,
     node_enc: Linear,
     msg_src: Linear,
@@ -38,6 +40,7 @@ impl GraphEncoder {
         Ok(Self {
             shape,
             hidden,
+            node_hidden,
             self_enc: linear(shape.self_dim, hidden, vb.pp("self_enc"))?,
             node_enc: linear(shape.node_dim, node_hidden, vb.pp("node_enc"))?,
             msg_src: linear(node_hidden, hidden, vb.pp("msg_src"))?,
@@ -60,18 +63,47 @@ impl GraphEncoder {
     /// `mask [R, N]` (1 = present) → `[R, 3H]`.
     pub fn forward(&self, self_feats: &Tensor, nodes: &Tensor, mask: &Tensor) -> Result<Tensor> {
         let r = self_feats.dim(0)?;
-        let (n, h) = (self.shape.nodes, self.hidden);
+        let n = self.shape.nodes;
         let hs = self.self_enc.forward(self_feats)?.relu()?;
+        let dst = self.msg_dst.forward(&hs)?;
+        // Messages are ≥ 0 after the ReLU, so leaving absent slots out keeps
+        // the max over present ones (0 when there are none).
+        let agg = if self_feats.dtype() == DType::F32 {
+            let bias = |l: &Linear| {
+                l.bias()
+                    .cloned()
+                    .ok_or_else(|| candle_core::Error::Msg("graph encoder layer without a bias".into()))
+            };
+            let packed = pack_weights(
+                self.node_enc.weight(),
+                &bias(&self.node_enc)?,
+                self.msg_src.weight(),
+                &bias(&self.msg_src)?,
+            )?;
+            node_path(
+                &nodes.reshape((r, n, self.shape.node_dim))?,
+                &dst,
+                mask,
+                &packed,
+                self.node_hidden,
+            )?
+        } else {
+            self.composed_aggregation(nodes, &dst, mask)?
+        };
+        Tensor::cat(&[hs, agg], D::Minus1)
+    }
+
+    /// The node path from candle's generic ops (the fused op's reference,
+    /// and the path for dtypes other than f32).
+    pub fn composed_aggregation(&self, nodes: &Tensor, dst: &Tensor, mask: &Tensor) -> Result<Tensor> {
+        let r = dst.dim(0)?;
+        let (n, h) = (self.shape.nodes, self.hidden);
         let hn = self
             .node_enc
             .forward(&nodes.reshape((r * n, self.shape.node_dim))?)?
             .relu()?;
         let src = self.msg_src.forward(&hn)?.reshape((r, n, h))?;
-        let dst = self.msg_dst.forward(&hs)?;
-        // Messages are ≥ 0 after the ReLU, so leaving absent slots out keeps
-        // the max over present ones (0 when there are none).
-        let agg = masked_max_mean(&src, &dst, mask)?;
-        Tensor::cat(&[hs, agg], D::Minus1)
+        masked_max_mean(&src, dst, mask)
     }
 }
 

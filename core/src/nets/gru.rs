@@ -139,7 +139,7 @@ struct GruSeq {
 /// CPU gemm: it picks its SIMD kernels at run time, which plain loops here
 /// cannot (the crate is built for baseline x86-64 and forbids unsafe); with
 /// loops the op was only 1.15× faster than the stepwise unroll.
-fn gemm(lhs: &CpuStorage, rhs: &CpuStorage, m: usize, k: usize, n: usize) -> Result<Vec<f32>> {
+pub(crate) fn gemm(lhs: &CpuStorage, rhs: &CpuStorage, m: usize, k: usize, n: usize) -> Result<Vec<f32>> {
     use candle_core::backend::BackendStorage;
     match lhs.matmul(
         rhs,

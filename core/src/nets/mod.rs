@@ -3,6 +3,7 @@
 //!
 //! - [`graph_encoder`]: per-node encoder and masked aggregation to the observer.
 //! - [`fused_agg`]: the fused masked max/mean aggregation op (custom forward and backward).
+//! - [`fused_nodes`]: the encoder's whole per-node path (node MLP, messages, aggregation) as one fused op.
 //! - [`init`]: seeded weight initialisation (candle's own is unseeded).
 //! - [`gru`]: the recurrent core, with the input projection hoisted out of time.
 //! - [`policy_net`]: encoder + GRU + policy/value heads (single, β-conditioned, per-guide).
@@ -12,6 +13,7 @@
 
 pub mod checkpoint;
 pub mod fused_agg;
+pub mod fused_nodes;
 pub mod graph_encoder;
 pub mod gru;
 pub mod init;
