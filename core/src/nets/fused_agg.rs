@@ -49,7 +49,13 @@ impl CustomOp3 for MaskedMaxMean {
             contiguous(s2, l2, "dst")?,
             contiguous(s3, l3, "mask")?,
         );
-        let out = max_mean_forward(src, dst, mask, r, n, h);
+        let (present, starts) = present_runs(mask, r, n);
+        let compact: Vec<f32> = present
+            .iter()
+            .flat_map(|&k| &src[k * h..(k + 1) * h])
+            .copied()
+            .collect();
+        let out = max_mean_forward(&compact, &starts, dst, n, h);
         Ok((CpuStorage::F32(out), Shape::from((r, 2 * h))))
     }
 
@@ -66,7 +72,13 @@ impl CustomOp3 for MaskedMaxMean {
         let d = dst.flatten_all()?.to_vec1::<f32>()?;
         let m = mask.flatten_all()?.to_vec1::<f32>()?;
         let g = grad.flatten_all()?.to_vec1::<f32>()?;
-        let (gs, gd) = max_mean_backward(&s, &d, &m, &g, r, n, h);
+        let (present, starts) = present_runs(&m, r, n);
+        let compact: Vec<f32> = present.iter().flat_map(|&k| &s[k * h..(k + 1) * h]).copied().collect();
+        let (gc, gd) = max_mean_backward(&compact, &starts, &d, &g, n, h);
+        let mut gs = vec![0f32; r * n * h];
+        for (row, &k) in present.iter().enumerate() {
+            gs[k * h..(k + 1) * h].copy_from_slice(&gc[row * h..(row + 1) * h]);
+        }
         let dev = src.device();
         Ok((
             Some(Tensor::from_vec(gs, (r, n, h), dev)?),
@@ -76,43 +88,55 @@ impl CustomOp3 for MaskedMaxMean {
     }
 }
 
-/// The aggregation forward on slices: `src [R·N, H]`, `dst [R, H]`,
-/// `mask [R·N]` → `[R, 2H]` (max, then mean over all N slots).
-pub(crate) fn max_mean_forward(src: &[f32], dst: &[f32], mask: &[f32], r: usize, n: usize, h: usize) -> Vec<f32> {
+/// The present nodes of a `[R, N]` mask in compact form: their flat indices
+/// (i·N + j, in order) and, per row, where its run starts (`R + 1` entries).
+pub(crate) fn present_runs(mask: &[f32], r: usize, n: usize) -> (Vec<usize>, Vec<usize>) {
+    let mut present = Vec::with_capacity(r * n);
+    let mut starts = Vec::with_capacity(r + 1);
+    for i in 0..r {
+        starts.push(present.len());
+        present.extend((i * n..(i + 1) * n).filter(|&k| mask[k] > 0.0));
+    }
+    starts.push(present.len());
+    (present, starts)
+}
+
+/// The aggregation forward on compact rows: `src [P, H]` holds the present
+/// nodes, row i's from `starts[i]` to `starts[i + 1]`; `dst [R, H]` →
+/// `[R, 2H]`: the max, then the sum over the `n` slots divided by `n`.
+pub(crate) fn max_mean_forward(src: &[f32], starts: &[usize], dst: &[f32], n: usize, h: usize) -> Vec<f32> {
+    let r = starts.len() - 1;
     let mut out = vec![0f32; r * 2 * h];
     let inv_n = 1.0 / n as f32;
-    for i in 0..r {
+    for (i, o) in out.chunks_exact_mut(2 * h).enumerate() {
         let d = &dst[i * h..(i + 1) * h];
-        let (mx, rest) = out[i * 2 * h..(i + 1) * 2 * h].split_at_mut(h);
-        for j in 0..n {
-            if mask[i * n + j] <= 0.0 {
-                continue;
-            }
-            let s = &src[(i * n + j) * h..(i * n + j + 1) * h];
-            for k in 0..h {
-                let v = (s[k] + d[k]).max(0.0);
-                mx[k] = mx[k].max(v);
-                rest[k] += v;
+        let (mx, mean) = o.split_at_mut(h);
+        for s in src[starts[i] * h..starts[i + 1] * h].chunks_exact(h) {
+            for ((m, a), (&sv, &dv)) in mx.iter_mut().zip(mean.iter_mut()).zip(s.iter().zip(d)) {
+                let v = (sv + dv).max(0.0);
+                *m = m.max(v);
+                *a += v;
             }
         }
-        rest.iter_mut().for_each(|v| *v *= inv_n);
+        mean.iter_mut().for_each(|v| *v *= inv_n);
     }
     out
 }
 
-/// The aggregation backward on slices: from the forward's inputs and the
-/// output gradient `g [R, 2H]`, the gradients of `src` (zero on absent
-/// nodes) and of `dst`.
+/// The aggregation backward on compact rows (as [`max_mean_forward`]):
+/// from the output gradient `g [R, 2H]`, the gradients of `src [P, H]` and
+/// of `dst [R, H]`. The max's gradient goes to the first node attaining it
+/// (none when the max is 0, where the ReLU is flat).
 pub(crate) fn max_mean_backward(
-    s: &[f32],
-    d: &[f32],
-    m: &[f32],
+    src: &[f32],
+    starts: &[usize],
+    dst: &[f32],
     g: &[f32],
-    r: usize,
     n: usize,
     h: usize,
 ) -> (Vec<f32>, Vec<f32>) {
-    let mut gs = vec![0f32; r * n * h];
+    let r = starts.len() - 1;
+    let mut gs = vec![0f32; src.len()];
     let mut gd = vec![0f32; r * h];
     let inv_n = 1.0 / n as f32;
     let mut best = vec![0f32; h];
@@ -120,37 +144,29 @@ pub(crate) fn max_mean_backward(
     for i in 0..r {
         best.fill(0.0);
         arg.fill(usize::MAX);
-        let di = &d[i * h..(i + 1) * h];
-        // The max's gradient goes to the first present node attaining it
-        // (none when the max is 0, where the ReLU is flat).
-        for j in 0..n {
-            if m[i * n + j] <= 0.0 {
-                continue;
-            }
-            let sj = &s[(i * n + j) * h..(i * n + j + 1) * h];
-            for k in 0..h {
-                let v = sj[k] + di[k];
-                if v > best[k] {
-                    best[k] = v;
-                    arg[k] = j;
+        let di = &dst[i * h..(i + 1) * h];
+        let (lo, hi) = (starts[i], starts[i + 1]);
+        for (p, s) in src[lo * h..hi * h].chunks_exact(h).enumerate() {
+            for ((b, a), (&sv, &dv)) in best.iter_mut().zip(arg.iter_mut()).zip(s.iter().zip(di)) {
+                let v = sv + dv;
+                if v > *b {
+                    *b = v;
+                    *a = p;
                 }
             }
         }
         let gmax = &g[i * 2 * h..i * 2 * h + h];
         let gmean = &g[i * 2 * h + h..(i + 1) * 2 * h];
-        for j in 0..n {
-            if m[i * n + j] <= 0.0 {
-                continue;
-            }
-            let base = (i * n + j) * h;
+        let gdi = &mut gd[i * h..(i + 1) * h];
+        let rows = src[lo * h..hi * h]
+            .chunks_exact(h)
+            .zip(gs[lo * h..hi * h].chunks_exact_mut(h));
+        for (p, (s, gsp)) in rows.enumerate() {
             for k in 0..h {
-                if s[base + k] + di[k] > 0.0 {
-                    let mut v = gmean[k] * inv_n;
-                    if arg[k] == j {
-                        v += gmax[k];
-                    }
-                    gs[base + k] = v;
-                    gd[i * h + k] += v;
+                if s[k] + di[k] > 0.0 {
+                    let v = gmean[k] * inv_n + if arg[k] == p { gmax[k] } else { 0.0 };
+                    gsp[k] = v;
+                    gdi[k] += v;
                 }
             }
         }

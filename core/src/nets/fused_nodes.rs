@@ -11,7 +11,7 @@
 //! ride in the matmuls as a row of ones, and everything is two gemms forward
 //! and four backward. The node features are data (no gradient).
 
-use super::fused_agg::{contiguous, max_mean_backward, max_mean_forward};
+use super::fused_agg::{contiguous, max_mean_backward, max_mean_forward, present_runs};
 use super::gru::gemm;
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
@@ -40,11 +40,13 @@ fn transpose(a: &[f32], rows: usize, cols: usize) -> Vec<f32> {
 struct Parts {
     /// Indices (i·N + j) of the present nodes, P of them.
     present: Vec<usize>,
+    /// Where each agent's present nodes start in the compact rows (R + 1).
+    starts: Vec<usize>,
     /// `[P, F + 1]`: the features with a trailing 1.
     x: Vec<f32>,
     /// `[P, NH + 1]`: relu(x W₁ + b₁) with a trailing 1.
     a: Vec<f32>,
-    /// `[R·N, H]`: the messages' pre-activations, 0 on absent nodes.
+    /// `[P, H]`: the messages' pre-activations.
     src: Vec<f32>,
 }
 
@@ -70,15 +72,15 @@ impl NodePath {
 
     fn parts(&self, nodes: &[f32], w: &[f32], r: usize) -> Result<Parts> {
         let (n, f, nh, h) = (self.nodes, self.feat, self.node_hidden, self.hidden);
-        let present: Vec<usize> = (0..r * n).filter(|&k| self.mask[k] > 0.0).collect();
+        let (present, starts) = present_runs(&self.mask, r, n);
         let p = present.len();
-        let mut src = vec![0f32; r * n * h];
         if p == 0 {
             return Ok(Parts {
                 present,
+                starts,
                 x: Vec::new(),
                 a: Vec::new(),
-                src,
+                src: Vec::new(),
             });
         }
         let mut x = vec![1f32; p * (f + 1)];
@@ -88,16 +90,19 @@ impl NodePath {
         let (w1, w2) = self.split(w);
         let z = gemm(&CpuStorage::F32(x.clone()), &CpuStorage::F32(w1.to_vec()), p, f + 1, nh)?;
         let mut a = vec![1f32; p * (nh + 1)];
-        for row in 0..p {
-            for c in 0..nh {
-                a[row * (nh + 1) + c] = z[row * nh + c].max(0.0);
+        for (ar, zr) in a.chunks_exact_mut(nh + 1).zip(z.chunks_exact(nh)) {
+            for (av, &zv) in ar.iter_mut().zip(zr) {
+                *av = zv.max(0.0);
             }
         }
-        let s = gemm(&CpuStorage::F32(a.clone()), &CpuStorage::F32(w2.to_vec()), p, nh + 1, h)?;
-        for (row, &k) in present.iter().enumerate() {
-            src[k * h..(k + 1) * h].copy_from_slice(&s[row * h..(row + 1) * h]);
-        }
-        Ok(Parts { present, x, a, src })
+        let src = gemm(&CpuStorage::F32(a.clone()), &CpuStorage::F32(w2.to_vec()), p, nh + 1, h)?;
+        Ok(Parts {
+            present,
+            starts,
+            x,
+            a,
+            src,
+        })
     }
 }
 
@@ -122,7 +127,7 @@ impl CustomOp3 for NodePath {
             contiguous(s3, l3, "weights")?,
         );
         let parts = self.parts(nodes, w, r)?;
-        let out = max_mean_forward(&parts.src, dst, &self.mask, r, self.nodes, self.hidden);
+        let out = max_mean_forward(&parts.src, &parts.starts, dst, self.nodes, self.hidden);
         Ok((CpuStorage::F32(out), Shape::from((r, 2 * self.hidden))))
     }
 
@@ -142,14 +147,10 @@ impl CustomOp3 for NodePath {
         let g = grad.flatten_all()?.to_vec1::<f32>()?;
         // Recomputed rather than stored: two small gemms.
         let parts = self.parts(&nodes_v, &w_v, r)?;
-        let (gs_all, gd) = max_mean_backward(&parts.src, &dst_v, &self.mask, &g, r, self.nodes, h);
+        let (gs, gd) = max_mean_backward(&parts.src, &parts.starts, &dst_v, &g, self.nodes, h);
         let p = parts.present.len();
         let mut gw = vec![0f32; w_v.len()];
         if p > 0 {
-            let mut gs = vec![0f32; p * h];
-            for (row, &k) in parts.present.iter().enumerate() {
-                gs[row * h..(row + 1) * h].copy_from_slice(&gs_all[k * h..(k + 1) * h]);
-            }
             let (_, w2) = self.split(&w_v);
             // W₂b's gradient (bias in its last row) = aᵀ gs.
             let at = transpose(&parts.a, p, nh + 1);
