@@ -44,9 +44,8 @@ pub fn save(dir: &Path, varmap: &VarMap, manifest: &Manifest) -> Result<()> {
 
 /// Reads checkpoint `name`: its manifest and weight bytes.
 pub fn read(dir: &Path, name: &str) -> Result<(Manifest, Vec<u8>)> {
-    let (w, m) = paths(dir, name);
-    let text = std::fs::read_to_string(&m).with_context(|| format!("reading manifest {}", m.display()))?;
-    let manifest = Manifest::from_json(&text).with_context(|| format!("parsing manifest {}", m.display()))?;
+    let (w, _) = paths(dir, name);
+    let manifest = read_manifest(dir, name)?;
     let bytes = std::fs::read(&w).with_context(|| format!("reading weights {}", w.display()))?;
     Ok((manifest, bytes))
 }
@@ -55,6 +54,21 @@ pub fn read(dir: &Path, name: &str) -> Result<(Manifest, Vec<u8>)> {
 pub fn exists(dir: &Path, name: &str) -> bool {
     let (w, m) = paths(dir, name);
     w.is_file() && m.is_file()
+}
+
+/// Whether checkpoint `name` in `dir` is a finished run of at least
+/// `target` samples. Trainers also write checkpoints along the way (to
+/// resume from), so existing is not enough: a run killed halfway leaves a
+/// checkpoint whose manifest counts fewer samples.
+pub fn finished(dir: &Path, name: &str, target: u64) -> bool {
+    exists(dir, name) && read_manifest(dir, name).is_ok_and(|m| m.samples >= target)
+}
+
+/// Reads the manifest of checkpoint `name` only.
+pub fn read_manifest(dir: &Path, name: &str) -> Result<Manifest> {
+    let (_, m) = paths(dir, name);
+    let text = std::fs::read_to_string(&m).with_context(|| format!("reading manifest {}", m.display()))?;
+    Manifest::from_json(&text).with_context(|| format!("parsing manifest {}", m.display()))
 }
 
 /// The git revision the trainer was built from (`-dirty` with uncommitted

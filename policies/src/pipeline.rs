@@ -64,6 +64,9 @@ fn strings(v: &[&str]) -> Vec<String> {
 enum Output {
     /// Checkpoints in the checkpoint directory.
     Checkpoints(Vec<String>),
+    /// A checkpoint of a finished training run of at least this many
+    /// samples (a killed run leaves an earlier checkpoint to resume from).
+    Trained(String, u64),
     /// A file, or a checkpoint made from it (collected data is not kept
     /// once the VAE trained on it exists).
     FileOr(PathBuf, &'static str),
@@ -131,7 +134,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         },
         Stage {
             title: "train the baseline ego `ego_liu2022` against IDM traffic",
-            output: cks(&["ego_liu2022"]),
+            output: Output::Trained("ego_liu2022".into(), scaled(budget::EGO_LIU)),
             expected_s: 2600.0,
         },
         Stage {
@@ -151,17 +154,17 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         },
         Stage {
             title: "train the robust ego `ego_ours` (IDM or meta-policy episodes)",
-            output: cks(&["ego_ours"]),
+            output: Output::Trained("ego_ours".into(), scaled(budget::EGO_OURS)),
             expected_s: 2400.0,
         },
         Stage {
             title: "train `ego_ours_wo_guides` (IDM or ablation episodes)",
-            output: cks(&["ego_ours_wo_guides"]),
+            output: Output::Trained("ego_ours_wo_guides".into(), scaled(budget::EGO_OURS)),
             expected_s: 2400.0,
         },
         Stage {
             title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
-            output: cks(&["ego_ma2020"]),
+            output: Output::Trained("ego_ma2020".into(), scaled(budget::EGO_MA)),
             expected_s: 1700.0,
         },
         Stage {
@@ -183,6 +186,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         !args.force
             && match &s.output {
                 Output::Checkpoints(v) => v.iter().all(|o| checkpoint::exists(&args.checkpoints, o)),
+                Output::Trained(name, target) => checkpoint::finished(&args.checkpoints, name, *target),
                 Output::FileOr(f, c) => f.is_file() || checkpoint::exists(&args.checkpoints, c),
                 Output::Report(f) => f.is_file(),
             }
@@ -209,6 +213,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         if done(stage) {
             let what = match &stage.output {
                 Output::Checkpoints(v) => v.join(", "),
+                Output::Trained(name, target) => format!("{name} (trained on {target} samples or more)"),
                 Output::FileOr(f, c) => format!("{} or checkpoint `{c}`", f.display()),
                 Output::Report(f) => f.display().to_string(),
             };

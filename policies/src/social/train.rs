@@ -327,8 +327,10 @@ pub fn train_a2c(args: &TrainA2cArgs) -> Result<Vec<StageSummary>> {
 /// Runs `train-social`: guides, meta-policy, ablation, A2C drivers, reports.
 pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
     let c = &args.common;
-    let skip = |name: &str| args.skip_existing && checkpoint::exists(&c.checkpoints, name);
-    if !skip("social_guides") {
+    // A checkpoint counts as done only when its run reached its budget
+    // (trainers also checkpoint along the way).
+    let skip = |name: &str, target: u64| args.skip_existing && checkpoint::finished(&c.checkpoints, name, target);
+    if !skip("social_guides", args.guide_samples) {
         train_guides(&TrainGuidesArgs {
             common: c.clone(),
             name: "social_guides".into(),
@@ -340,7 +342,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
         })?;
     }
     for (name, w_reg) in [("social_meta", W_REG), ("social_meta_wo_guides", 0.0)] {
-        if !skip(name) {
+        if !skip(name, args.meta_samples) {
             train_meta(&TrainMetaArgs {
                 common: c.clone(),
                 name: name.into(),
@@ -357,7 +359,11 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             })?;
         }
     }
-    let betas: Vec<i32> = A2C_BETAS.iter().copied().filter(|b| !skip(&a2c_name(*b))).collect();
+    let betas: Vec<i32> = A2C_BETAS
+        .iter()
+        .copied()
+        .filter(|b| !skip(&a2c_name(*b), args.a2c_samples))
+        .collect();
     if !betas.is_empty() {
         train_a2c(&TrainA2cArgs {
             common: c.clone(),
