@@ -85,3 +85,39 @@ pub fn command_line() -> String {
     }
     args.join(" ")
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn manifest(samples: u64) -> Manifest {
+        Manifest {
+            name: "ego_x".into(),
+            kind: "ego".into(),
+            model: serde_json::Value::Null,
+            command: "test".into(),
+            git_rev: String::new(),
+            seed: 1,
+            samples,
+            wall_time_s: 0.0,
+            evaluation: serde_json::Value::Null,
+            notes: serde_json::Value::Null,
+        }
+    }
+
+    #[test]
+    fn only_a_run_that_reached_its_budget_is_finished() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(!finished(dir.path(), "ego_x", 100), "no checkpoint");
+        // A checkpoint written halfway through a run of 100 samples.
+        save(dir.path(), &VarMap::new(), &manifest(60)).unwrap();
+        assert!(exists(dir.path(), "ego_x"));
+        assert!(!finished(dir.path(), "ego_x", 100));
+        save(dir.path(), &VarMap::new(), &manifest(102)).unwrap();
+        assert!(finished(dir.path(), "ego_x", 100));
+        // An unreadable manifest is not a finished run.
+        std::fs::write(paths(dir.path(), "ego_x").1, b"{ not json").unwrap();
+        assert!(!finished(dir.path(), "ego_x", 100));
+    }
+}
