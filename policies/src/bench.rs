@@ -161,14 +161,30 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
     let samples = (args.updates * args.envs * args.steps) as f64;
     let total = t_rollout + t_update;
     let sps = samples / total;
-    let f = tr.model.policy.flops_per_row();
-    let flops = samples * f * (1.0 + 3.0 * args.epochs as f64);
-    let gflops = flops / total / 1e9;
+    // The fused node path skips absent neighbour slots, so the work done
+    // counts the present ones (their mean over the last rollout); the
+    // dense count of all 12 slots is printed beside it.
+    let present = {
+        let rows = rollout.obs.len() / EGO_OBS_DIM;
+        let dev = candle_core::Device::Cpu;
+        let inp = ego_inputs(
+            &candle_core::Tensor::from_slice(&rollout.obs, (rows, EGO_OBS_DIM), &dev)?,
+            &candle_core::Tensor::from_slice(&rollout.extra, (rows, rollout.extra_dim), &dev)?,
+        )?;
+        inp.mask.sum_all()?.to_scalar::<f32>()? as f64 / rows as f64
+    };
+    let f_dense = tr.model.policy.flops_per_row();
+    let f = tr.model.policy.flops_per_row_with_nodes(present);
+    let passes = samples * (1.0 + 3.0 * args.epochs as f64);
+    let gflops = passes * f / total / 1e9;
+    let gflops_dense = passes * f_dense / total / 1e9;
     let (sim, inf) = (col.sim_s - sim0, col.infer_s - inf0);
     println!(
-        "network: ego graph encoder + GRU-{} + heads, {:.0} kFLOP per forward row",
+        "network: ego graph encoder + GRU-{} + heads, {:.0} kFLOP per forward row with the {present:.1} \
+         present neighbours of the last rollout ({:.0} kFLOP dense, all {MAX_SOCIAL} slots)",
         args.hidden,
-        f / 1e3
+        f / 1e3,
+        f_dense / 1e3
     );
     println!(
         "batch: {} envs x {} steps, {} epochs x {} minibatches",
@@ -244,7 +260,8 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
     println!("rollout_samples_per_s: {:.0}", samples / t_rollout);
     println!("update_samples_per_s: {:.0}", samples / t_update);
     println!(
-        "achieved: {gflops:.2} GFLOP/s = {:.1}% of one core's {ROOFLINE_GFLOPS_PER_CORE} GFLOP/s roofline ({:.1}% of two cores)",
+        "achieved: {gflops:.2} GFLOP/s = {:.1}% of one core's {ROOFLINE_GFLOPS_PER_CORE} GFLOP/s roofline ({:.1}% of two cores); \
+         counting absent slots as if computed: {gflops_dense:.2} GFLOP/s",
         100.0 * gflops / ROOFLINE_GFLOPS_PER_CORE,
         50.0 * gflops / ROOFLINE_GFLOPS_PER_CORE
     );

@@ -208,11 +208,19 @@ impl PolicyNet {
     }
 
     /// Multiply-accumulate FLOPs of one forward step per row (for roofline
-    /// reports): 2 × the multiply-adds of every matmul.
+    /// reports): 2 × the multiply-adds of every matmul, with every
+    /// neighbour slot computed (the dense count).
     pub fn flops_per_row(&self) -> f64 {
+        self.flops_per_row_with_nodes(self.cfg.graph.nodes as f64)
+    }
+
+    /// The same with `present` neighbour nodes per row on average: the
+    /// graph encoder's fused node path computes present nodes only, so this
+    /// is the work actually done.
+    pub fn flops_per_row_with_nodes(&self, present: f64) -> f64 {
         let g = self.cfg.graph;
         let h = self.cfg.hidden as f64;
-        let n = g.nodes as f64;
+        let n = present;
         let nh = self.cfg.node_hidden as f64;
         let enc = g.self_dim as f64 * h + n * g.node_dim as f64 * nh + n * nh * h + h * h;
         let gru = 3.0 * h * 3.0 * h + h * 3.0 * h;
