@@ -75,7 +75,9 @@ enum Output {
 }
 
 /// One stage: its name, what marks it done, and its measured wall time at
-/// scale 1 on this machine (for the estimate).
+/// scale 1 on this machine (for the estimate): the full run of 2026-12-15,
+/// stages 1–6 built at 400223a, 7–11 at a9fc23b (the faster trainer; the
+/// estimate scales the rest by how the finished stages compared).
 struct Stage {
     title: &'static str,
     output: Output,
@@ -125,42 +127,42 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "collect IDM trait-inference windows",
             output: Output::FileOr(idm_data.clone(), "vae"),
-            expected_s: 150.0,
+            expected_s: 5.0,
         },
         Stage {
             title: "pretrain the trait VAE `vae`",
             output: cks(&["vae"]),
-            expected_s: 330.0,
+            expected_s: 195.0,
         },
         Stage {
             title: "train the baseline ego `ego_liu2022` against IDM traffic",
             output: Output::Trained("ego_liu2022".into(), scaled(budget::EGO_LIU)),
-            expected_s: 2600.0,
+            expected_s: 1210.0,
         },
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
             output: Output::Checkpoints(social_outputs),
-            expected_s: 2300.0,
+            expected_s: 660.0,
         },
         Stage {
             title: "collect mixed windows (IDM and meta-policy cars)",
             output: Output::FileOr(mixed_data.clone(), "vae_mixed"),
-            expected_s: 300.0,
+            expected_s: 45.0,
         },
         Stage {
             title: "pretrain the mixed trait VAE `vae_mixed`",
             output: cks(&["vae_mixed"]),
-            expected_s: 330.0,
+            expected_s: 170.0,
         },
         Stage {
             title: "train the robust ego `ego_ours` (IDM or meta-policy episodes)",
             output: Output::Trained("ego_ours".into(), scaled(budget::EGO_OURS)),
-            expected_s: 2400.0,
+            expected_s: 1300.0,
         },
         Stage {
             title: "train `ego_ours_wo_guides` (IDM or ablation episodes)",
             output: Output::Trained("ego_ours_wo_guides".into(), scaled(budget::EGO_OURS)),
-            expected_s: 2400.0,
+            expected_s: 1140.0,
         },
         Stage {
             title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
