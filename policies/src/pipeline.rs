@@ -87,7 +87,7 @@ struct Stage {
 /// The shipped training budgets (samples), used at `--scale 1`.
 mod budget {
     pub const VAE_WINDOWS: u64 = 500_000;
-    pub const EGO_LIU: u64 = 10_000_000;
+    pub const EGO_LIU: u64 = 20_000_000;
     pub const GUIDES: u64 = 1_000_000;
     pub const META: u64 = 500_000;
     pub const A2C: u64 = 300_000;
@@ -137,7 +137,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "train the baseline ego `ego_liu2022` against IDM traffic",
             output: Output::Trained("ego_liu2022".into(), scaled(budget::EGO_LIU)),
-            expected_s: 1210.0,
+            expected_s: 1500.0,
         },
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
@@ -167,12 +167,12 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
             output: Output::Trained("ego_ma2020".into(), scaled(budget::EGO_MA)),
-            expected_s: 1700.0,
+            expected_s: 1740.0,
         },
         Stage {
             title: "cross-evaluation (4 egos × 6 social sets)",
             output: Output::Report(args.reports.join("cross_eval.csv")),
-            expected_s: 900.0,
+            expected_s: 80.0,
         },
         Stage {
             title: "qualitative figure",
