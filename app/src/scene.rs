@@ -301,6 +301,7 @@ fn paint_outcome(painter: &egui::Painter, t: &ViewTransform, world: &World) {
             ("GOAL REACHED", Color32::from_rgb(30, 160, 60))
         }
         Outcome::Timeout => ("TIME LIMIT", Color32::from_gray(110)),
+        Outcome::Deadlock => ("DEADLOCK", palette::COLLISION),
     };
     let pos = pos2(t.rect.center().x, t.rect.top() + 48.0);
     let galley = painter.layout_no_wrap(text.into(), FontId::proportional(18.0), Color32::WHITE);

@@ -23,6 +23,8 @@ impl OutcomeStats {
             Outcome::Success => self.success += 1,
             Outcome::Collision => self.collision += 1,
             Outcome::OffRoad => self.off_road += 1,
+            // Only a trainer switches deadlock endings on; they are ego failures.
+            Outcome::Deadlock => self.collision += 1,
             Outcome::Timeout => self.timeout += 1,
         }
     }

@@ -63,7 +63,7 @@ fn main() -> Result<()> {
             if let Some(o) = outcome {
                 match o {
                     Outcome::Success => success += 1,
-                    Outcome::Collision | Outcome::OffRoad => collision += 1,
+                    Outcome::Collision | Outcome::OffRoad | Outcome::Deadlock => collision += 1,
                     Outcome::Timeout => timeout += 1,
                 }
                 break;

@@ -355,3 +355,49 @@ fn bad_input_gives_errors_not_panics() {
     assert!(learned.step(0, &bad).is_err());
     assert!(learned.step(0, &[1u8; MAX_SOCIAL]).is_ok());
 }
+
+/// The brake trap of `ScenarioConfig::deadlock_steps`: the ego stands in the
+/// lower lane, curving toward the upper one, with a conservative car at rest
+/// just beside its front; the car yields to the ego and the ego's brake holds
+/// it, so neither moves again. Off (the default) the episode runs on with the
+/// ego frozen; on, it ends as a deadlock after the set number of steps.
+#[test]
+fn brake_trap_freezes_the_ego_unless_deadlocks_end_it() {
+    let trap = |deadlock_steps: u32| {
+        let cfg = ScenarioConfig {
+            traffic: false,
+            deadlock_steps,
+            ..ScenarioConfig::default()
+        };
+        let mut world = World::new(cfg, 3).unwrap();
+        world.place_ego(3.16, 0.0).unwrap();
+        world
+            .place_social(Lane::Lower, 5.2, 0.0, Trait::Conservative, Driver::Idm, 0.0)
+            .unwrap();
+        world
+    };
+    let mut off = trap(0);
+    for _ in 0..200 {
+        let out = off.step(FAST, &NO_SOCIAL).unwrap();
+        assert!(out.ego_braked && out.outcome.is_none());
+    }
+    assert!(off.ego_path_state().v_s.abs() < 1e-9 && (off.ego_path_state().s - 3.16).abs() < 1e-9);
+
+    let mut on = trap(10);
+    for k in 1..=10 {
+        let out = on.step(FAST, &NO_SOCIAL).unwrap();
+        let expected = (k == 10).then_some(Outcome::Deadlock);
+        assert_eq!(out.outcome, expected, "step {k}");
+        if k == 10 {
+            assert_eq!(out.event[EGO], AgentEvent::Failed);
+            assert_eq!(out.reward[EGO], ScenarioConfig::default().reward.fail);
+        }
+    }
+    // A car that moves on releases the ego: no deadlock however long it waits.
+    let mut passing = trap(10);
+    passing.clear_traffic();
+    passing
+        .place_social(Lane::Lower, 5.2, 3.0, Trait::Aggressive, Driver::Idm, 0.0)
+        .unwrap();
+    assert_ne!(run(&mut passing, FAST), Outcome::Deadlock);
+}

@@ -36,6 +36,10 @@ pub struct EvalArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also write every episode's ending (seed, outcome, steps, where the
+    /// ego stopped) to this CSV, to find and replay failures.
+    #[arg(long)]
+    pub episodes_csv: Option<PathBuf>,
 }
 
 /// Builds an ego policy from a name.
@@ -79,6 +83,15 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         bar.set_position(d as u64)
     })?;
     bar.finish_and_clear();
+    if let Some(path) = &args.episodes_csv {
+        let mut csv = String::from(eval::EpisodeRecord::CSV_HEADER);
+        csv.push('\n');
+        for rec in &r.records {
+            csv += &rec.csv_row();
+            csv.push('\n');
+        }
+        checkpoint::write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    }
     if args.json {
         println!(
             "{}",

@@ -393,6 +393,7 @@ mod tests {
                 collision: r((0.9 - s).max(0.0)),
                 timeout: r(0.1),
                 mean_time_to_goal_s: 20.0,
+                records: Vec::new(),
             },
         }
     }

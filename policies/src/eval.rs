@@ -46,6 +46,39 @@ impl Rate {
     }
 }
 
+/// How one evaluation episode ended, for finding and replaying failures.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct EpisodeRecord {
+    /// Episode index `k`.
+    pub episode: usize,
+    /// Its seed, `derive_seed(base, k)`.
+    pub seed: u64,
+    /// `success`, `collision`, `offroad`, `timeout` or `deadlock`.
+    pub outcome: &'static str,
+    /// Steps simulated.
+    pub steps: u32,
+    /// The ego's arclength along its path at the end (m; the goal is past
+    /// about 11.4, the conflict zone starts near 0): where a timeout got stuck.
+    pub ego_s: f64,
+    /// The ego's speed along its path at the end (m/s).
+    pub ego_v: f64,
+    /// Social cars present at the end.
+    pub social_cars: usize,
+}
+
+impl EpisodeRecord {
+    /// The CSV header of [`EpisodeRecord::csv_row`].
+    pub const CSV_HEADER: &'static str = "episode,seed,outcome,steps,ego_s,ego_v,social_cars";
+
+    /// One CSV row.
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{},{},{},{:.3},{:.3},{}",
+            self.episode, self.seed, self.outcome, self.steps, self.ego_s, self.ego_v, self.social_cars
+        )
+    }
+}
+
 /// Result of an evaluation.
 #[derive(Clone, Debug, Serialize)]
 pub struct EvalResult {
@@ -61,6 +94,9 @@ pub struct EvalResult {
     pub timeout: Rate,
     /// Mean time to goal over successful episodes (s).
     pub mean_time_to_goal_s: f64,
+    /// Every episode's ending, in episode order (not part of the JSON).
+    #[serde(skip)]
+    pub records: Vec<EpisodeRecord>,
 }
 
 impl EvalResult {
@@ -102,6 +138,9 @@ pub fn evaluate(
         .collect::<tjunction_core::Result<_>>()
         .context("building the evaluation worlds")?;
     let mut next = n;
+    // Which episode each world is running.
+    let mut episode_of: Vec<usize> = (0..n).collect();
+    let mut records = Vec::with_capacity(episodes);
     let mut running = vec![true; n];
     let (mut success, mut collision, mut timeout, mut goal_steps, mut done) = (0, 0, 0, 0u64, 0);
     let mut ego_actions = vec![0u8; n];
@@ -120,16 +159,34 @@ pub fn evaluate(
             if let Some(o) = outcome {
                 done += 1;
                 progress(done);
+                let w = &worlds[e];
+                let path = w.ego_path_state();
+                records.push(EpisodeRecord {
+                    episode: episode_of[e],
+                    seed: w.seed(),
+                    outcome: match o {
+                        Outcome::Success => "success",
+                        Outcome::Collision => "collision",
+                        Outcome::OffRoad => "offroad",
+                        Outcome::Timeout => "timeout",
+                        Outcome::Deadlock => "deadlock",
+                    },
+                    steps: w.step_count(),
+                    ego_s: path.s,
+                    ego_v: path.v_s,
+                    social_cars: w.social_count(),
+                });
                 match o {
                     Outcome::Success => {
                         success += 1;
                         goal_steps += worlds[e].step_count() as u64;
                     }
-                    Outcome::Collision | Outcome::OffRoad => collision += 1,
+                    Outcome::Collision | Outcome::OffRoad | Outcome::Deadlock => collision += 1,
                     Outcome::Timeout => timeout += 1,
                 }
                 if next < episodes {
                     worlds[e].reset(derive_seed(seed, next as u64));
+                    episode_of[e] = next;
                     next += 1;
                 } else {
                     running[e] = false;
@@ -138,6 +195,7 @@ pub fn evaluate(
         }
     }
     let dt = cfg.dt;
+    records.sort_by_key(|r| r.episode);
     Ok(EvalResult {
         episodes,
         seed,
@@ -149,6 +207,7 @@ pub fn evaluate(
         } else {
             f64::NAN
         },
+        records,
     })
 }
 
@@ -169,6 +228,15 @@ mod tests {
         let mut ego = ConstantPolicy::new(Role::Ego, 0).unwrap();
         let r = evaluate(&ScenarioConfig::default(), &mut ego, None, 6, 1, 3, |_| {}).unwrap();
         assert_eq!(r.timeout.p, 1.0);
+        // One record per episode, in order, each with its derived seed.
+        assert_eq!(r.records.len(), 6);
+        for (k, rec) in r.records.iter().enumerate() {
+            assert_eq!(
+                (rec.episode, rec.seed, rec.outcome),
+                (k, derive_seed(1, k as u64), "timeout")
+            );
+            assert!(rec.ego_v.abs() < 1e-9, "a waiting ego ends at rest");
+        }
         assert!(
             r.table("wait", "idm")
                 .ends_with("success: 0.000 collision: 0.000 timeout: 1.000")

@@ -87,6 +87,13 @@ pub struct TrainEgoArgs {
     /// P(conservative) of spawned IDM cars.
     #[arg(long, default_value_t = 0.75)]
     pub con_prob: f64,
+    /// End a training episode as an ego failure once the ego has been held
+    /// at rest by its emergency brake beside a car at rest for this many
+    /// steps (a trap that never resolves; [K] counts it as a collision).
+    /// 0 keeps [L]'s rule: such episodes run to the time limit. Evaluations
+    /// never use it.
+    #[arg(long, default_value_t = 0)]
+    pub deadlock_steps: u32,
     /// Social cars of the training episodes: `idm`, or a learned set
     /// (`meta`, `meta_wo_guides`, ...; see `social::social_set`) used in a
     /// share `--social-episode-prob` of the episodes, the rest IDM
@@ -475,6 +482,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     let mut cfg = ScenarioConfig {
         con_prob: args.con_prob,
         traffic: !args.clear_road,
+        deadlock_steps: args.deadlock_steps,
         ..ScenarioConfig::default()
     };
     let social_policy = crate::social::use_social_set(
@@ -683,6 +691,8 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         let idm_cfg = ScenarioConfig {
             social: Default::default(),
             social_episode_prob: 1.0,
+            // Evaluations count a deadlock as the timeout it would become.
+            deadlock_steps: 0,
             ..cfg.clone()
         };
         // A label-inferring ego runs on its inferred labels; the probe also
@@ -732,6 +742,7 @@ fn write_checkpoint(
             "social": args.social,
             "social_episode_prob": if args.social == "idm" { serde_json::Value::Null } else { args.social_episode_prob.into() },
             "con_prob": args.con_prob,
+            "deadlock_steps": args.deadlock_steps,
             "vae": vae_note,
             "traits": ma2020::notes(args, tr, heldout_accuracy),
             "updates": meta.updates,

@@ -150,6 +150,16 @@ pub struct ScenarioConfig {
     pub social_episode_prob: f64,
     /// Reward constants.
     pub reward: RewardConfig,
+    /// End the episode as an ego failure ([`crate::sim::Outcome::Deadlock`],
+    /// reward `reward.fail`) once the ego has been held at rest by its
+    /// emergency brake, beside a car that is also at rest, for this many
+    /// steps; 0 (the default, as [L]) never does. Such a state never
+    /// resolves: the other car yields to the ego and the brake holds the
+    /// ego, so the episode would run to its time limit. [K] counts a
+    /// similar configuration as a collision in training; a trainer may
+    /// switch this on so the ego learns to avoid the trap and no samples
+    /// are spent in it. Evaluations keep it off.
+    pub deadlock_steps: u32,
 }
 
 impl Default for ScenarioConfig {
@@ -167,6 +177,7 @@ impl Default for ScenarioConfig {
             social: SocialMix::default(),
             social_episode_prob: 1.0,
             reward: RewardConfig::default(),
+            deadlock_steps: 0,
         }
     }
 }

@@ -45,12 +45,16 @@ pub enum Outcome {
     OffRoad,
     /// The time limit was reached.
     Timeout,
+    /// The ego was locked at rest by its emergency brake beside a car at
+    /// rest (only with [`ScenarioConfig::deadlock_steps`] set).
+    Deadlock,
 }
 
 impl Outcome {
-    /// Collision or off-road, the "collision" column of every evaluation.
+    /// Collision or off-road, the "collision" column of every evaluation
+    /// (and a deadlock, which only training switches on).
     pub fn is_failure(self) -> bool {
-        matches!(self, Outcome::Collision | Outcome::OffRoad)
+        matches!(self, Outcome::Collision | Outcome::OffRoad | Outcome::Deadlock)
     }
 }
 
@@ -168,6 +172,8 @@ pub struct World {
     pub(crate) done: bool,
     // Whether this episode's spawns follow `cfg.social` (see `social_episode_prob`).
     pub(crate) episode_social: bool,
+    // Consecutive steps the ego has been brake-locked at rest beside a car at rest.
+    pub(crate) locked_steps: u32,
 }
 
 /// The ego's box and its projections, kept in step with the ego's state.
@@ -224,6 +230,7 @@ impl World {
             history: History::default(),
             done: false,
             episode_social: true,
+            locked_steps: 0,
         };
         w.reset(seed);
         Ok(w)
@@ -236,6 +243,7 @@ impl World {
         self.seed = seed;
         self.step = 0;
         self.done = false;
+        self.locked_steps = 0;
         self.out = StepOutput::default();
         self.present = [false; N_SLOTS];
         self.last_entered = [None; 2];
@@ -657,6 +665,8 @@ impl World {
         let pre = self.ego_box;
         let ego_vel = self.velocity(EGO);
         let mut braking = false;
+        // The car that fired the brake, for the deadlock rule.
+        let mut blocker = EGO;
         if self.cfg.brake_enabled {
             let reach = 2.0 * CAR_RADIUS + self.cfg.brake_concern;
             for j in 1..N_SLOTS {
@@ -677,6 +687,7 @@ impl World {
                     self.cfg.brake_safe,
                 ) {
                     braking = true;
+                    blocker = j;
                     break;
                 }
             }
@@ -728,6 +739,11 @@ impl World {
             v_t: nvt,
         });
         out.ego_braked = braking;
+        // Brake-locked at rest beside a car at rest: nothing can move again.
+        let at_rest = |vx: f64, vy: f64| vx * vx + vy * vy < 1e-6;
+        let locked = braking && at_rest(nvs, nvt) && at_rest(self.vx[blocker], self.vy[blocker]);
+        self.locked_steps = if locked { self.locked_steps + 1 } else { 0 };
+        let deadlock = self.cfg.deadlock_steps > 0 && self.locked_steps >= self.cfg.deadlock_steps;
 
         // 4–6. Collisions, off-road, goal.
         let ego_c = self.ego_box.corners;
@@ -759,12 +775,12 @@ impl World {
         let goal = ego_path::in_goal(ego_p);
         self.step += 1;
         let timeout = self.step >= self.cfg.time_limit;
-        let ego_terminal = ego_hit || off_road || goal;
+        let ego_terminal = ego_hit || off_road || goal || deadlock;
         let episode_done = ego_terminal || timeout;
 
         // Rewards (post-step speeds), before anything is removed.
         let rc = &self.cfg.reward;
-        let r0 = if ego_hit || off_road {
+        let r0 = if ego_hit || off_road || deadlock {
             rc.fail
         } else if goal {
             rc.goal
@@ -773,7 +789,7 @@ impl World {
         };
         out.base_reward[EGO] = r0;
         out.reward[EGO] = r0;
-        out.event[EGO] = if ego_hit || off_road {
+        out.event[EGO] = if ego_hit || off_road || deadlock {
             AgentEvent::Failed
         } else if goal {
             AgentEvent::Goal
@@ -823,6 +839,8 @@ impl World {
                 Outcome::Collision
             } else if off_road {
                 Outcome::OffRoad
+            } else if deadlock {
+                Outcome::Deadlock
             } else {
                 Outcome::Success
             }
