@@ -401,3 +401,22 @@ fn brake_trap_freezes_the_ego_unless_deadlocks_end_it() {
         .unwrap();
     assert_ne!(run(&mut passing, FAST), Outcome::Deadlock);
 }
+
+/// [L]'s ego reward carries a time cost on every non-terminal step; the
+/// paper's has none, so a waiting ego earns exactly 0 there.
+#[test]
+fn liu2022_reward_charges_the_waiting_ego() {
+    use tjunction_core::sim::RewardConfig;
+    for (reward, expected) in [(RewardConfig::default(), 0.0), (RewardConfig::liu2022(), -0.013)] {
+        let cfg = ScenarioConfig {
+            traffic: false,
+            reward,
+            ..ScenarioConfig::default()
+        };
+        let mut world = World::new(cfg, 5).unwrap();
+        for _ in 0..20 {
+            let out = world.step(WAIT, &NO_SOCIAL).unwrap();
+            assert!((out.reward[EGO] - expected).abs() < 1e-12, "{}", out.reward[EGO]);
+        }
+    }
+}

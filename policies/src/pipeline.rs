@@ -87,7 +87,7 @@ struct Stage {
 /// The shipped training budgets (samples), used at `--scale 1`.
 mod budget {
     pub const VAE_WINDOWS: u64 = 500_000;
-    pub const EGO_LIU: u64 = 20_000_000;
+    pub const EGO_LIU: u64 = 10_000_000;
     pub const GUIDES: u64 = 1_000_000;
     pub const META: u64 = 500_000;
     pub const A2C: u64 = 300_000;
@@ -137,7 +137,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "train the baseline ego `ego_liu2022` against IDM traffic",
             output: Output::Trained("ego_liu2022".into(), scaled(budget::EGO_LIU)),
-            expected_s: 1500.0,
+            expected_s: 1210.0,
         },
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",

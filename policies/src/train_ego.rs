@@ -31,7 +31,16 @@ use tjunction_core::nets::stg_infer::StgConfig;
 use tjunction_core::nets::vae::VaeConfig;
 use tjunction_core::obs::EGO_OBS_DIM;
 use tjunction_core::rng::{Rng, derive_seed};
-use tjunction_core::sim::{MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig};
+use tjunction_core::sim::{MAX_SOCIAL, N_SLOTS, Outcome, RewardConfig, ScenarioConfig};
+
+/// The ego's training reward (`train-ego --reward`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EgoReward {
+    /// `method.md` §2 (the values of [K]).
+    Paper,
+    /// Liu et al. 2022 (`scenario.md` §7.1), with its time cost.
+    Liu2022,
+}
 
 /// Options of `train-ego`.
 #[derive(clap::Args, Debug, Clone)]
@@ -94,6 +103,12 @@ pub struct TrainEgoArgs {
     /// never use it.
     #[arg(long, default_value_t = 0)]
     pub deadlock_steps: u32,
+    /// The ego's training reward: `paper` (`method.md` §2: goal +3, failure
+    /// −3, 0.05·|v|/3 per step) or `liu2022` ([L]: goal +2.5, failure −2,
+    /// 0.05·|v|/3 − 0.013 per step, a time cost). Evaluations only count
+    /// outcomes, so they do not depend on it.
+    #[arg(long, value_enum, default_value_t = EgoReward::Paper)]
+    pub reward: EgoReward,
     /// Social cars of the training episodes: `idm`, or a learned set
     /// (`meta`, `meta_wo_guides`, ...; see `social::social_set`) used in a
     /// share `--social-episode-prob` of the episodes, the rest IDM
@@ -483,6 +498,10 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         con_prob: args.con_prob,
         traffic: !args.clear_road,
         deadlock_steps: args.deadlock_steps,
+        reward: match args.reward {
+            EgoReward::Paper => RewardConfig::default(),
+            EgoReward::Liu2022 => RewardConfig::liu2022(),
+        },
         ..ScenarioConfig::default()
     };
     let social_policy = crate::social::use_social_set(
@@ -743,6 +762,7 @@ fn write_checkpoint(
             "social_episode_prob": if args.social == "idm" { serde_json::Value::Null } else { args.social_episode_prob.into() },
             "con_prob": args.con_prob,
             "deadlock_steps": args.deadlock_steps,
+            "reward": format!("{:?}", args.reward).to_lowercase(),
             "vae": vae_note,
             "traits": ma2020::notes(args, tr, heldout_accuracy),
             "updates": meta.updates,

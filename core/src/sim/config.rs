@@ -106,6 +106,9 @@ pub struct RewardConfig {
     /// can otherwise learn to park in an empty lane when β·r⁰ outweighs its
     /// own speed reward; off by default, as `method.md` decides.
     pub anti_stall: bool,
+    /// Added to the ego's reward on every non-terminal step: a time cost.
+    /// 0 in `method.md`'s rewards; [L] used −0.013.
+    pub ego_step: f64,
 }
 
 impl Default for RewardConfig {
@@ -115,6 +118,21 @@ impl Default for RewardConfig {
             fail: -3.0,
             speed: 0.05 / 3.0,
             anti_stall: false,
+            ego_step: 0.0,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// The ego reward of Liu et al. 2022 ([L], `scenario.md` §7.1): goal
+    /// +2.5, collision or off-road −2, and 0.05·|v|/3 − 0.013 per other step.
+    pub fn liu2022() -> Self {
+        Self {
+            goal: 2.5,
+            fail: -2.0,
+            speed: 0.05 / 3.0,
+            anti_stall: false,
+            ego_step: -0.013,
         }
     }
 }
@@ -239,6 +257,7 @@ impl ScenarioConfig {
             ("reward.goal", self.reward.goal),
             ("reward.fail", self.reward.fail),
             ("reward.speed", self.reward.speed),
+            ("reward.ego_step", self.reward.ego_step),
         ] {
             check(v.is_finite(), field, v, "must be finite")?;
         }

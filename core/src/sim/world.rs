@@ -785,7 +785,7 @@ impl World {
         } else if goal {
             rc.goal
         } else {
-            rc.speed * self.velocity(EGO).length()
+            rc.speed * self.velocity(EGO).length() + rc.ego_step
         };
         out.base_reward[EGO] = r0;
         out.reward[EGO] = r0;
