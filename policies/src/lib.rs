@@ -11,6 +11,7 @@ pub mod ma2020;
 pub mod pipeline;
 pub mod plot;
 pub mod ppo;
+pub mod ppo_args;
 pub mod progress;
 pub mod qualitative;
 pub mod rollout;

@@ -10,7 +10,8 @@ use crate::checkpoint;
 use crate::eval::{self, EVAL_SEED_BASE};
 use crate::ma2020::{self, LabelLearner, LabelRecorder, TraitSource};
 use crate::plot::{self, CsvLog, Series};
-use crate::ppo::{self, PpoConfig, UpdateStats};
+use crate::ppo::{self, UpdateStats};
+use crate::ppo_args::PpoArgs;
 use crate::progress;
 use crate::rollout::Rollout;
 use anyhow::{Context, Result, bail};
@@ -87,12 +88,9 @@ pub struct TrainEgoArgs {
     /// Hidden units.
     #[arg(long, default_value_t = 64)]
     pub hidden: usize,
-    /// Initial learning rate (decays linearly to 0). [L] used 1e-4 with
-    /// 360-sample updates; our updates are 2048 samples, and 3e-4 moved the
-    /// policy too little (approximate KL ~0.001 per update, no progress in
-    /// 300k samples), so the default is 1e-3.
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
+    /// Learning rate and PPO update options.
+    #[command(flatten)]
+    pub ppo: PpoArgs,
     /// P(conservative) of spawned IDM cars.
     #[arg(long, default_value_t = 0.75)]
     pub con_prob: f64,
@@ -125,15 +123,6 @@ pub struct TrainEgoArgs {
     /// Train on the empty road (a sanity check: the optimum is to drive at 3 m/s).
     #[arg(long)]
     pub clear_road: bool,
-    /// PPO epochs per update.
-    #[arg(long, default_value_t = 5)]
-    pub epochs: usize,
-    /// PPO minibatches per epoch.
-    #[arg(long, default_value_t = 2)]
-    pub minibatches: usize,
-    /// Entropy bonus.
-    #[arg(long, default_value_t = 0.01)]
-    pub entropy: f32,
     /// Threads of the PPO update (each minibatch's sequences are split
     /// between them and their gradients summed; 1: single-threaded). Run
     /// with `RAYON_NUM_THREADS=1`, or candle's own threading competes for the cores.
@@ -525,14 +514,8 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         Some(_) => None,
         None => load_vae(&args.checkpoints, &args.vae)?,
     };
-    let mut tr = EgoTrainer::with_traits(args.hidden, vae, labels, args.lr, derive_seed(args.seed, 0x1417))?;
-    let ppo_cfg = PpoConfig {
-        epochs: args.epochs,
-        minibatches: args.minibatches,
-        entropy_coef: args.entropy,
-        update_threads: args.update_threads,
-        ..PpoConfig::default()
-    };
+    let mut tr = EgoTrainer::with_traits(args.hidden, vae, labels, args.ppo.lr, derive_seed(args.seed, 0x1417))?;
+    let ppo_cfg = args.ppo.config(args.update_threads);
     let per_update = (args.envs * args.steps) as u64;
     let total_updates = args.samples.div_ceil(per_update);
 
@@ -617,7 +600,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         col.collect(&net, &tr.model, &mut rollout)?;
         rollout.compute_gae(ppo_cfg.gamma, ppo_cfg.lambda);
         let frac = meta.updates as f64 / total_updates as f64;
-        tr.opt.lr = args.lr * (1.0 - frac);
+        tr.opt.lr = args.ppo.lr * (1.0 - frac);
         let policy = &tr.model.policy;
         let t_ppo = Instant::now();
         let stats: UpdateStats = ppo::update(
@@ -768,7 +751,7 @@ fn write_checkpoint(
             "updates": meta.updates,
             "envs": args.envs,
             "rollout_steps": args.steps,
-            "lr": args.lr,
+            "lr": args.ppo.lr,
             "update_threads": args.update_threads,
             "history": meta.history,
             "history_note": "each entry: the update a run started at, and its command; a resumed run restarts the linear learning-rate schedule at its own position",

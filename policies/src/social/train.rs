@@ -23,6 +23,7 @@ use crate::adam::Adam;
 use crate::checkpoint;
 use crate::plot::{self, CsvLog, Series};
 use crate::ppo::{self, PpoConfig};
+use crate::ppo_args::PpoArgs;
 use crate::progress;
 use crate::rollout::Rollout;
 use crate::train_ego::{detached_net, trainable};
@@ -90,18 +91,9 @@ pub struct TrainGuidesArgs {
     /// Agent-samples to train for.
     #[arg(long, default_value_t = 1_500_000)]
     pub samples: u64,
-    /// Initial learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
-    /// PPO epochs per update.
-    #[arg(long, default_value_t = 5)]
-    pub epochs: usize,
-    /// PPO minibatches per epoch.
-    #[arg(long, default_value_t = 2)]
-    pub minibatches: usize,
-    /// Entropy bonus.
-    #[arg(long, default_value_t = 0.01)]
-    pub entropy: f32,
+    /// Learning rate and PPO update options.
+    #[command(flatten)]
+    pub ppo: PpoArgs,
 }
 
 /// Options of `train-social-meta`.
@@ -116,18 +108,9 @@ pub struct TrainMetaArgs {
     /// Agent-samples to train for.
     #[arg(long, default_value_t = 1_500_000)]
     pub samples: u64,
-    /// Initial learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
-    /// PPO epochs per update.
-    #[arg(long, default_value_t = 5)]
-    pub epochs: usize,
-    /// PPO minibatches per epoch.
-    #[arg(long, default_value_t = 2)]
-    pub minibatches: usize,
-    /// Entropy bonus.
-    #[arg(long, default_value_t = 0.01)]
-    pub entropy: f32,
+    /// Learning rate and PPO update options.
+    #[command(flatten)]
+    pub ppo: PpoArgs,
     /// The guide checkpoint (needed when --w-reg > 0).
     #[arg(long, default_value = "social_guides")]
     pub guides: String,
@@ -227,14 +210,8 @@ pub fn train_guides(args: &TrainGuidesArgs) -> Result<StageSummary> {
         beta: BetaDist::guide_set(),
         a2c_beta: None,
         samples: args.samples,
-        lr: args.lr,
-        ppo: PpoConfig {
-            epochs: args.epochs,
-            minibatches: args.minibatches,
-            entropy_coef: args.entropy,
-            update_threads: args.common.update_threads,
-            ..PpoConfig::default()
-        },
+        lr: args.ppo.lr,
+        ppo: args.ppo.config(args.common.update_threads),
         teacher: None,
         seed: args.common.seed,
         notes: serde_json::json!({ "algorithm": "ppo", "guides": GUIDE_BETAS }),
@@ -273,14 +250,8 @@ pub fn train_meta(args: &TrainMetaArgs) -> Result<StageSummary> {
         },
         a2c_beta: None,
         samples: args.samples,
-        lr: args.lr,
-        ppo: PpoConfig {
-            epochs: args.epochs,
-            minibatches: args.minibatches,
-            entropy_coef: args.entropy,
-            update_threads: args.common.update_threads,
-            ..PpoConfig::default()
-        },
+        lr: args.ppo.lr,
+        ppo: args.ppo.config(args.common.update_threads),
         teacher,
         seed: derive_seed(args.common.seed, 1),
         notes: serde_json::json!({
@@ -335,10 +306,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             common: c.clone(),
             name: "social_guides".into(),
             samples: args.guide_samples,
-            lr: 1e-3,
-            epochs: 5,
-            minibatches: 2,
-            entropy: 0.01,
+            ppo: PpoArgs::default(),
         })?;
     }
     for (name, w_reg) in [("social_meta", W_REG), ("social_meta_wo_guides", 0.0)] {
@@ -347,10 +315,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
                 common: c.clone(),
                 name: name.into(),
                 samples: args.meta_samples,
-                lr: 1e-3,
-                epochs: 5,
-                minibatches: 2,
-                entropy: 0.01,
+                ppo: PpoArgs::default(),
                 guides: "social_guides".into(),
                 w_reg,
                 guide_distance: GUIDE_DISTANCE,

@@ -1,0 +1,58 @@
+//! The PPO options that `train-ego`, `train-social-guides` and
+//! `train-social-meta` share, flattened into each command's arguments.
+
+use crate::ppo::PpoConfig;
+
+/// Default initial learning rate.
+pub const DEFAULT_LR: f64 = 1e-3;
+/// Default PPO epochs per update.
+pub const DEFAULT_EPOCHS: usize = 5;
+/// Default PPO minibatches per epoch.
+pub const DEFAULT_MINIBATCHES: usize = 2;
+/// Default entropy bonus.
+pub const DEFAULT_ENTROPY: f32 = 0.01;
+
+/// Learning rate and PPO update options.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PpoArgs {
+    /// Initial learning rate (decays linearly to 0). [L] used 1e-4 with
+    /// 360-sample updates; our updates are 2048 samples, and 3e-4 moved the
+    /// ego's policy too little (approximate KL ~0.001 per update, no progress
+    /// in 300k samples), so the default is 1e-3.
+    #[arg(long, default_value_t = DEFAULT_LR)]
+    pub lr: f64,
+    /// PPO epochs per update.
+    #[arg(long, default_value_t = DEFAULT_EPOCHS)]
+    pub epochs: usize,
+    /// PPO minibatches per epoch.
+    #[arg(long, default_value_t = DEFAULT_MINIBATCHES)]
+    pub minibatches: usize,
+    /// Entropy bonus.
+    #[arg(long, default_value_t = DEFAULT_ENTROPY)]
+    pub entropy: f32,
+}
+
+impl Default for PpoArgs {
+    /// The command-line defaults.
+    fn default() -> Self {
+        Self {
+            lr: DEFAULT_LR,
+            epochs: DEFAULT_EPOCHS,
+            minibatches: DEFAULT_MINIBATCHES,
+            entropy: DEFAULT_ENTROPY,
+        }
+    }
+}
+
+impl PpoArgs {
+    /// The update's configuration, the rest at [`PpoConfig::default`].
+    pub fn config(&self, update_threads: usize) -> PpoConfig {
+        PpoConfig {
+            epochs: self.epochs,
+            minibatches: self.minibatches,
+            entropy_coef: self.entropy,
+            update_threads,
+            ..PpoConfig::default()
+        }
+    }
+}
