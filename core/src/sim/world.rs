@@ -775,12 +775,13 @@ impl World {
         let goal = ego_path::in_goal(ego_p);
         self.step += 1;
         let timeout = self.step >= self.cfg.time_limit;
-        let ego_terminal = ego_hit || off_road || goal || deadlock;
+        let ego_failed = ego_hit || off_road || deadlock;
+        let ego_terminal = ego_failed || goal;
         let episode_done = ego_terminal || timeout;
 
         // Rewards (post-step speeds), before anything is removed.
         let rc = &self.cfg.reward;
-        let r0 = if ego_hit || off_road || deadlock {
+        let r0 = if ego_failed {
             rc.fail
         } else if goal {
             rc.goal
@@ -789,7 +790,7 @@ impl World {
         };
         out.base_reward[EGO] = r0;
         out.reward[EGO] = r0;
-        out.event[EGO] = if ego_hit || off_road || deadlock {
+        out.event[EGO] = if ego_failed {
             AgentEvent::Failed
         } else if goal {
             AgentEvent::Goal
