@@ -47,14 +47,14 @@ impl Rate {
 }
 
 /// How one evaluation episode ended, for finding and replaying failures.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeRecord {
     /// Episode index `k`.
     pub episode: usize,
     /// Its seed, `derive_seed(base, k)`.
     pub seed: u64,
-    /// `success`, `collision`, `offroad`, `timeout` or `deadlock`.
-    pub outcome: &'static str,
+    /// How it ended.
+    pub outcome: Outcome,
     /// Steps simulated.
     pub steps: u32,
     /// The ego's arclength along its path at the end (m; the goal is past
@@ -70,11 +70,19 @@ impl EpisodeRecord {
     /// The CSV header of [`EpisodeRecord::csv_row`].
     pub const CSV_HEADER: &'static str = "episode,seed,outcome,steps,ego_s,ego_v,social_cars";
 
-    /// One CSV row.
+    /// One CSV row; the outcome as `success`, `collision`, `offroad`,
+    /// `timeout` or `deadlock`.
     pub fn csv_row(&self) -> String {
+        let outcome = match self.outcome {
+            Outcome::Success => "success",
+            Outcome::Collision => "collision",
+            Outcome::OffRoad => "offroad",
+            Outcome::Timeout => "timeout",
+            Outcome::Deadlock => "deadlock",
+        };
         format!(
-            "{},{},{},{},{:.3},{:.3},{}",
-            self.episode, self.seed, self.outcome, self.steps, self.ego_s, self.ego_v, self.social_cars
+            "{},{},{outcome},{},{:.3},{:.3},{}",
+            self.episode, self.seed, self.steps, self.ego_s, self.ego_v, self.social_cars
         )
     }
 }
@@ -142,7 +150,6 @@ pub fn evaluate(
     let mut episode_of: Vec<usize> = (0..n).collect();
     let mut records = Vec::with_capacity(episodes);
     let mut running = vec![true; n];
-    let (mut success, mut collision, mut timeout, mut goal_steps, mut done) = (0, 0, 0, 0u64, 0);
     let mut ego_actions = vec![0u8; n];
     let mut social_actions = vec![0u8; n * MAX_SOCIAL];
     while running.iter().any(|r| *r) {
@@ -156,34 +163,19 @@ pub fn evaluate(
             }
             let acts = &social_actions[e * MAX_SOCIAL..(e + 1) * MAX_SOCIAL];
             let outcome = worlds[e].step(ego_actions[e], acts)?.outcome;
-            if let Some(o) = outcome {
-                done += 1;
-                progress(done);
+            if let Some(outcome) = outcome {
                 let w = &worlds[e];
                 let path = w.ego_path_state();
                 records.push(EpisodeRecord {
                     episode: episode_of[e],
                     seed: w.seed(),
-                    outcome: match o {
-                        Outcome::Success => "success",
-                        Outcome::Collision => "collision",
-                        Outcome::OffRoad => "offroad",
-                        Outcome::Timeout => "timeout",
-                        Outcome::Deadlock => "deadlock",
-                    },
+                    outcome,
                     steps: w.step_count(),
                     ego_s: path.s,
                     ego_v: path.v_s,
                     social_cars: w.social_count(),
                 });
-                match o {
-                    Outcome::Success => {
-                        success += 1;
-                        goal_steps += worlds[e].step_count() as u64;
-                    }
-                    Outcome::Collision | Outcome::OffRoad | Outcome::Deadlock => collision += 1,
-                    Outcome::Timeout => timeout += 1,
-                }
+                progress(records.len());
                 if next < episodes {
                     worlds[e].reset(derive_seed(seed, next as u64));
                     episode_of[e] = next;
@@ -194,8 +186,16 @@ pub fn evaluate(
             }
         }
     }
-    let dt = cfg.dt;
     records.sort_by_key(|r| r.episode);
+    let count = |f: fn(Outcome) -> bool| records.iter().filter(|r| f(r.outcome)).count();
+    let success = count(|o| o == Outcome::Success);
+    let collision = count(Outcome::is_failure);
+    let timeout = count(|o| o == Outcome::Timeout);
+    let goal_steps: u64 = records
+        .iter()
+        .filter(|r| r.outcome == Outcome::Success)
+        .map(|r| r.steps as u64)
+        .sum();
     Ok(EvalResult {
         episodes,
         seed,
@@ -203,7 +203,7 @@ pub fn evaluate(
         collision: Rate::wilson(collision, episodes),
         timeout: Rate::wilson(timeout, episodes),
         mean_time_to_goal_s: if success > 0 {
-            goal_steps as f64 * dt / success as f64
+            goal_steps as f64 * cfg.dt / success as f64
         } else {
             f64::NAN
         },
@@ -233,7 +233,7 @@ mod tests {
         for (k, rec) in r.records.iter().enumerate() {
             assert_eq!(
                 (rec.episode, rec.seed, rec.outcome),
-                (k, derive_seed(1, k as u64), "timeout")
+                (k, derive_seed(1, k as u64), Outcome::Timeout)
             );
             assert!(rec.ego_v.abs() < 1e-9, "a waiting ego ends at rest");
         }
