@@ -64,9 +64,9 @@ fn strings(v: &[&str]) -> Vec<String> {
 enum Output {
     /// Checkpoints in the checkpoint directory.
     Checkpoints(Vec<String>),
-    /// A checkpoint of a finished training run of at least this many
-    /// samples (a killed run leaves an earlier checkpoint to resume from).
-    Trained(String, u64),
+    /// Checkpoints of finished training runs of at least so many samples
+    /// each (a killed run leaves an earlier checkpoint to resume from).
+    Trained(Vec<(String, u64)>),
     /// A file, or a checkpoint made from it (collected data is not kept
     /// once the VAE trained on it exists).
     FileOr(PathBuf, &'static str),
@@ -120,8 +120,13 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
     };
     let idm_data = args.data.join("vae_windows.safetensors");
     let mixed_data = args.data.join("vae_mixed_windows.safetensors");
-    let mut social_outputs = strings(&["social_guides", "social_meta", "social_meta_wo_guides"]);
-    social_outputs.extend(A2C_BETAS.iter().map(|b| a2c_name(*b)));
+    let mut social_outputs = vec![
+        ("social_guides".to_string(), scaled(budget::GUIDES)),
+        ("social_meta".to_string(), scaled(budget::META)),
+        ("social_meta_wo_guides".to_string(), scaled(budget::META)),
+    ];
+    social_outputs.extend(A2C_BETAS.iter().map(|b| (a2c_name(*b), scaled(budget::A2C))));
+    let trained = |name: &str, samples: u64| Output::Trained(vec![(name.to_string(), scaled(samples))]);
     let cks = |v: &[&str]| Output::Checkpoints(strings(v));
     let stages = [
         Stage {
@@ -136,12 +141,12 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         },
         Stage {
             title: "train the baseline ego `ego_liu2022` against IDM traffic",
-            output: Output::Trained("ego_liu2022".into(), scaled(budget::EGO_LIU)),
+            output: trained("ego_liu2022", budget::EGO_LIU),
             expected_s: 1210.0,
         },
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
-            output: Output::Checkpoints(social_outputs),
+            output: Output::Trained(social_outputs),
             expected_s: 660.0,
         },
         Stage {
@@ -156,17 +161,17 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         },
         Stage {
             title: "train the robust ego `ego_ours` (IDM or meta-policy episodes)",
-            output: Output::Trained("ego_ours".into(), scaled(budget::EGO_OURS)),
+            output: trained("ego_ours", budget::EGO_OURS),
             expected_s: 1300.0,
         },
         Stage {
             title: "train `ego_ours_wo_guides` (IDM or ablation episodes)",
-            output: Output::Trained("ego_ours_wo_guides".into(), scaled(budget::EGO_OURS)),
+            output: trained("ego_ours_wo_guides", budget::EGO_OURS),
             expected_s: 1140.0,
         },
         Stage {
             title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
-            output: Output::Trained("ego_ma2020".into(), scaled(budget::EGO_MA)),
+            output: trained("ego_ma2020", budget::EGO_MA),
             expected_s: 1740.0,
         },
         Stage {
@@ -188,7 +193,9 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         !args.force
             && match &s.output {
                 Output::Checkpoints(v) => v.iter().all(|o| checkpoint::exists(&args.checkpoints, o)),
-                Output::Trained(name, target) => checkpoint::finished(&args.checkpoints, name, *target),
+                Output::Trained(v) => v
+                    .iter()
+                    .all(|(name, target)| checkpoint::finished(&args.checkpoints, name, *target)),
                 Output::FileOr(f, c) => f.is_file() || checkpoint::exists(&args.checkpoints, c),
                 Output::Report(f) => f.is_file(),
             }
@@ -215,7 +222,11 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         if done(stage) {
             let what = match &stage.output {
                 Output::Checkpoints(v) => v.join(", "),
-                Output::Trained(name, target) => format!("{name} (trained on {target} samples or more)"),
+                Output::Trained(v) => v
+                    .iter()
+                    .map(|(name, target)| format!("{name} (trained on {target} samples or more)"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 Output::FileOr(f, c) => format!("{} or checkpoint `{c}`", f.display()),
                 Output::Report(f) => f.display().to_string(),
             };
