@@ -15,6 +15,7 @@ pub mod ppo_args;
 pub mod progress;
 pub mod qualitative;
 pub mod rollout;
+pub mod selection;
 pub mod social;
 pub mod train_ego;
 pub mod vae;

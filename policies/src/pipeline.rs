@@ -242,7 +242,12 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 vae::collect(&c)?;
             }
             1 => pretrain(args, &idm_data, "vae", tiny, scaled)?,
-            2 => train(&["--lr", "1e-3", "--seed", "50"], budget::EGO_LIU)?,
+            // [L] shipped a chosen checkpoint, not its last: so does this
+            // stage, by validation over the second half of the run.
+            2 => train(
+                &["--lr", "1e-3", "--seed", "50", "--select-from", "0.5"],
+                budget::EGO_LIU,
+            )?,
             3 => {
                 let mut s: TrainSocialArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 s.guide_samples = scaled(budget::GUIDES);
@@ -332,6 +337,8 @@ fn shrink_ego(ego: &mut TrainEgoArgs, tiny: bool) {
         ego.envs = ego.envs.min(8);
         ego.steps = ego.steps.min(16);
         ego.checkpoint_every = 1;
+        ego.select.select_every = ego.select.select_every.min(2);
+        ego.select.select_episodes = ego.select.select_episodes.min(10);
         ego.quiet = true;
     }
 }

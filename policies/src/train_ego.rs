@@ -14,6 +14,7 @@ use crate::ppo::{self, UpdateStats};
 use crate::ppo_args::PpoArgs;
 use crate::progress;
 use crate::rollout::Rollout;
+use crate::selection::{self, Candidate, SelectArgs, Selection, VALIDATION_SEED_BASE};
 use anyhow::{Context, Result, bail};
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
@@ -134,6 +135,9 @@ pub struct TrainEgoArgs {
     /// Episodes of the final evaluation (0: skip).
     #[arg(long, default_value_t = 500)]
     pub eval_episodes: usize,
+    /// Checkpoint selection on validation episodes.
+    #[command(flatten)]
+    pub select: SelectArgs,
     /// Start from scratch even if a resume state exists.
     #[arg(long)]
     pub fresh: bool,
@@ -155,6 +159,9 @@ struct ResumeMeta {
     /// Every invocation that trained this checkpoint: (update it started at, command line).
     #[serde(default)]
     history: Vec<(u64, String)>,
+    /// Validation scores so far (`--select-from`).
+    #[serde(default)]
+    selection: Selection,
 }
 
 /// The ego trainer's model and optimiser.
@@ -483,6 +490,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     anyhow::ensure!(args.samples > 0, "--samples must be positive");
     anyhow::ensure!(args.checkpoint_every > 0, "--checkpoint-every must be at least 1");
     anyhow::ensure!(args.update_threads > 0, "--update-threads must be at least 1");
+    args.select.validate()?;
     let mut cfg = ScenarioConfig {
         con_prob: args.con_prob,
         traffic: !args.clear_road,
@@ -526,6 +534,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         adam_t: 0,
         label_adam_t: 0,
         history: Vec::new(),
+        selection: Selection::default(),
     };
     if !args.fresh
         && let Some(m) = load_resume(&args.checkpoints, &args.name, &mut tr)?
@@ -667,8 +676,51 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             stats.entropy
         ));
         if meta.updates.is_multiple_of(args.checkpoint_every as u64) || meta.updates == total_updates {
-            write_checkpoint(args, &tr, &meta, serde_json::Value::Null)?;
+            // With selection, the last weights are not what the run ships:
+            // a checkpoint of them at the full budget would pass for finished.
+            if !(args.select.active() && meta.updates == total_updates) {
+                write_checkpoint(args, &tr, &meta, serde_json::Value::Null)?;
+            }
             save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+        }
+        if args.select.due(meta.updates, total_updates) {
+            let (r, _) = greedy_eval(
+                args,
+                &tr,
+                &idm_eval_config(&cfg),
+                args.select.select_episodes,
+                VALIDATION_SEED_BASE,
+            )?;
+            let c = Candidate::from_result(meta.updates, meta.samples, &r);
+            let previous = meta.selection.best().map(|b| b.updates);
+            let best = meta.selection.record(c.clone());
+            if best {
+                // The new weights first, then the state that names them, then
+                // the old weights: a kill at any point leaves a state whose
+                // best candidate's file exists.
+                selection::save_weights(
+                    &selection::weights_path(&args.checkpoints, &args.name, c.updates),
+                    &tr.vars,
+                )?;
+                save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+                selection::remove_others(&args.checkpoints, &args.name, Some(c.updates))?;
+            } else {
+                save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+            }
+            bar.println(format!(
+                "validation after update {} ({} samples, {} episodes): success {:.3} collision {:.3} timeout {:.3}{}",
+                c.updates,
+                c.samples,
+                args.select.select_episodes,
+                c.success,
+                c.collision,
+                c.timeout,
+                if best {
+                    " (best so far)".to_string()
+                } else {
+                    format!(" (best: update {})", previous.unwrap_or(0))
+                }
+            ));
         }
     }
     bar.finish();
@@ -687,26 +739,26 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         &args.reports.join(format!("{}_train.png", args.name)),
         &args.name,
     )?;
+    if args.select.active() {
+        let best = meta
+            .selection
+            .best()
+            .ok_or_else(|| anyhow::anyhow!("checkpoint selection scored no candidate (is --samples too small?)"))?;
+        selection::load_weights(
+            &selection::weights_path(&args.checkpoints, &args.name, best.updates),
+            &tr.vars,
+        )
+        .context("restoring the selected weights")?;
+        eprintln!(
+            "shipping the weights after update {} of {} (validation success {:.3} collision {:.3} over {} episodes)",
+            best.updates, meta.updates, best.success, best.collision, args.select.select_episodes
+        );
+    }
     let evaluation = if args.eval_episodes > 0 {
-        let mut ego = LearnedEgo::from_model(&args.name, tr.cfg.clone(), tr.model.clone(), Sampling::Greedy);
-        // Against IDM traffic, as [L] reports; `cross-eval` covers the learned sets.
-        let idm_cfg = ScenarioConfig {
-            social: Default::default(),
-            social_episode_prob: 1.0,
-            // Evaluations count a deadlock as the timeout it would become.
-            deadlock_steps: 0,
-            ..cfg.clone()
-        };
-        // A label-inferring ego runs on its inferred labels; the probe also
-        // scores the classifier on these held-out episodes.
-        let (r, accuracy) = if tr.labels.is_some() {
-            let (r, a) = ma2020::evaluate_with_accuracy(&idm_cfg, &mut ego, args.eval_episodes, EVAL_SEED_BASE)?;
+        let (r, accuracy) = greedy_eval(args, &tr, &idm_eval_config(&cfg), args.eval_episodes, EVAL_SEED_BASE)?;
+        if let Some(a) = accuracy {
             eprintln!("held-out trait inference accuracy: {a:.4}");
-            (r, Some(a))
-        } else {
-            let r = eval::evaluate(&idm_cfg, &mut ego, None, args.eval_episodes, EVAL_SEED_BASE, 50, |_| {})?;
-            (r, None)
-        };
+        }
         println!("{}", r.table(&args.name, "idm"));
         let mut ev = serde_json::json!({ "social": "idm", "con_prob": args.con_prob, "result": r });
         if let Some(a) = accuracy {
@@ -719,6 +771,37 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     };
     write_checkpoint(args, &tr, &meta, evaluation)?;
     Ok(())
+}
+
+/// The scenario of evaluations: IDM traffic, as [L] reports (`cross-eval`
+/// covers the learned sets), with a deadlock counted as the timeout it
+/// would become.
+fn idm_eval_config(cfg: &ScenarioConfig) -> ScenarioConfig {
+    ScenarioConfig {
+        social: Default::default(),
+        social_episode_prob: 1.0,
+        deadlock_steps: 0,
+        ..cfg.clone()
+    }
+}
+
+/// The greedy policy of `tr` over `episodes` episodes of `cfg` from seed
+/// base `seed`. A label-inferring ego runs on its inferred labels, and the
+/// classifier's accuracy on these episodes comes back beside the result.
+fn greedy_eval(
+    args: &TrainEgoArgs,
+    tr: &EgoTrainer,
+    cfg: &ScenarioConfig,
+    episodes: usize,
+    seed: u64,
+) -> Result<(eval::EvalResult, Option<f64>)> {
+    let mut ego = LearnedEgo::from_model(&args.name, tr.cfg.clone(), tr.model.clone(), Sampling::Greedy);
+    if tr.labels.is_some() {
+        let (r, a) = ma2020::evaluate_with_accuracy(cfg, &mut ego, episodes, seed)?;
+        Ok((r, Some(a)))
+    } else {
+        Ok((eval::evaluate(cfg, &mut ego, None, episodes, seed, 50, |_| {})?, None))
+    }
 }
 
 fn write_checkpoint(
@@ -754,6 +837,19 @@ fn write_checkpoint(
             "lr": args.ppo.lr,
             "update_threads": args.update_threads,
             "history": meta.history,
+            "selection": if args.select.active() {
+                serde_json::json!({
+                    "what": "the shipped weights are the candidate with the highest validation success (then fewest collisions), scored on seeded IDM episodes from a base that training and the held-out evaluation never use; `evaluation` is of these weights",
+                    "from_fraction": args.select.select_from,
+                    "every_updates": args.select.select_every,
+                    "episodes": args.select.select_episodes,
+                    "seed_base": VALIDATION_SEED_BASE,
+                    "chosen": meta.selection.best(),
+                    "candidates": meta.selection.candidates,
+                })
+            } else {
+                serde_json::Value::Null
+            },
             "history_note": "each entry: the update a run started at, and its command; a resumed run restarts the linear learning-rate schedule at its own position",
         }),
     };
