@@ -198,3 +198,74 @@ fn the_robust_ego_trains_among_learned_social_cars() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("social_episode_prob"));
 }
+
+/// The `policy.*` tensors of a checkpoint in name order, as the trainer's
+/// variable list orders them.
+fn policy_tensors(bytes: &[u8]) -> Vec<Vec<u8>> {
+    let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
+    let mut names: Vec<String> = st
+        .names()
+        .into_iter()
+        .filter(|n| n.starts_with("policy."))
+        .map(str::to_string)
+        .collect();
+    names.sort();
+    names.iter().map(|n| st.tensor(n).unwrap().data().to_vec()).collect()
+}
+
+#[test]
+fn selection_ships_the_best_validated_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("ck");
+    let select = ["--select-from", "0.25", "--select-every", "2", "--select-episodes", "6"];
+    // 8 updates of 32 samples: candidates after updates 2, 4, 6 and 8.
+    let out = tiny_train_ego(&ck, &ck, "256", &select);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("e.json")).unwrap()).unwrap();
+    assert_eq!(
+        m["samples"].as_u64(),
+        Some(256),
+        "the manifest counts what the run trained"
+    );
+    let sel = &m["notes"]["selection"];
+    let cands = sel["candidates"].as_array().unwrap();
+    let updates: Vec<u64> = cands.iter().map(|c| c["updates"].as_u64().unwrap()).collect();
+    assert_eq!(updates, vec![2, 4, 6, 8]);
+    // The chosen one, recomputed: highest success, then fewest collisions, earliest on ties.
+    let mut best = &cands[0];
+    for c in cands {
+        let (s, b) = (c["success"].as_f64().unwrap(), best["success"].as_f64().unwrap());
+        if s > b || (s == b && c["collision"].as_f64().unwrap() < best["collision"].as_f64().unwrap()) {
+            best = c;
+        }
+    }
+    assert_eq!(&sel["chosen"], best);
+    let chosen = best["updates"].as_u64().unwrap();
+    // Only the chosen candidate's weights are kept, and they are what shipped.
+    let kept: Vec<String> = std::fs::read_dir(&ck)
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|f| f.starts_with("e.resume.best-"))
+        .collect();
+    assert_eq!(kept, vec![format!("e.resume.best-{chosen}.safetensors")]);
+    let st_bytes = std::fs::read(ck.join(&kept[0])).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&st_bytes).unwrap();
+    let kept_weights: Vec<Vec<u8>> = (0..st.len())
+        .map(|i| st.tensor(&format!("var.{i}")).unwrap().data().to_vec())
+        .collect();
+    let shipped = policy_tensors(&std::fs::read(ck.join("e.safetensors")).unwrap());
+    assert_eq!(shipped, kept_weights, "the shipped weights are the chosen candidate's");
+    // This seed's run picks an early candidate, so the shipped weights are not
+    // the last ones (which the resume state holds).
+    assert!(chosen < 8, "chosen {chosen}: the check below needs an early pick");
+    let last_bytes = std::fs::read(ck.join("e.resume.safetensors")).unwrap();
+    let last = safetensors::SafeTensors::deserialize(&last_bytes).unwrap();
+    let last_weights: Vec<Vec<u8>> = (0..kept_weights.len())
+        .map(|i| last.tensor(&format!("var.{i}")).unwrap().data().to_vec())
+        .collect();
+    assert_ne!(shipped, last_weights, "selection replaced the last weights");
+
+    let bad = tiny_train_ego(&ck, &ck, "256", &["--select-from", "1.5", "--fresh"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--select-from must be in (0, 1]"));
+}
