@@ -54,6 +54,35 @@ pub struct BenchTrainArgs {
     /// `--update-threads` threads (at least 2; 0 skips it).
     #[arg(long, default_value_t = 5)]
     pub thread_reps: usize,
+    /// Repetitions of the sgemm measurement of this machine's roofline
+    /// (0 skips it).
+    #[arg(long, default_value_t = 5)]
+    pub sgemm_reps: usize,
+}
+
+/// Side of the square sgemm that measures the roofline.
+const SGEMM_N: usize = 1024;
+
+/// GFLOP/s of the best of `reps` `SGEMM_N`³ f32 matrix products through
+/// candle (the `gemm` crate the trainer's layers use), on candle's thread
+/// count (1 with `RAYON_NUM_THREADS=1`). Machines differ between sessions;
+/// this says how far this one is from the ~100 GFLOP/s-per-core reference.
+fn measure_sgemm(reps: usize) -> Result<f64> {
+    use candle_core::{Device, Tensor};
+    let dev = Device::Cpu;
+    let mut rng = Rng::new(11);
+    let mut randn = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.normal() as f32).collect() };
+    let a = Tensor::from_vec(randn(SGEMM_N * SGEMM_N), (SGEMM_N, SGEMM_N), &dev)?;
+    let b = Tensor::from_vec(randn(SGEMM_N * SGEMM_N), (SGEMM_N, SGEMM_N), &dev)?;
+    a.matmul(&b)?; // warm-up
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let c = a.matmul(&b)?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        drop(c);
+    }
+    Ok(2.0 * (SGEMM_N as f64).powi(3) / best / 1e9)
 }
 
 /// Seconds per forward + backward of one minibatch's GRU unroll
@@ -265,6 +294,16 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         100.0 * gflops / ROOFLINE_GFLOPS_PER_CORE,
         50.0 * gflops / ROOFLINE_GFLOPS_PER_CORE
     );
+    if args.sgemm_reps > 0 {
+        let sgemm = measure_sgemm(args.sgemm_reps)?;
+        println!(
+            "measured roofline: sgemm {SGEMM_N}³ {sgemm:.1} GFLOP/s on {} thread(s) (best of {}; reference {ROOFLINE_GFLOPS_PER_CORE} per core); \
+             the loop's {gflops:.2} GFLOP/s are {:.1}% of it",
+            candle_core::utils::get_num_threads(),
+            args.sgemm_reps,
+            100.0 * gflops / sgemm
+        );
+    }
     println!(
         "threads: update {}, RAYON_NUM_THREADS={}",
         args.update_threads,

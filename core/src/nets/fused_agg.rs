@@ -140,19 +140,21 @@ pub(crate) fn max_mean_backward(
     let mut gd = vec![0f32; r * h];
     let inv_n = 1.0 / n as f32;
     let mut best = vec![0f32; h];
-    let mut arg = vec![usize::MAX; h];
+    // u32 like the f32 lanes, and selects instead of branches, so that both
+    // loops vectorise (this backward was 8% of an update with branches).
+    let mut arg = vec![u32::MAX; h];
     for i in 0..r {
         best.fill(0.0);
-        arg.fill(usize::MAX);
+        arg.fill(u32::MAX);
         let di = &dst[i * h..(i + 1) * h];
         let (lo, hi) = (starts[i], starts[i + 1]);
         for (p, s) in src[lo * h..hi * h].chunks_exact(h).enumerate() {
+            let p = p as u32;
             for ((b, a), (&sv, &dv)) in best.iter_mut().zip(arg.iter_mut()).zip(s.iter().zip(di)) {
                 let v = sv + dv;
-                if v > *b {
-                    *b = v;
-                    *a = p;
-                }
+                let better = v > *b;
+                *b = if better { v } else { *b };
+                *a = if better { p } else { *a };
             }
         }
         let gmax = &g[i * 2 * h..i * 2 * h + h];
@@ -162,12 +164,14 @@ pub(crate) fn max_mean_backward(
             .chunks_exact(h)
             .zip(gs[lo * h..hi * h].chunks_exact_mut(h));
         for (p, (s, gsp)) in rows.enumerate() {
+            let p = p as u32;
             for k in 0..h {
-                if s[k] + di[k] > 0.0 {
-                    let v = gmean[k] * inv_n + if arg[k] == p { gmax[k] } else { 0.0 };
-                    gsp[k] = v;
-                    gdi[k] += v;
-                }
+                let v = gmean[k] * inv_n + if arg[k] == p { gmax[k] } else { 0.0 };
+                // Where the ReLU is flat the gradient is +0, and adding +0
+                // leaves every partial sum of `gdi` (which starts at +0) as is.
+                let v = if s[k] + di[k] > 0.0 { v } else { 0.0 };
+                gsp[k] = v;
+                gdi[k] += v;
             }
         }
     }
