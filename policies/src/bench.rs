@@ -60,6 +60,11 @@ pub struct BenchTrainArgs {
     pub sgemm_reps: usize,
 }
 
+/// `n` standard normal draws from `rng`, for benchmark inputs.
+fn normals(rng: &mut Rng, n: usize) -> Vec<f32> {
+    (0..n).map(|_| rng.normal() as f32).collect()
+}
+
 /// Side of the square sgemm that measures the roofline.
 const SGEMM_N: usize = 1024;
 
@@ -71,9 +76,8 @@ fn measure_sgemm(reps: usize) -> Result<f64> {
     use candle_core::{Device, Tensor};
     let dev = Device::Cpu;
     let mut rng = Rng::new(11);
-    let mut randn = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.normal() as f32).collect() };
-    let a = Tensor::from_vec(randn(SGEMM_N * SGEMM_N), (SGEMM_N, SGEMM_N), &dev)?;
-    let b = Tensor::from_vec(randn(SGEMM_N * SGEMM_N), (SGEMM_N, SGEMM_N), &dev)?;
+    let a = Tensor::from_vec(normals(&mut rng, SGEMM_N * SGEMM_N), (SGEMM_N, SGEMM_N), &dev)?;
+    let b = Tensor::from_vec(normals(&mut rng, SGEMM_N * SGEMM_N), (SGEMM_N, SGEMM_N), &dev)?;
     a.matmul(&b)?; // warm-up
     let mut best = f64::INFINITY;
     for _ in 0..reps {
@@ -95,7 +99,7 @@ fn time_gru(args: &BenchTrainArgs) -> Result<(f64, f64)> {
     let vm = candle_nn::VarMap::new();
     let gru = tjunction_core::nets::gru::Gru::new(h, h, candle_nn::VarBuilder::from_varmap(&vm, DType::F32, &dev))?;
     let mut rng = Rng::new(3);
-    let mut randn = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.normal() as f32).collect() };
+    let mut randn = |n: usize| normals(&mut rng, n);
     let x = Var::from_tensor(&Tensor::from_vec(randn(t_len * b * h), (t_len * b, h), &dev)?)?;
     let h0 = Var::from_tensor(&Tensor::from_vec(randn(b * h), (b, h), &dev)?)?;
     let w = Tensor::from_vec(randn(t_len * b * h), (t_len * b, h), &dev)?;

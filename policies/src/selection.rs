@@ -9,6 +9,7 @@
 use anyhow::{Context, Result};
 use candle_core::{Device, Tensor, Var};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use tjunction_core::nets::checkpoint as ckpt;
 
@@ -113,8 +114,6 @@ impl Candidate {
 pub struct Selection {
     /// Every candidate, in training order.
     pub candidates: Vec<Candidate>,
-    /// Index of the best candidate.
-    pub best: Option<usize>,
 }
 
 impl Selection {
@@ -122,15 +121,15 @@ impl Selection {
     pub fn record(&mut self, c: Candidate) -> bool {
         let better = self.best().is_none_or(|b| c.beats(b));
         self.candidates.push(c);
-        if better {
-            self.best = Some(self.candidates.len() - 1);
-        }
         better
     }
 
-    /// The best candidate so far.
+    /// The best candidate so far (the earliest of equals).
     pub fn best(&self) -> Option<&Candidate> {
-        self.best.and_then(|i| self.candidates.get(i))
+        self.candidates.iter().fold(None, |best, c| match best {
+            Some(b) if !c.beats(b) => Some(b),
+            _ => Some(c),
+        })
     }
 }
 
@@ -159,15 +158,17 @@ pub fn load_weights(path: &Path, vars: &[Var]) -> Result<()> {
     let bytes = std::fs::read(path).with_context(|| format!("reading the selected weights {}", path.display()))?;
     let tensors = ckpt::read_tensors(&bytes, &Device::Cpu)
         .with_context(|| format!("parsing the selected weights {}", path.display()))?;
+    set_vars(&tensors, vars, &path.display().to_string())
+}
+
+/// Sets `vars` from the tensors `var.0`, `var.1`, ... of `tensors`, read
+/// from `source` (named in the errors), checking every shape.
+pub fn set_vars(tensors: &HashMap<String, Tensor>, vars: &[Var], source: &str) -> Result<()> {
     for (i, v) in vars.iter().enumerate() {
         let t = tensors
             .get(&format!("var.{i}"))
-            .ok_or_else(|| anyhow::anyhow!("{} lacks var.{i}", path.display()))?;
-        anyhow::ensure!(
-            t.dims() == v.dims(),
-            "{} does not match this model (var.{i})",
-            path.display()
-        );
+            .ok_or_else(|| anyhow::anyhow!("{source} lacks var.{i}"))?;
+        anyhow::ensure!(t.dims() == v.dims(), "{source} does not match this model (var.{i})");
         v.set(t)?;
     }
     Ok(())

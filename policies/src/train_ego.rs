@@ -467,13 +467,7 @@ fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<Res
     }
     let meta: ResumeMeta = serde_json::from_str(&std::fs::read_to_string(&m)?).context("resume metadata")?;
     let tensors = ckpt::read_tensors(&std::fs::read(&w)?, &Device::Cpu).context("resume state")?;
-    for (i, v) in tr.vars.iter().enumerate() {
-        let t = tensors
-            .get(&format!("var.{i}"))
-            .ok_or_else(|| anyhow::anyhow!("resume state lacks var.{i}"))?;
-        anyhow::ensure!(t.dims() == v.dims(), "resume state does not match this model (var.{i})");
-        v.set(t)?;
-    }
+    selection::set_vars(&tensors, &tr.vars, "resume state")?;
     tr.opt.restore(&tensors, meta.adam_t)?;
     if let Some(l) = tr.labels.as_mut() {
         l.restore_state(&tensors, meta.label_adam_t)?;
@@ -694,18 +688,16 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             let c = Candidate::from_result(meta.updates, meta.samples, &r);
             let previous = meta.selection.best().map(|b| b.updates);
             let best = meta.selection.record(c.clone());
+            // The new weights first, then the state that names them, then
+            // the old weights: a kill at any point leaves a state whose best
+            // candidate's file exists.
             if best {
-                // The new weights first, then the state that names them, then
-                // the old weights: a kill at any point leaves a state whose
-                // best candidate's file exists.
-                selection::save_weights(
-                    &selection::weights_path(&args.checkpoints, &args.name, c.updates),
-                    &tr.vars,
-                )?;
-                save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+                let file = selection::weights_path(&args.checkpoints, &args.name, c.updates);
+                selection::save_weights(&file, &tr.vars)?;
+            }
+            save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+            if best {
                 selection::remove_others(&args.checkpoints, &args.name, Some(c.updates))?;
-            } else {
-                save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
             }
             bar.println(format!(
                 "validation after update {} ({} samples, {} episodes): success {:.3} collision {:.3} timeout {:.3}{}",
