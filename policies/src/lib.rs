@@ -17,5 +17,6 @@ pub mod qualitative;
 pub mod rollout;
 pub mod selection;
 pub mod social;
+pub mod threads;
 pub mod train_ego;
 pub mod vae;

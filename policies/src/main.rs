@@ -50,6 +50,9 @@ enum Command {
 }
 
 fn main() -> Result<()> {
+    // Before anything else: candle's intra-op threads off and the
+    // allocator's thresholds up (see `threads`).
+    tjunction_policies::threads::own_the_threads();
     match Cli::parse().command {
         Command::Collect(a) => vae::collect(&a),
         Command::PretrainVae(a) => vae::pretrain_vae(&a),

@@ -1,0 +1,111 @@
+//! The trainer's process settings: its thread layout and its allocator.
+//!
+//! The trainer owns its threads (the rollout's shards and the update's
+//! parts each run on a thread of their own), so candle's intra-op threads
+//! must be off: with them, every matmul and large elementwise op of each of
+//! our threads fans out over a pool of its own and the two fight for the
+//! same two cores (measured: 3.7 k samples/s against 7.6 k with one intra-op
+//! thread). candle reads its thread count only from `RAYON_NUM_THREADS` (or
+//! `CANDLE_NUM_THREADS`), lazily.
+//!
+//! A PPO update allocates many tensors of a few hundred KiB to a few MiB and
+//! frees them again. glibc serves allocations above its mmap threshold
+//! (128 KiB at first) with fresh `mmap`s and returns freed heap tops to the
+//! system, so the same memory was faulted in again and again: page faults
+//! were ~17% of a social trainer's CPU time, and raising the thresholds made
+//! it 1.4–1.6× faster. glibc reads them from `GLIBC_TUNABLES` at start-up.
+//!
+//! Setting a variable in a running process is `unsafe` (other threads may
+//! read the environment), so the binary instead re-executes itself once,
+//! before anything else runs, with the missing variables added: same
+//! process id, same arguments; a variable the user set keeps their value.
+
+/// The variable candle's CPU backend (and rayon) read their thread count from.
+pub const CANDLE_THREADS_VAR: &str = "RAYON_NUM_THREADS";
+
+/// The variable glibc reads its allocator settings from at start-up.
+pub const MALLOC_VAR: &str = "GLIBC_TUNABLES";
+
+/// The allocator settings: allocations up to 32 MiB (glibc's maximum) come
+/// from the heap, and up to 256 MiB of freed heap is kept for reuse.
+pub const MALLOC_TUNABLES: &str =
+    "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=268435456:glibc.malloc.top_pad=67108864";
+
+/// Threads the machine offers this process (at least 1).
+pub fn available() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Default thread count of the rollout and of the update: one per core (at
+/// most 2, the shards and parts they split into by default), since the
+/// trainer's threads do the work and candle's are off.
+pub fn default_threads() -> usize {
+    available().clamp(1, 2)
+}
+
+/// candle's intra-op thread count as its CPU backend will see it.
+pub fn candle_threads() -> usize {
+    candle_core::utils::get_num_threads()
+}
+
+/// The variables this process should run with that it does not have yet.
+fn missing() -> Vec<(&'static str, &'static str)> {
+    [(CANDLE_THREADS_VAR, "1"), (MALLOC_VAR, MALLOC_TUNABLES)]
+        .into_iter()
+        .filter(|(k, _)| std::env::var_os(k).is_none())
+        .collect()
+}
+
+/// Makes sure candle runs single-threaded inside each of our threads and
+/// the allocator keeps its memory: if either variable is unset, replaces
+/// this process with itself with them added (Unix `exec`; returns only if
+/// that fails, after a warning). Call first thing in `main`, before any
+/// thread or candle op.
+pub fn own_the_threads() {
+    let vars = missing();
+    if vars.is_empty() {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        let exe = match std::env::current_exe() {
+            Ok(exe) => exe,
+            Err(e) => {
+                warn_slow(&e.to_string());
+                return;
+            }
+        };
+        let err = std::process::Command::new(exe)
+            .args(std::env::args_os().skip(1))
+            .envs(vars)
+            .exec();
+        warn_slow(&err.to_string());
+    }
+    #[cfg(not(unix))]
+    warn_slow("re-executing is only implemented on Unix");
+}
+
+fn warn_slow(why: &str) {
+    eprintln!(
+        "warning: could not set up the trainer's process ({why}); set {CANDLE_THREADS_VAR}=1 \
+         for full speed, or candle's own threads compete with the trainer's"
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_divide_the_cores() {
+        let d = default_threads();
+        assert!((1..=2).contains(&d));
+        assert!(d <= available());
+        // Both settings are named in the tunables glibc parses (key=value pairs).
+        for pair in MALLOC_TUNABLES.split(':') {
+            let (k, v) = pair.split_once('=').unwrap_or(("", ""));
+            assert!(k.starts_with("glibc.malloc.") && v.parse::<u64>().is_ok(), "{pair}");
+        }
+    }
+}
