@@ -9,8 +9,10 @@
 //!
 //! Gates follow the standard GRU (as PyTorch's):
 //! r = σ(x W_r + h U_r), z = σ(x W_z + h U_z), n = tanh(x W_n + r ⊙ (h U_n)),
-//! h' = (1 − z) ⊙ n + z ⊙ h.
+//! h' = (1 − z) ⊙ n + z ⊙ h. The fused ops' σ and tanh are the vectorisable
+//! approximations of [`super::fast_math`]; the reference unroll uses candle's.
 
+use super::fast_math::{sigmoid, tanh};
 use super::fused_agg::contiguous;
 use candle_core::{CpuStorage, CustomOp3, D, Layout, Module, Result, Shape, Tensor};
 use candle_nn::{Init, VarBuilder};
@@ -20,10 +22,6 @@ use candle_nn::{Init, VarBuilder};
 /// to the new state, with a hand-written backward. It replaces about 14
 /// generic candle ops (and their backward passes) per time step.
 struct GruGates;
-
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
-}
 
 impl CustomOp3 for GruGates {
     fn name(&self) -> &'static str {
@@ -58,7 +56,7 @@ impl CustomOp3 for GruGates {
             for k in 0..h {
                 let r = sigmoid(x[k] + g[k]);
                 let z = sigmoid(x[h + k] + g[h + k]);
-                let n = (x[2 * h + k] + r * g[2 * h + k]).tanh();
+                let n = tanh(x[2 * h + k] + r * g[2 * h + k]);
                 out[i * h + k] = n + z * (hr[k] - n);
             }
         }
@@ -86,7 +84,7 @@ impl CustomOp3 for GruGates {
             for k in 0..h {
                 let r = sigmoid(x[o + k] + g[o + k]);
                 let z = sigmoid(x[o + h + k] + g[o + h + k]);
-                let n = (x[o + 2 * h + k] + r * g[o + 2 * h + k]).tanh();
+                let n = tanh(x[o + 2 * h + k] + r * g[o + 2 * h + k]);
                 let gk = go[i * h + k];
                 let dz = gk * (hr[i * h + k] - n);
                 let dn = gk * (1.0 - z) * (1.0 - n * n);
@@ -221,24 +219,28 @@ impl CustomOp3 for GruSeq {
             // g = hp U (+ the bias below).
             let g = gemm(&hp, &w, b, h, h3)?;
             let hp = hp.as_slice::<f32>()?;
+            let (b_r, b_z, b_n) = (&bias[..h], &bias[h..2 * h], &bias[2 * h..h3]);
             for i in 0..b {
                 let row = t * b + i;
-                let (x, gi, hpi) = (
-                    &xi[row * h3..(row + 1) * h3],
-                    &g[i * h3..(i + 1) * h3],
-                    &hp[i * h..(i + 1) * h],
-                );
+                let x = &xi[row * h3..(row + 1) * h3];
+                let gi = &g[i * h3..(i + 1) * h3];
+                let (x_r, x_z, x_n) = (&x[..h], &x[h..2 * h], &x[2 * h..h3]);
+                let (g_r, g_z, g_n) = (&gi[..h], &gi[h..2 * h], &gi[2 * h..h3]);
+                let hpi = &hp[i * h..(i + 1) * h];
+                let o = row * h..(row + 1) * h;
+                let (st, r_o, z_o) = (&mut states[o.clone()], &mut rs[o.clone()], &mut zs[o.clone()]);
+                let (n_o, gn_o) = (&mut ns[o.clone()], &mut gns[o]);
+                // Equal-length slices: no bounds checks, so this vectorises.
                 for k in 0..h {
-                    let r = sigmoid(x[k] + gi[k] + bias[k]);
-                    let z = sigmoid(x[h + k] + gi[h + k] + bias[h + k]);
-                    let gn = gi[2 * h + k] + bias[2 * h + k];
-                    let n = (x[2 * h + k] + r * gn).tanh();
-                    let o = row * h + k;
-                    states[o] = n + z * (hpi[k] - n);
-                    rs[o] = r;
-                    zs[o] = z;
-                    ns[o] = n;
-                    gns[o] = gn;
+                    let r = sigmoid(x_r[k] + g_r[k] + b_r[k]);
+                    let z = sigmoid(x_z[k] + g_z[k] + b_z[k]);
+                    let gn = g_n[k] + b_n[k];
+                    let n = tanh(x_n[k] + r * gn);
+                    st[k] = n + z * (hpi[k] - n);
+                    r_o[k] = r;
+                    z_o[k] = z;
+                    n_o[k] = n;
+                    gn_o[k] = gn;
                 }
             }
         }

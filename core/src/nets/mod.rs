@@ -2,6 +2,7 @@
 //! `VarBuilder`, and checkpoint loading from bytes with checks.
 //!
 //! - [`graph_encoder`]: per-node encoder and masked aggregation to the observer.
+//! - [`fast_math`]: vectorisable tanh and sigmoid, and a differentiable tanh op on them.
 //! - [`fused_agg`]: the fused masked max/mean aggregation op (custom forward and backward).
 //! - [`fused_nodes`]: the encoder's whole per-node path (node MLP, messages, aggregation) as one fused op.
 //! - [`init`]: seeded weight initialisation (candle's own is unseeded).
@@ -12,6 +13,7 @@
 //! - [`checkpoint`], [`manifest`]: safetensors bytes with checks, and their JSON manifests.
 
 pub mod checkpoint;
+pub mod fast_math;
 pub mod fused_agg;
 pub mod fused_nodes;
 pub mod graph_encoder;

@@ -4,6 +4,7 @@
 //! the GRU output before the heads, and the guide variant has one pair of
 //! heads per guide preference.
 
+use super::fast_math::tanh_tensor;
 use super::graph_encoder::{GraphEncoder, GraphShape};
 use super::gru::Gru;
 use candle_core::{D, Module, Result, Tensor};
@@ -64,10 +65,41 @@ impl HeadPair {
     }
 
     fn forward(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
-        let logits = self.pi2.forward(&self.pi1.forward(x)?.tanh()?)?;
-        let value = self.v2.forward(&self.v1.forward(x)?.tanh()?)?.squeeze(D::Minus1)?;
+        let logits = self.pi2.forward(&tanh_tensor(&self.pi1.forward(x)?)?)?;
+        let value = self
+            .v2
+            .forward(&tanh_tensor(&self.v1.forward(x)?)?)?
+            .squeeze(D::Minus1)?;
         Ok((logits, value))
     }
+}
+
+/// The rows of each head when `onehot [R, heads]` is one-hot or zero per
+/// row (the guides' selection), or None for other weights.
+fn head_rows(onehot: &Tensor, heads: usize) -> Result<Option<Vec<Vec<u32>>>> {
+    let (r, m) = onehot.dims2()?;
+    if m != heads {
+        candle_core::bail!("head selection has {m} columns for {heads} heads");
+    }
+    let w = onehot
+        .to_dtype(candle_core::DType::F32)?
+        .flatten_all()?
+        .to_vec1::<f32>()?;
+    let mut rows = vec![Vec::new(); heads];
+    for (i, row) in w.chunks_exact(m).enumerate().take(r) {
+        let mut chosen = None;
+        for (k, &v) in row.iter().enumerate() {
+            if v == 1.0 && chosen.is_none() {
+                chosen = Some(k);
+            } else if v != 0.0 {
+                return Ok(None);
+            }
+        }
+        if let Some(k) = chosen {
+            rows[k].push(i as u32);
+        }
+    }
+    Ok(Some(rows))
 }
 
 /// Graph encoder + GRU + heads.
@@ -140,7 +172,10 @@ impl PolicyNet {
             (HeadKind::Single, _) => self.heads[0].forward(out),
             (HeadKind::BetaConditioned, Some(beta)) => self.heads[0].forward(&Tensor::cat(&[out, beta], D::Minus1)?),
             (HeadKind::PerBeta { .. }, Some(onehot)) => {
-                // Every head on every row, then pick each row's head.
+                if let Some(rows) = head_rows(onehot, self.heads.len())? {
+                    return self.heads_on_rows(out, &rows);
+                }
+                // Weights that are not one-hot: every head on every row, weighted.
                 let mut logits = Vec::with_capacity(self.heads.len());
                 let mut values = Vec::with_capacity(self.heads.len());
                 for (k, head) in self.heads.iter().enumerate() {
@@ -153,6 +188,27 @@ impl PolicyNet {
             }
             _ => candle_core::bail!("this policy's heads need a conditioning input (β or head one-hot)"),
         }
+    }
+
+    /// Each head on its own rows only (`rows[k]`: the rows of head k), the
+    /// results scattered back into `[R, A]` logits and `[R]` values (zero for
+    /// rows of no head): with one row per head, this is 1/heads of the work of
+    /// running every head on every row.
+    fn heads_on_rows(&self, out: &Tensor, rows: &[Vec<u32>]) -> Result<(Tensor, Tensor)> {
+        let r = out.dim(0)?;
+        let dev = out.device();
+        let mut logits = Tensor::zeros((r, self.cfg.actions), out.dtype(), dev)?;
+        let mut values = Tensor::zeros(r, out.dtype(), dev)?;
+        for (head, idx) in self.heads.iter().zip(rows) {
+            if idx.is_empty() {
+                continue;
+            }
+            let idx = Tensor::from_slice(idx, idx.len(), dev)?;
+            let (l, v) = head.forward(&out.index_select(&idx, 0)?)?;
+            logits = logits.index_add(&idx, &l, 0)?;
+            values = values.index_add(&idx, &v, 0)?;
+        }
+        Ok((logits, values))
     }
 
     /// Logits and values of every head for `[R, H]` GRU outputs (guides: used
@@ -319,5 +375,71 @@ mod tests {
         let pick = |k: usize, row: usize| all[k].get(row).unwrap().to_vec1::<f32>().unwrap();
         assert_eq!(out.logits.get(0).unwrap().to_vec1::<f32>().unwrap(), pick(0, 0));
         assert_eq!(out.logits.get(1).unwrap().to_vec1::<f32>().unwrap(), pick(2, 1));
+    }
+
+    #[test]
+    fn guide_heads_on_their_rows_match_every_head_weighted() {
+        let dev = Device::Cpu;
+        let vm = VarMap::new();
+        let guides = HeadKind::PerBeta {
+            betas: vec![-1.0, 0.0, 1.0],
+        };
+        let net = PolicyNet::new(&cfg(guides), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        // Rows of heads 0, 2, 2, none, 1, 0 (the none row: an empty slot).
+        let onehot = Tensor::new(
+            &[
+                [1f32, 0., 0.],
+                [0., 0., 1.],
+                [0., 0., 1.],
+                [0., 0., 0.],
+                [0., 1., 0.],
+                [1., 0., 0.],
+            ],
+            &dev,
+        )
+        .unwrap();
+        let x = Tensor::randn(0f32, 1.0, (6, 16), &dev).unwrap();
+        let (l, v) = net.heads(&x, Some(&onehot)).unwrap();
+        // The weighted sum of every head, which non-one-hot weights still take.
+        let all = net.all_head_logits(&x).unwrap();
+        let w = onehot.to_vec2::<f32>().unwrap();
+        for (i, wi) in w.iter().enumerate() {
+            let mut want = [0f32; 3];
+            for (k, &wk) in wi.iter().enumerate() {
+                for (a, got) in all[k].get(i).unwrap().to_vec1::<f32>().unwrap().into_iter().enumerate() {
+                    want[a] += wk * got;
+                }
+            }
+            let got = l.get(i).unwrap().to_vec1::<f32>().unwrap();
+            for a in 0..3 {
+                assert!((got[a] - want[a]).abs() < 1e-6, "row {i}: {got:?} vs {want:?}");
+            }
+        }
+        assert_eq!(v.dims(), &[6]);
+        assert_eq!(v.get(3).unwrap().to_scalar::<f32>().unwrap(), 0.0);
+        // Fractional weights take the weighted path and still agree with it.
+        let half = (onehot.clone() * 0.5).unwrap();
+        let (lh, _) = net.heads(&x, Some(&half)).unwrap();
+        assert!(max_abs(&((lh * 2.0).unwrap() - &l).unwrap()) < 1e-5);
+        // Gradients reach each head through its own rows only.
+        let vm2 = VarMap::new();
+        let net2 = PolicyNet::new(
+            &cfg(HeadKind::PerBeta {
+                betas: vec![-1.0, 0.0, 1.0],
+            }),
+            VarBuilder::from_varmap(&vm2, DType::F32, &dev),
+        )
+        .unwrap();
+        let only0 = Tensor::new(&[[1f32, 0., 0.], [1., 0., 0.]], &dev).unwrap();
+        let (l0, v0) = net2.heads(&x.narrow(0, 0, 2).unwrap(), Some(&only0)).unwrap();
+        let g = (l0.sum_all().unwrap() + v0.sum_all().unwrap())
+            .unwrap()
+            .backward()
+            .unwrap();
+        let vars = vm2.data().lock().unwrap();
+        for (name, var) in vars.iter().filter(|(n, _)| n.starts_with("head")) {
+            let has = g.get(var.as_tensor()).is_some_and(|t| max_abs(t) > 0.0);
+            assert_eq!(has, name.starts_with("head0."), "{name}");
+        }
     }
 }
