@@ -315,18 +315,29 @@ pub fn update(
     let t_len = rollout.t_len;
     let b = rollout.b;
     let mb = cfg.minibatches.clamp(1, b);
-    let per = b / mb;
     let rt = tensors(rollout, net.hidden(), &dev)?;
     let mut stats = UpdateStats::default();
     let mut n_mb = 0f32;
-    let mut order: Vec<usize> = (0..b).collect();
+    // Columns without a valid sample (a social slot that held no learned
+    // car this rollout) add nothing to the loss: leave them out of the
+    // minibatches instead of running the network on them. The ego's columns
+    // are always valid.
+    let mut order: Vec<usize> = (0..b)
+        .filter(|&c| (0..t_len).any(|t| rollout.valid[t * b + c] > 0.0))
+        .collect();
+    let b_active = order.len();
+    if b_active == 0 {
+        return Ok(UpdateStats::default());
+    }
+    let mb = mb.min(b_active);
+    let per = b_active / mb;
     for _ in 0..cfg.epochs {
         // A seeded shuffle of the agents into minibatches.
-        for i in (1..b).rev() {
+        for i in (1..b_active).rev() {
             order.swap(i, rng.below(i as u64 + 1) as usize);
         }
         for m in 0..mb {
-            let cols = &order[m * per..if m + 1 == mb { b } else { (m + 1) * per }];
+            let cols = &order[m * per..if m + 1 == mb { b_active } else { (m + 1) * per }];
             let count = (0..t_len)
                 .flat_map(|t| cols.iter().map(move |&c| rollout.valid[t * b + c]))
                 .sum::<f32>()
