@@ -48,8 +48,14 @@ pub struct BenchTrainArgs {
     #[arg(long, default_value_t = 20)]
     pub gru_reps: usize,
     /// Threads of the PPO update in the end-to-end loop.
-    #[arg(long, default_value_t = ppo::DEFAULT_UPDATE_THREADS)]
+    #[arg(long, default_value_t = crate::threads::default_threads())]
     pub update_threads: usize,
+    /// Threads of the rollout in the end-to-end loop.
+    #[arg(long, default_value_t = crate::threads::default_threads())]
+    pub rollout_threads: usize,
+    /// Shards of the rollout's worlds (as `train-ego --rollout-shards`).
+    #[arg(long, default_value_t = crate::train_ego::DEFAULT_ROLLOUT_SHARDS)]
+    pub rollout_shards: usize,
     /// Repetitions of the comparison of the update on 1 and on
     /// `--update-threads` threads (at least 2; 0 skips it).
     #[arg(long, default_value_t = 5)]
@@ -163,7 +169,15 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         update_threads: args.update_threads,
         ..PpoConfig::default()
     };
-    let mut col = EgoCollector::new(ScenarioConfig::default(), args.envs, args.hidden, 1)?;
+    let mut col = EgoCollector::sharded(
+        ScenarioConfig::default(),
+        args.envs,
+        args.hidden,
+        1,
+        args.rollout_shards,
+        args.rollout_threads,
+        args.steps,
+    )?;
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(2);
     let (mut t_rollout, mut t_update) = (0.0, 0.0);
@@ -224,8 +238,13 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         args.envs, args.steps, args.epochs, args.minibatches
     );
     println!(
-        "rollout: {:.3} s ({:.3} s simulation + observations + traits, {:.3} s policy inference)",
-        t_rollout, sim, inf
+        "rollout: {:.3} s on {} thread(s), {} shard(s) ({:.3} s simulation + observations + traits, \
+         {:.3} s policy inference, summed over the threads)",
+        t_rollout,
+        args.rollout_threads.min(args.rollout_shards),
+        args.rollout_shards,
+        sim,
+        inf
     );
     println!("update: {t_update:.3} s");
     if args.gru_reps > 0 {
@@ -309,9 +328,11 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
         );
     }
     println!(
-        "threads: update {}, RAYON_NUM_THREADS={}",
+        "threads: rollout {}, update {}, candle intra-op {} (RAYON_NUM_THREADS={})",
+        args.rollout_threads,
         args.update_threads,
-        std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into())
+        crate::threads::candle_threads(),
+        std::env::var(crate::threads::CANDLE_THREADS_VAR).unwrap_or_else(|_| "unset".into())
     );
     println!("train_samples_per_s: {sps:.0}");
     Ok(())

@@ -152,6 +152,16 @@ impl LabelRecorder {
         }
     }
 
+    /// Copies what a shard's recorder recorded (worlds `col0..col0 + shard.b`
+    /// of this one) into this recorder; the classifier state stays this one's.
+    pub fn scatter_shard(&mut self, shard: &LabelRecorder, col0: usize) {
+        use crate::rollout::scatter_columns;
+        let (t, b, sb) = (self.t_len, self.b, shard.b);
+        scatter_columns(&mut self.keep, &shard.keep, t, b, col0, sb, KEEP_DIM);
+        scatter_columns(&mut self.prev_action, &shard.prev_action, t, b, col0, sb, N_ACTIONS);
+        scatter_columns(&mut self.classes, &shard.classes, t, b, col0, sb, MAX_SOCIAL);
+    }
+
     /// Notes the ego's actions of the step just taken.
     pub fn record_actions(&mut self, actions: &[u8]) {
         for (l, a) in self.last_action.iter_mut().zip(actions) {

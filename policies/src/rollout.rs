@@ -89,6 +89,31 @@ impl Rollout {
         &mut self.extra[t * w..(t + 1) * w]
     }
 
+    /// Copies the rollout of a shard of the columns into columns
+    /// `col0..col0 + shard.b` of this one (same `T` and widths): every
+    /// per-sample buffer, the start state and the bootstrap values.
+    pub fn scatter_shard(&mut self, shard: &Rollout, col0: usize) {
+        let (t_len, b, sb) = (self.t_len, self.b, shard.b);
+        debug_assert!(shard.t_len == t_len && col0 + sb <= b);
+        debug_assert!(shard.obs_dim == self.obs_dim && shard.extra_dim == self.extra_dim);
+        scatter_columns(&mut self.obs, &shard.obs, t_len, b, col0, sb, self.obs_dim);
+        scatter_columns(&mut self.extra, &shard.extra, t_len, b, col0, sb, self.extra_dim);
+        scatter_columns(&mut self.actions, &shard.actions, t_len, b, col0, sb, 1);
+        for (d, s) in [
+            (&mut self.logp, &shard.logp),
+            (&mut self.values, &shard.values),
+            (&mut self.rewards, &shard.rewards),
+            (&mut self.dones, &shard.dones),
+            (&mut self.keep, &shard.keep),
+            (&mut self.valid, &shard.valid),
+        ] {
+            scatter_columns(d, s, t_len, b, col0, sb, 1);
+        }
+        let h = shard.h0.len() / sb.max(1);
+        self.h0[col0 * h..(col0 + sb) * h].copy_from_slice(&shard.h0);
+        self.last_values[col0..col0 + sb].copy_from_slice(&shard.last_values);
+    }
+
     /// Generalised advantage estimation. An agent that is done at `t` does
     /// not bootstrap from `t + 1`; invalid samples get zero advantage.
     pub fn compute_gae(&mut self, gamma: f32, lambda: f32) {
@@ -110,9 +135,48 @@ impl Rollout {
     }
 }
 
+/// Copies the `[T, sb]` time-major buffer `src` (`w` values per sample)
+/// into columns `col0..col0 + sb` of the `[T, b]` buffer `dst`.
+pub fn scatter_columns<T: Copy>(dst: &mut [T], src: &[T], t_len: usize, b: usize, col0: usize, sb: usize, w: usize) {
+    for t in 0..t_len {
+        let d = (t * b + col0) * w;
+        dst[d..d + sb * w].copy_from_slice(&src[t * sb * w..(t + 1) * sb * w]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shards_scatter_into_their_columns() {
+        // Two shards of 2 and 1 columns, 3 steps, 2 observation values each.
+        let mut whole = Rollout::new(3, 3, 2, 1, 2);
+        let mut shards = [Rollout::new(3, 2, 2, 1, 2), Rollout::new(3, 1, 2, 1, 2)];
+        for (s, r) in shards.iter_mut().enumerate() {
+            for (i, v) in r.obs.iter_mut().enumerate() {
+                *v = (100 * s + i) as f32;
+            }
+            for (i, a) in r.actions.iter_mut().enumerate() {
+                *a = (10 * s + i) as u32;
+            }
+            r.h0.fill(s as f32 + 1.0);
+            r.last_values.fill(-(s as f32));
+        }
+        whole.scatter_shard(&shards[0], 0);
+        whole.scatter_shard(&shards[1], 2);
+        for t in 0..3 {
+            for (c, (s, sc)) in [(0, 0), (0, 1), (1, 0)].into_iter().enumerate() {
+                let sb = shards[s].b;
+                assert_eq!(whole.actions[t * 3 + c], shards[s].actions[t * sb + sc]);
+                for k in 0..2 {
+                    assert_eq!(whole.obs[(t * 3 + c) * 2 + k], shards[s].obs[(t * sb + sc) * 2 + k]);
+                }
+            }
+        }
+        assert_eq!(whole.h0, vec![1.0, 1.0, 1.0, 1.0, 2.0, 2.0]);
+        assert_eq!(whole.last_values, vec![0.0, 0.0, -1.0]);
+    }
 
     #[test]
     fn gae_matches_hand_computation() {

@@ -125,10 +125,20 @@ pub struct TrainEgoArgs {
     #[arg(long)]
     pub clear_road: bool,
     /// Threads of the PPO update (each minibatch's sequences are split
-    /// between them and their gradients summed; 1: single-threaded). Run
-    /// with `RAYON_NUM_THREADS=1`, or candle's own threading competes for the cores.
-    #[arg(long, default_value_t = crate::ppo::DEFAULT_UPDATE_THREADS)]
+    /// between them and their gradients summed; 1: single-threaded).
+    /// candle's own intra-op threads are off (the binary sets
+    /// `RAYON_NUM_THREADS=1` unless it is set).
+    #[arg(long, default_value_t = crate::threads::default_threads())]
     pub update_threads: usize,
+    /// Threads of the rollout (each collects its shards of the worlds).
+    /// Results do not depend on it, only on `--rollout-shards`.
+    #[arg(long, default_value_t = crate::threads::default_threads())]
+    pub rollout_threads: usize,
+    /// Shards the worlds are split into for the rollout, each with its own
+    /// seeds and action sampler (1: the single-shard collector of earlier
+    /// revisions, reproduced exactly).
+    #[arg(long, default_value_t = DEFAULT_ROLLOUT_SHARDS)]
+    pub rollout_shards: usize,
     /// Updates between checkpoints.
     #[arg(long, default_value_t = 25)]
     pub checkpoint_every: usize,
@@ -266,28 +276,177 @@ pub fn detached_net(
     Ok(PolicyNet::new(cfg, vb.pp(prefix))?)
 }
 
-/// Collects ego rollouts from a batch of worlds.
+/// Collects ego rollouts from a batch of worlds, split into shards that
+/// are collected in parallel, one thread each (`threads` of them; fewer
+/// threads take several shards in turn). A rollout depends on the number of
+/// shards (each has its own worlds, seeds and action sampler), never on the
+/// number of threads: one thread gives the same rollout bit for bit. One
+/// shard reproduces the unsharded collector exactly.
 pub struct EgoCollector {
-    /// The worlds.
-    pub env: BatchEnv,
+    shards: Vec<EgoShard>,
+    threads: usize,
+    /// With `--traits labels`: what the classifier trains on, gathered from
+    /// the shards (see [`EgoCollector::record_labels`]).
+    pub labels: Option<LabelRecorder>,
+    /// Episodes ended since the last drain: (outcome, steps, return), shard by shard.
+    pub finished: Vec<(Outcome, u32, f64)>,
+    /// Time spent stepping worlds, writing observations and inferring
+    /// traits, summed over the shards' threads (s).
+    pub sim_s: f64,
+    /// Time spent in policy inference, summed over the shards' threads (s).
+    pub infer_s: f64,
+}
+
+/// Default number of rollout shards: two, one per core of the 2-core machine.
+pub const DEFAULT_ROLLOUT_SHARDS: usize = 2;
+
+/// The seed of shard `s` of `shards`: a single shard keeps the collector's
+/// own seed, so it replays the unsharded collector.
+fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {
+    if shards == 1 {
+        seed
+    } else {
+        derive_seed(seed, 0x5_4A2D_0000 + s as u64)
+    }
+}
+
+impl EgoCollector {
+    /// `envs` worlds of `cfg` seeded from `seed`, in one shard on one thread.
+    pub fn new(cfg: ScenarioConfig, envs: usize, hidden: usize, seed: u64) -> Result<Self> {
+        Self::sharded(cfg, envs, hidden, seed, 1, 1, 0)
+    }
+
+    /// `envs` worlds of `cfg` seeded from `seed`, split into `shards`
+    /// contiguous shards (sizes differing by at most one) collected on
+    /// `threads` threads; `t_len` is the rollout length (0: sized on the
+    /// first collect).
+    pub fn sharded(
+        cfg: ScenarioConfig,
+        envs: usize,
+        hidden: usize,
+        seed: u64,
+        shards: usize,
+        threads: usize,
+        t_len: usize,
+    ) -> Result<Self> {
+        anyhow::ensure!(
+            shards >= 1 && shards <= envs,
+            "rollout shards must be between 1 and --envs ({envs}), got {shards}"
+        );
+        anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
+        let shards = (0..shards)
+            .map(|s| {
+                let n = (s + 1) * envs / shards - s * envs / shards;
+                EgoShard::new(cfg.clone(), n, hidden, shard_seed(seed, s, shards), t_len)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            shards,
+            threads,
+            labels: None,
+            finished: Vec::new(),
+            sim_s: 0.0,
+            infer_s: 0.0,
+        })
+    }
+
+    /// Number of shards.
+    pub fn shards(&self) -> usize {
+        self.shards.len()
+    }
+
+    /// Drives the worlds' externally driven social cars with a policy per
+    /// shard, `make(s)` for shard `s` (the config's social mix decides which
+    /// cars those are).
+    pub fn with_social(mut self, mut make: impl FnMut(usize) -> Result<Box<dyn Policy>>) -> Result<Self> {
+        for (s, shard) in self.shards.iter_mut().enumerate() {
+            shard.social_policy = Some(make(s)?);
+        }
+        Ok(self)
+    }
+
+    /// Records what the label baseline's classifier trains on (true labels
+    /// as the policy's trait features), for a classifier with `state_dim`
+    /// state per world.
+    pub fn record_labels(&mut self, t_len: usize, state_dim: usize) {
+        let b = self.shards.iter().map(|s| s.env.len()).sum();
+        for s in &mut self.shards {
+            s.labels = Some(LabelRecorder::new(t_len, s.env.len(), state_dim));
+        }
+        self.labels = Some(LabelRecorder::new(t_len, b, state_dim));
+    }
+
+    /// Fills `r` with `r.t_len` steps of every world.
+    pub fn collect(&mut self, net: &PolicyNet, model: &EgoModel, r: &mut Rollout) -> Result<()> {
+        let b: usize = self.shards.iter().map(|s| s.env.len()).sum();
+        anyhow::ensure!(r.b == b, "the rollout has {} columns for {b} worlds", r.b);
+        for s in &mut self.shards {
+            if (s.part.t_len, s.part.obs_dim, s.part.extra_dim) != (r.t_len, r.obs_dim, r.extra_dim) {
+                s.part = Rollout::new(r.t_len, s.env.len(), r.obs_dim, r.extra_dim, net.hidden());
+            }
+        }
+        if let Some(l) = self.labels.as_mut() {
+            l.begin();
+        }
+        let threads = self.threads.clamp(1, self.shards.len());
+        if threads == 1 {
+            for s in &mut self.shards {
+                s.collect(net, model)?;
+            }
+        } else {
+            // Contiguous groups of shards, one group per thread.
+            let per = self.shards.len().div_ceil(threads);
+            let results: Vec<Result<()>> = std::thread::scope(|scope| {
+                let mut groups = self.shards.chunks_mut(per);
+                let first = groups.next();
+                let handles: Vec<_> = groups
+                    .map(|g| scope.spawn(move || g.iter_mut().try_for_each(|s| s.collect(net, model))))
+                    .collect();
+                let mut out = vec![first.map_or(Ok(()), |g| g.iter_mut().try_for_each(|s| s.collect(net, model)))];
+                for h in handles {
+                    out.push(
+                        h.join()
+                            .unwrap_or_else(|_| Err(anyhow::anyhow!("a rollout thread panicked"))),
+                    );
+                }
+                out
+            });
+            results.into_iter().collect::<Result<Vec<()>>>()?;
+        }
+        let mut col0 = 0;
+        for s in &mut self.shards {
+            r.scatter_shard(&s.part, col0);
+            if let (Some(all), Some(part)) = (self.labels.as_mut(), s.labels.as_ref()) {
+                all.scatter_shard(part, col0);
+            }
+            col0 += s.env.len();
+            self.finished.append(&mut s.finished);
+            self.sim_s += std::mem::take(&mut s.sim_s);
+            self.infer_s += std::mem::take(&mut s.infer_s);
+        }
+        Ok(())
+    }
+}
+
+/// One shard of the collector's worlds, collected on one thread.
+struct EgoShard {
+    env: BatchEnv,
     tracker: TraitTracker,
     hidden: Vec<f32>,
     rng: Rng,
     social: Vec<u8>,
     social_policy: Option<Box<dyn Policy>>,
-    /// With `--traits labels`: feeds the true labels and records what the classifier trains on.
-    pub labels: Option<LabelRecorder>,
-    /// Episodes ended since the last drain: (outcome, steps, return).
-    pub finished: Vec<(Outcome, u32, f64)>,
-    /// Time spent stepping worlds and writing observations (s).
-    pub sim_s: f64,
-    /// Time spent in policy inference (s).
-    pub infer_s: f64,
+    labels: Option<LabelRecorder>,
+    /// This shard's part of the rollout.
+    part: Rollout,
+    finished: Vec<(Outcome, u32, f64)>,
+    sim_s: f64,
+    infer_s: f64,
 }
 
-impl EgoCollector {
-    /// `envs` worlds of `cfg` seeded from `seed`.
-    pub fn new(cfg: ScenarioConfig, envs: usize, hidden: usize, seed: u64) -> Result<Self> {
+impl EgoShard {
+    /// `envs` worlds of `cfg` seeded from `seed`, rollouts of `t_len` steps.
+    fn new(cfg: ScenarioConfig, envs: usize, hidden: usize, seed: u64, t_len: usize) -> Result<Self> {
         Ok(Self {
             env: BatchEnv::new(cfg, envs, seed)?,
             tracker: TraitTracker::new(envs, 20),
@@ -296,21 +455,22 @@ impl EgoCollector {
             social: vec![0; envs * MAX_SOCIAL],
             social_policy: None,
             labels: None,
+            part: Rollout::new(t_len, envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, hidden),
             finished: Vec::new(),
             sim_s: 0.0,
             infer_s: 0.0,
         })
     }
 
-    /// Drives the worlds' externally driven social cars with `policy`
-    /// (the config's social mix decides which cars those are).
-    pub fn with_social(mut self, policy: Box<dyn Policy>) -> Self {
-        self.social_policy = Some(policy);
-        self
+    /// Fills its part of the rollout with `T` steps of every world.
+    fn collect(&mut self, net: &PolicyNet, model: &EgoModel) -> Result<()> {
+        let mut part = std::mem::replace(&mut self.part, Rollout::new(0, 0, 0, 0, 0));
+        let res = self.collect_into(net, model, &mut part);
+        self.part = part;
+        res
     }
 
-    /// Fills `r` with `r.t_len` steps of every world.
-    pub fn collect(&mut self, net: &PolicyNet, model: &EgoModel, r: &mut Rollout) -> Result<()> {
+    fn collect_into(&mut self, net: &PolicyNet, model: &EgoModel, r: &mut Rollout) -> Result<()> {
         let dev = Device::Cpu;
         let b = self.env.len();
         let h = net.hidden();
@@ -574,17 +734,24 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         plot::truncate_csv(&csv_path, meta.updates as f64)?;
     }
     let mut log = CsvLog::open(&csv_path, &header, meta.updates > 0)?;
-    let mut col = EgoCollector::new(
+    let mut col = EgoCollector::sharded(
         cfg.clone(),
         args.envs,
         args.hidden,
         derive_seed(args.seed, meta.updates),
+        args.rollout_shards,
+        args.rollout_threads,
+        args.steps,
     )?;
-    if let Some(p) = social_policy {
-        col = col.with_social(p);
+    if let Some(first) = social_policy {
+        let mut first = Some(first);
+        col = col.with_social(|s| match first.take() {
+            Some(p) => Ok(p),
+            None => crate::social::shard_social_policy(&args.social, &args.checkpoints, args.seed, s),
+        })?;
     }
     if let Some(infer) = &tr.model.infer {
-        col.labels = Some(LabelRecorder::new(args.steps, args.envs, infer.state_dim()));
+        col.record_labels(args.steps, infer.state_dim());
     }
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
@@ -828,6 +995,8 @@ fn write_checkpoint(
             "rollout_steps": args.steps,
             "lr": args.ppo.lr,
             "update_threads": args.update_threads,
+            "rollout_threads": args.rollout_threads,
+            "rollout_shards": args.rollout_shards,
             "history": meta.history,
             "selection": if args.select.active() {
                 serde_json::json!({
@@ -885,4 +1054,49 @@ pub fn plot_curves(csv: &Path, png: &Path, title: &str) -> Result<()> {
             },
         ],
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rollout_of(shards: usize, threads: usize) -> (Rollout, Vec<(Outcome, u32, f64)>) {
+        let tr = EgoTrainer::new_seeded(16, None, 1e-3, 3).unwrap();
+        let mut col = EgoCollector::sharded(ScenarioConfig::default(), 5, 16, 9, shards, threads, 40).unwrap();
+        let mut r = Rollout::new(40, 5, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, 16);
+        let net = tr.rollout_net().unwrap();
+        // Two rollouts, so the second starts from carried-over states.
+        col.collect(&net, &tr.model, &mut r).unwrap();
+        col.collect(&net, &tr.model, &mut r).unwrap();
+        (r, std::mem::take(&mut col.finished))
+    }
+
+    fn same(a: &Rollout, b: &Rollout) -> bool {
+        a.obs == b.obs
+            && a.extra == b.extra
+            && a.actions == b.actions
+            && a.logp == b.logp
+            && a.values == b.values
+            && a.rewards == b.rewards
+            && a.dones == b.dones
+            && a.keep == b.keep
+            && a.h0 == b.h0
+            && a.last_values == b.last_values
+    }
+
+    #[test]
+    fn a_sharded_rollout_is_the_same_on_one_thread_and_on_two() {
+        let (one, f1) = rollout_of(2, 1);
+        let (two, f2) = rollout_of(2, 2);
+        assert!(same(&one, &two), "two threads changed the rollout");
+        assert_eq!(f1.len(), f2.len());
+        // Shards are collected as separate batches of worlds: the shard
+        // layout, unlike the thread count, is part of the result.
+        let (single, _) = rollout_of(1, 2);
+        assert!(!same(&single, &one));
+        // Uneven shards (5 worlds in 3) and more threads than shards work too.
+        let (three, _) = rollout_of(3, 4);
+        assert!(three.rewards.iter().all(|r| r.is_finite()));
+        assert!(EgoCollector::sharded(ScenarioConfig::default(), 2, 16, 9, 3, 1, 4).is_err());
+    }
 }

@@ -87,6 +87,15 @@ pub fn use_social_set(
     Ok(Some(policy))
 }
 
+/// The policy of the learned social set `name` for rollout shard `s` ≥ 1
+/// of a trainer seeded `seed` (shard 0's comes from [`use_social_set`]),
+/// with an action sampler of its own.
+pub fn shard_social_policy(name: &str, dir: &Path, seed: u64, s: usize) -> Result<Box<dyn Policy>> {
+    let (_, policy) = social_set(name, dir, derive_seed(derive_seed(seed, 0x50C1), s as u64))
+        .with_context(|| format!("the social set `{name}` of rollout shard {s}"))?;
+    Ok(policy)
+}
+
 /// A learned social set of the cross-evaluation (paper §V-C): how cars are
 /// drawn at spawn and the policy driving them, sampling its actions from a
 /// generator seeded with `seed`. Every social car is learned.
