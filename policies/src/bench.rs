@@ -64,6 +64,16 @@ pub struct BenchTrainArgs {
     /// (0 skips it).
     #[arg(long, default_value_t = 5)]
     pub sgemm_reps: usize,
+    /// Benchmark the social trainers instead: `train-social-guides`,
+    /// `train-social-meta` (with its KL regulariser towards the guides just
+    /// trained) and `train-social-a2c` at β = 1, each for `--social-samples`
+    /// agent-samples, the real trainers on random-weight networks in a
+    /// temporary directory (the ego drives with the default VAE ego network).
+    #[arg(long)]
+    pub social: bool,
+    /// Agent-samples of each social stage with `--social`.
+    #[arg(long, default_value_t = 60_000)]
+    pub social_samples: u64,
 }
 
 /// `n` standard normal draws from `rng`, for benchmark inputs.
@@ -149,20 +159,133 @@ fn cpu_ticks() -> Option<u64> {
     Some(f.next()?.parse::<u64>().ok()? + f.next()?.parse::<u64>().ok()?)
 }
 
+/// A random-weight ego of the default architecture (GRU-64 with the trait
+/// VAE), saved as `name` in `dir`: the social trainers' driving ego.
+fn save_bench_ego(dir: &std::path::Path, name: &str, hidden: usize) -> Result<()> {
+    let vae = random_vae()?;
+    let tr = EgoTrainer::new(hidden, Some(vae), 3e-4)?;
+    let m = tjunction_core::nets::manifest::Manifest {
+        name: name.into(),
+        kind: "ego".into(),
+        model: serde_json::to_value(&tr.cfg)?,
+        command: "bench-train --social (random weights)".into(),
+        git_rev: crate::checkpoint::git_rev(),
+        seed: 0,
+        samples: 0,
+        wall_time_s: 0.0,
+        evaluation: serde_json::Value::Null,
+        notes: serde_json::Value::Null,
+    };
+    crate::checkpoint::save(dir, &tr.varmap, &m)
+}
+
+/// The default trait VAE with random weights (its cost does not depend on them).
+fn random_vae() -> Result<(VaeConfig, Vec<u8>)> {
+    let cfg = VaeConfig::default();
+    let vm = candle_nn::VarMap::new();
+    let vb = candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &candle_core::Device::Cpu);
+    let _ = tjunction_core::nets::vae::Vae::new(cfg.clone(), vb)?;
+    Ok((cfg, tjunction_core::nets::checkpoint::to_bytes(&vm)?))
+}
+
+/// `bench-train --social`: the three social trainers end to end; the last
+/// line is `train_agent_samples_per_s: N` over all three.
+fn bench_social(args: &BenchTrainArgs) -> Result<()> {
+    use crate::social::train::{self as st, SocialCommon};
+    let dir = std::env::temp_dir().join(format!("tjunction-bench-social-{}", std::process::id()));
+    let result = (|| -> Result<Vec<st::StageSummary>> {
+        let common = SocialCommon {
+            checkpoints: dir.join("checkpoints"),
+            reports: dir.join("reports"),
+            ego: "ego_bench".into(),
+            envs: 16,
+            steps: args.steps,
+            hidden: args.hidden,
+            seed: 60,
+            checkpoint_every: 25,
+            update_threads: args.update_threads,
+            rollout_threads: args.rollout_threads,
+            rollout_shards: args.rollout_shards,
+            quiet: true,
+        };
+        save_bench_ego(&common.checkpoints, "ego_bench", args.hidden)?;
+        let ppo = crate::ppo_args::PpoArgs::default();
+        let guides = st::train_guides(&st::TrainGuidesArgs {
+            common: common.clone(),
+            name: "social_guides".into(),
+            samples: args.social_samples,
+            ppo: ppo.clone(),
+        })?;
+        let meta = st::train_meta(&st::TrainMetaArgs {
+            common: common.clone(),
+            name: "social_meta".into(),
+            samples: args.social_samples,
+            ppo,
+            guides: "social_guides".into(),
+            w_reg: crate::social::meta::W_REG,
+            guide_distance: crate::social::meta::GUIDE_DISTANCE,
+            beta_lo: -1.0,
+            beta_hi: 3.0,
+        })?;
+        let mut a2c = st::train_a2c(&st::TrainA2cArgs {
+            common,
+            betas: vec![1],
+            samples: args.social_samples,
+            lr: 7e-4,
+            entropy: 0.01,
+        })?;
+        let mut out = vec![guides, meta];
+        out.append(&mut a2c);
+        Ok(out)
+    })();
+    // The temporary directory goes whatever happened.
+    let _ = std::fs::remove_dir_all(&dir);
+    let stages = result?;
+    println!(
+        "social trainers: 16 envs x {} steps, {} rollout shard(s) on {} thread(s), update on {} thread(s)",
+        args.steps, args.rollout_shards, args.rollout_threads, args.update_threads
+    );
+    for s in &stages {
+        println!(
+            "{}: {} agent-samples in {:.2} s = {:.0} agent-samples/s (rollout {:.2} s, update {:.2} s)",
+            s.name,
+            s.samples,
+            s.wall_time_s,
+            s.samples as f64 / s.wall_time_s.max(1e-9),
+            s.rollout_s,
+            s.update_s
+        );
+    }
+    let samples: u64 = stages.iter().map(|s| s.samples).sum();
+    let wall: f64 = stages.iter().map(|s| s.wall_time_s).sum();
+    print_threads(args);
+    println!("train_agent_samples_per_s: {:.0}", samples as f64 / wall.max(1e-9));
+    Ok(())
+}
+
+fn print_threads(args: &BenchTrainArgs) {
+    println!(
+        "threads: rollout {}, update {}, candle intra-op {} (RAYON_NUM_THREADS={})",
+        args.rollout_threads,
+        args.update_threads,
+        crate::threads::candle_threads(),
+        std::env::var(crate::threads::CANDLE_THREADS_VAR).unwrap_or_else(|_| "unset".into())
+    );
+}
+
 /// Runs the benchmark and prints its figures; the last line is
-/// `train_samples_per_s: N`.
+/// `train_samples_per_s: N` (with `--social`: `train_agent_samples_per_s: N`).
 pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
+    anyhow::ensure!(
+        args.update_threads > 0 && args.rollout_threads > 0,
+        "--update-threads and --rollout-threads must be at least 1"
+    );
+    if args.social {
+        return bench_social(args);
+    }
     // The VAE's cost does not depend on its weights, so random ones do.
-    let vae = (!args.no_vae).then(|| {
-        let cfg = VaeConfig::default();
-        let vm = candle_nn::VarMap::new();
-        let vb = candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &candle_core::Device::Cpu);
-        let _ = tjunction_core::nets::vae::Vae::new(cfg.clone(), vb);
-        tjunction_core::nets::checkpoint::to_bytes(&vm).map(|b| (cfg, b))
-    });
-    let vae = vae.transpose()?;
+    let vae = (!args.no_vae).then(random_vae).transpose()?;
     let mut tr = EgoTrainer::new(args.hidden, vae, 3e-4)?;
-    anyhow::ensure!(args.update_threads > 0, "--update-threads must be at least 1");
     let ppo_cfg = PpoConfig {
         epochs: args.epochs,
         minibatches: args.minibatches,
@@ -327,13 +450,7 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
             100.0 * gflops / sgemm
         );
     }
-    println!(
-        "threads: rollout {}, update {}, candle intra-op {} (RAYON_NUM_THREADS={})",
-        args.rollout_threads,
-        args.update_threads,
-        crate::threads::candle_threads(),
-        std::env::var(crate::threads::CANDLE_THREADS_VAR).unwrap_or_else(|_| "unset".into())
-    );
+    print_threads(args);
     println!("train_samples_per_s: {sps:.0}");
     Ok(())
 }

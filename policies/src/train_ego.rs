@@ -302,7 +302,7 @@ pub const DEFAULT_ROLLOUT_SHARDS: usize = 2;
 
 /// The seed of shard `s` of `shards`: a single shard keeps the collector's
 /// own seed, so it replays the unsharded collector.
-fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {
+pub(crate) fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {
     if shards == 1 {
         seed
     } else {

@@ -174,6 +174,8 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
         seed: 4,
         checkpoint_every: 1,
         update_threads: 2,
+        rollout_threads: 2,
+        rollout_shards: 2,
         quiet: true,
     }
 }

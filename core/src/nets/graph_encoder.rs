@@ -64,7 +64,7 @@ impl GraphEncoder {
     pub fn forward(&self, self_feats: &Tensor, nodes: &Tensor, mask: &Tensor) -> Result<Tensor> {
         let r = self_feats.dim(0)?;
         let n = self.shape.nodes;
-        let hs = self.self_enc.forward(self_feats)?.relu()?;
+        let hs = super::fused_linear::forward(&self.self_enc, self_feats)?.relu()?;
         let dst = self.msg_dst.forward(&hs)?;
         // Messages are ≥ 0 after the ReLU, so leaving absent slots out keeps
         // the max over present ones (0 when there are none).

@@ -138,13 +138,30 @@ struct GruSeq {
 /// cannot (the crate is built for baseline x86-64 and forbids unsafe); with
 /// loops the op was only 1.15× faster than the stepwise unroll.
 pub(crate) fn gemm(lhs: &CpuStorage, rhs: &CpuStorage, m: usize, k: usize, n: usize) -> Result<Vec<f32>> {
+    gemm_t(lhs, false, rhs, false, m, k, n)
+}
+
+/// `[m, k] × [k, n]` where an operand flagged transposed is stored as its
+/// contiguous transpose (`[k, m]`, `[n, k]`): gemm reads it through strides,
+/// no copy.
+pub(crate) fn gemm_t(
+    lhs: &CpuStorage,
+    lhs_t: bool,
+    rhs: &CpuStorage,
+    rhs_t: bool,
+    m: usize,
+    k: usize,
+    n: usize,
+) -> Result<Vec<f32>> {
     use candle_core::backend::BackendStorage;
-    match lhs.matmul(
-        rhs,
-        (1, m, n, k),
-        &Layout::contiguous((m, k)),
-        &Layout::contiguous((k, n)),
-    )? {
+    let layout = |rows: usize, cols: usize, t: bool| -> Result<Layout> {
+        if t {
+            Layout::contiguous((cols, rows)).transpose(0, 1)
+        } else {
+            Ok(Layout::contiguous((rows, cols)))
+        }
+    };
+    match lhs.matmul(rhs, (1, m, n, k), &layout(m, k, lhs_t)?, &layout(k, n, rhs_t)?)? {
         CpuStorage::F32(v) => Ok(v),
         other => candle_core::bail!("gru sequence: gemm returned {:?}", other.dtype()),
     }
@@ -389,7 +406,7 @@ impl Gru {
 
     /// The input projection `x W + b` for any number of rows.
     pub fn project_input(&self, x: &Tensor) -> Result<Tensor> {
-        x.matmul(&self.w_ih)?.broadcast_add(&self.b_ih)
+        super::fused_linear::linear_in_out(x, &self.w_ih, &self.b_ih)
     }
 
     /// One step from a projected input `xi` (`[B, 3H]`) and state `h` (`[B, H]`).

@@ -4,6 +4,7 @@
 //! - [`graph_encoder`]: per-node encoder and masked aggregation to the observer.
 //! - [`fast_math`]: vectorisable tanh and sigmoid, and a differentiable tanh op on them.
 //! - [`fused_agg`]: the fused masked max/mean aggregation op (custom forward and backward).
+//! - [`fused_linear`]: a linear layer with its bias as one fused op (custom backward).
 //! - [`fused_nodes`]: the encoder's whole per-node path (node MLP, messages, aggregation) as one fused op.
 //! - [`init`]: seeded weight initialisation (candle's own is unseeded).
 //! - [`gru`]: the recurrent core, with the input projection hoisted out of time.
@@ -15,6 +16,7 @@
 pub mod checkpoint;
 pub mod fast_math;
 pub mod fused_agg;
+pub mod fused_linear;
 pub mod fused_nodes;
 pub mod graph_encoder;
 pub mod gru;

@@ -7,7 +7,7 @@
 use super::fast_math::tanh_tensor;
 use super::graph_encoder::{GraphEncoder, GraphShape};
 use super::gru::Gru;
-use candle_core::{D, Module, Result, Tensor};
+use candle_core::{D, Result, Tensor};
 use candle_nn::{Init, Linear, VarBuilder, linear};
 
 /// Which heads the network has.
@@ -65,11 +65,9 @@ impl HeadPair {
     }
 
     fn forward(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
-        let logits = self.pi2.forward(&tanh_tensor(&self.pi1.forward(x)?)?)?;
-        let value = self
-            .v2
-            .forward(&tanh_tensor(&self.v1.forward(x)?)?)?
-            .squeeze(D::Minus1)?;
+        let lin = super::fused_linear::forward;
+        let logits = lin(&self.pi2, &tanh_tensor(&lin(&self.pi1, x)?)?)?;
+        let value = lin(&self.v2, &tanh_tensor(&lin(&self.v1, x)?)?)?.squeeze(D::Minus1)?;
         Ok((logits, value))
     }
 }

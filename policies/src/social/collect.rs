@@ -46,7 +46,7 @@ pub enum GuideMatch {
 /// A frozen guide network run alongside the policy being trained or
 /// evaluated. Its input is the car's observation with the car's own β
 /// replaced by the guide's β̄ (the guide's own training distribution).
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Teacher {
     net: PolicyNet,
     betas: Vec<f64>,
@@ -83,10 +83,145 @@ impl Teacher {
     }
 }
 
-/// Collects social rollouts from a batch of worlds.
+/// Collects social rollouts from a batch of worlds, split into shards of
+/// worlds collected in parallel, one thread each, as
+/// [`EgoCollector`](crate::train_ego::EgoCollector) does: the rollout
+/// depends on the shard count, not on the thread count, and one shard
+/// replays the unsharded collector.
 pub struct SocialCollector {
-    /// The worlds.
-    pub env: BatchEnv,
+    shards: Vec<SocialShard>,
+    threads: usize,
+    /// Policy probabilities of every sample of the last rollout `[T·C·3]`
+    /// (zeros for invalid samples).
+    pub probs: Vec<f32>,
+    /// Finished car lives since the last drain: (β, undiscounted return R^i), shard by shard.
+    pub lives: Vec<(f64, f64)>,
+    /// Ego episodes ended since the last drain.
+    pub ego_outcomes: Vec<Outcome>,
+}
+
+impl SocialCollector {
+    /// `envs` worlds of `cfg` seeded from `seed`, with `ego` driving, in one
+    /// shard on one thread; `hidden` is the trained network's recurrent size.
+    pub fn new(
+        cfg: ScenarioConfig,
+        envs: usize,
+        hidden: usize,
+        seed: u64,
+        ego: Box<dyn Policy>,
+        teacher: Option<Teacher>,
+    ) -> Result<Self> {
+        let mut ego = Some(ego);
+        Self::sharded(
+            cfg,
+            envs,
+            hidden,
+            seed,
+            1,
+            1,
+            |_| ego.take().ok_or_else(|| anyhow::anyhow!("one ego per shard")),
+            teacher,
+        )
+    }
+
+    /// `envs` worlds split into `shards` contiguous shards (sizes differing
+    /// by at most one) collected on `threads` threads; `ego(s)` makes shard
+    /// `s`'s ego driver, and each shard runs its own copy of the teacher.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sharded(
+        cfg: ScenarioConfig,
+        envs: usize,
+        hidden: usize,
+        seed: u64,
+        shards: usize,
+        threads: usize,
+        mut ego: impl FnMut(usize) -> Result<Box<dyn Policy>>,
+        teacher: Option<Teacher>,
+    ) -> Result<Self> {
+        anyhow::ensure!(
+            shards >= 1 && shards <= envs,
+            "rollout shards must be between 1 and --envs ({envs}), got {shards}"
+        );
+        anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
+        let shards = (0..shards)
+            .map(|s| {
+                let n = (s + 1) * envs / shards - s * envs / shards;
+                let seed = crate::train_ego::shard_seed(seed, s, shards);
+                SocialShard::new(cfg.clone(), n, hidden, seed, ego(s)?, teacher.clone())
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            shards,
+            threads,
+            probs: Vec::new(),
+            lives: Vec::new(),
+            ego_outcomes: Vec::new(),
+        })
+    }
+
+    /// Columns of a rollout (`envs × 12`).
+    pub fn columns(&self) -> usize {
+        self.shards.iter().map(SocialShard::columns).sum()
+    }
+
+    /// Extra input width of rollouts for `net`: its conditioning input, then
+    /// the teacher's columns when there is a teacher.
+    pub fn extra_dim(&self, net_heads: &HeadKind) -> usize {
+        self.shards.first().map_or(0, |s| s.extra_dim(net_heads))
+    }
+
+    /// Fills `r` (`[T, envs·12]`, extra width [`extra_dim`](Self::extra_dim))
+    /// with `r.t_len` steps of every world; returns the number of valid samples.
+    pub fn collect(&mut self, net: &PolicyNet, r: &mut Rollout) -> Result<u64> {
+        let c = self.columns();
+        anyhow::ensure!(
+            r.b == c && r.obs_dim == SOCIAL_OBS_DIM && r.extra_dim == self.extra_dim(&net.config().heads),
+            "rollout shape does not match the collector"
+        );
+        let threads = self.threads.clamp(1, self.shards.len());
+        let like: &Rollout = r;
+        if threads == 1 {
+            for s in &mut self.shards {
+                s.collect(net, like)?;
+            }
+        } else {
+            let per = self.shards.len().div_ceil(threads);
+            let results: Vec<Result<()>> = std::thread::scope(|scope| {
+                let mut groups = self.shards.chunks_mut(per);
+                let first = groups.next();
+                let handles: Vec<_> = groups
+                    .map(|g| scope.spawn(move || g.iter_mut().try_for_each(|s| s.collect(net, like))))
+                    .collect();
+                let mut out = vec![first.map_or(Ok(()), |g| g.iter_mut().try_for_each(|s| s.collect(net, like)))];
+                for h in handles {
+                    out.push(
+                        h.join()
+                            .unwrap_or_else(|_| Err(anyhow::anyhow!("a rollout thread panicked"))),
+                    );
+                }
+                out
+            });
+            results.into_iter().collect::<Result<Vec<()>>>()?;
+        }
+        self.probs.clear();
+        self.probs.resize(r.t_len * c * N_ACTIONS, 0.0);
+        let (mut col0, mut valid) = (0, 0);
+        for s in &mut self.shards {
+            let sc = s.columns();
+            r.scatter_shard(&s.part, col0);
+            crate::rollout::scatter_columns(&mut self.probs, &s.probs, r.t_len, c, col0, sc, N_ACTIONS);
+            self.lives.append(&mut s.lives);
+            self.ego_outcomes.append(&mut s.ego_outcomes);
+            valid += s.valid;
+            col0 += sc;
+        }
+        Ok(valid)
+    }
+}
+
+/// One shard of the collector's worlds, collected on one thread.
+struct SocialShard {
+    env: BatchEnv,
     ego: Box<dyn Policy>,
     hidden: Vec<f32>,
     teacher: Option<Teacher>,
@@ -94,19 +229,17 @@ pub struct SocialCollector {
     ego_actions: Vec<u8>,
     social_actions: Vec<u8>,
     life_return: Vec<f64>,
-    /// Policy probabilities of every sample of the last rollout `[T·C·3]`
-    /// (zeros for invalid samples).
-    pub probs: Vec<f32>,
-    /// Finished car lives since the last drain: (β, undiscounted return R^i).
-    pub lives: Vec<(f64, f64)>,
-    /// Ego episodes ended since the last drain.
-    pub ego_outcomes: Vec<Outcome>,
+    probs: Vec<f32>,
+    lives: Vec<(f64, f64)>,
+    ego_outcomes: Vec<Outcome>,
+    /// This shard's part of the rollout.
+    part: Rollout,
+    /// Valid samples of the last rollout.
+    valid: u64,
 }
 
-impl SocialCollector {
-    /// `envs` worlds of `cfg` seeded from `seed`, with `ego` driving;
-    /// `hidden` is the trained network's recurrent size.
-    pub fn new(
+impl SocialShard {
+    fn new(
         cfg: ScenarioConfig,
         envs: usize,
         hidden: usize,
@@ -131,23 +264,33 @@ impl SocialCollector {
             probs: Vec::new(),
             lives: Vec::new(),
             ego_outcomes: Vec::new(),
+            part: Rollout::new(0, 0, 0, 0, 0),
+            valid: 0,
         })
     }
 
-    /// Columns of a rollout (`envs × 12`).
-    pub fn columns(&self) -> usize {
+    fn columns(&self) -> usize {
         self.env.len() * MAX_SOCIAL
     }
 
-    /// Extra input width of rollouts for `net`: its conditioning input, then
-    /// the teacher's columns when there is a teacher.
-    pub fn extra_dim(&self, net_heads: &HeadKind) -> usize {
+    fn extra_dim(&self, net_heads: &HeadKind) -> usize {
         cond_width(net_heads) + if self.teacher.is_some() { TEACHER_COLS } else { 0 }
     }
 
-    /// Fills `r` (`[T, envs·12]`, extra width [`extra_dim`](Self::extra_dim))
-    /// with `r.t_len` steps of every world; returns the number of valid samples.
-    pub fn collect(&mut self, net: &PolicyNet, r: &mut Rollout) -> Result<u64> {
+    /// Fills its part of the rollout (shaped like `like`, with this shard's columns).
+    fn collect(&mut self, net: &PolicyNet, like: &Rollout) -> Result<()> {
+        let c = self.columns();
+        if (self.part.t_len, self.part.b, self.part.extra_dim) != (like.t_len, c, like.extra_dim) {
+            self.part = Rollout::new(like.t_len, c, like.obs_dim, like.extra_dim, net.hidden());
+        }
+        let mut part = std::mem::replace(&mut self.part, Rollout::new(0, 0, 0, 0, 0));
+        let res = self.collect_into(net, &mut part);
+        self.part = part;
+        self.valid = res?;
+        Ok(())
+    }
+
+    fn collect_into(&mut self, net: &PolicyNet, r: &mut Rollout) -> Result<u64> {
         let dev = Device::Cpu;
         let c = self.columns();
         let h = net.hidden();

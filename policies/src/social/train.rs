@@ -70,10 +70,19 @@ pub struct SocialCommon {
     #[arg(long, default_value_t = 25)]
     pub checkpoint_every: usize,
     /// Threads of the PPO update (each minibatch's sequences are split
-    /// between them and their gradients summed; 1: single-threaded). Run
-    /// with `RAYON_NUM_THREADS=1`, or candle's own threading competes for the cores.
-    #[arg(long, default_value_t = crate::ppo::DEFAULT_UPDATE_THREADS)]
+    /// between them and their gradients summed; 1: single-threaded).
+    /// candle's own intra-op threads are off (the binary sets
+    /// `RAYON_NUM_THREADS=1` unless it is set).
+    #[arg(long, default_value_t = crate::threads::default_threads())]
     pub update_threads: usize,
+    /// Threads of the rollout (each collects its shards of the worlds).
+    /// Results do not depend on it, only on `--rollout-shards`.
+    #[arg(long, default_value_t = crate::threads::default_threads())]
+    pub rollout_threads: usize,
+    /// Shards the worlds are split into for the rollout, each with its own
+    /// seeds, samplers and ego (1: the single-shard collector of earlier revisions).
+    #[arg(long, default_value_t = crate::train_ego::DEFAULT_ROLLOUT_SHARDS)]
+    pub rollout_shards: usize,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -197,6 +206,10 @@ pub struct StageSummary {
     pub wall_time_s: f64,
     /// Evaluation over the last training window.
     pub evaluation: serde_json::Value,
+    /// Wall time in the rollouts (s).
+    pub rollout_s: f64,
+    /// Wall time in the updates (s).
+    pub update_s: f64,
 }
 
 /// Runs `train-social-guides`.
@@ -361,7 +374,6 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         ..ScenarioConfig::default()
     };
     cfg.validate().context("scenario")?;
-    let ego = load_ego(&c.checkpoints, &c.ego)?;
     let model = SocialModelConfig {
         policy: social_config(c.hidden, job.heads.clone()),
         beta: job.a2c_beta,
@@ -378,7 +390,16 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         .as_ref()
         .map(|(g, _, d)| Teacher::new(g.clone(), GuideMatch::Within(*d)))
         .transpose()?;
-    let mut col = SocialCollector::new(cfg, c.envs, c.hidden, derive_seed(job.seed, 0), ego, teacher)?;
+    let mut col = SocialCollector::sharded(
+        cfg,
+        c.envs,
+        c.hidden,
+        derive_seed(job.seed, 0),
+        c.rollout_shards,
+        c.rollout_threads,
+        |_| load_ego(&c.checkpoints, &c.ego),
+        teacher,
+    )?;
     let cw = cond_width(&job.heads);
     let xd = col.extra_dim(&job.heads);
     let mut rollout = Rollout::new(c.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
@@ -426,10 +447,14 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     let (mut samples, mut updates) = (0u64, 0u64);
     let mut lives: Vec<(f64, f64)> = Vec::new();
     let mut outcomes: Vec<Outcome> = Vec::new();
+    let (mut rollout_s, mut update_s) = (0.0, 0.0);
     while samples < job.samples {
+        let t0 = Instant::now();
         let rnet = detached_net(&varmap, &model.policy, "policy")?;
         samples += col.collect(&rnet, &mut rollout)?;
         rollout.compute_gae(job.ppo.gamma, job.ppo.lambda);
+        let t1 = Instant::now();
+        rollout_s += (t1 - t0).as_secs_f64();
         opt.lr = job.lr * (1.0 - (samples as f64 / job.samples as f64).min(1.0)).max(0.02);
         let stats = ppo::update(
             &net,
@@ -441,6 +466,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             job.teacher.is_some().then_some(&reg as &ppo::ExtraLossFn),
             &mut rng,
         )?;
+        update_s += t1.elapsed().as_secs_f64();
         updates += 1;
         lives.append(&mut col.lives);
         outcomes.append(&mut col.ego_outcomes);
@@ -489,7 +515,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     let m = manifest(&job, &model, samples, wall, evaluation.clone(), updates, c)?;
     checkpoint::save(&c.checkpoints, &varmap, &m)?;
     eprintln!(
-        "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s); {}",
+        "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s; rollout {rollout_s:.1} s, update {update_s:.1} s); {}",
         job.name,
         samples as f64 / wall.max(1e-9),
         evaluation
@@ -500,6 +526,8 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         samples,
         wall_time_s: wall,
         evaluation,
+        rollout_s,
+        update_s,
     })
 }
 
@@ -560,6 +588,8 @@ fn manifest(
             "updates": updates,
             "envs": c.envs,
             "rollout_steps": c.steps,
+            "rollout_shards": c.rollout_shards,
+            "rollout_threads": c.rollout_threads,
             "lr": job.lr,
             "ppo": job.ppo,
             "stage": job.notes,
