@@ -135,17 +135,21 @@ pub(crate) fn max_mean_backward(
     n: usize,
     h: usize,
 ) -> (Vec<f32>, Vec<f32>) {
+    let args = argmax_runs(src, starts, dst, h);
+    max_mean_backward_with_arg(src, starts, dst, g, n, h, &args)
+}
+
+/// Per row and unit, the position in its run of the first present node
+/// attaining the max of `relu(src + dst)`, `u32::MAX` where that max is 0
+/// (`[R, H]`): which node the max's gradient goes to.
+pub(crate) fn argmax_runs(src: &[f32], starts: &[usize], dst: &[f32], h: usize) -> Vec<u32> {
     let r = starts.len() - 1;
-    let mut gs = vec![0f32; src.len()];
-    let mut gd = vec![0f32; r * h];
-    let inv_n = 1.0 / n as f32;
     let mut best = vec![0f32; h];
-    // u32 like the f32 lanes, and selects instead of branches, so that both
-    // loops vectorise (this backward was 8% of an update with branches).
-    let mut arg = vec![u32::MAX; h];
-    for i in 0..r {
+    // u32 like the f32 lanes, and selects instead of branches, so that the
+    // loop vectorises (this backward was 8% of an update with branches).
+    let mut args = vec![u32::MAX; r * h];
+    for (i, arg) in args.chunks_exact_mut(h.max(1)).enumerate() {
         best.fill(0.0);
-        arg.fill(u32::MAX);
         let di = &dst[i * h..(i + 1) * h];
         let (lo, hi) = (starts[i], starts[i + 1]);
         for (p, s) in src[lo * h..hi * h].chunks_exact(h).enumerate() {
@@ -157,6 +161,29 @@ pub(crate) fn max_mean_backward(
                 *a = if better { p } else { *a };
             }
         }
+    }
+    args
+}
+
+/// [`max_mean_backward`] with the max's nodes already known (`args` from
+/// [`argmax_runs`], or from the forward pass that found them).
+pub(crate) fn max_mean_backward_with_arg(
+    src: &[f32],
+    starts: &[usize],
+    dst: &[f32],
+    g: &[f32],
+    n: usize,
+    h: usize,
+    args: &[u32],
+) -> (Vec<f32>, Vec<f32>) {
+    let r = starts.len() - 1;
+    let mut gs = vec![0f32; src.len()];
+    let mut gd = vec![0f32; r * h];
+    let inv_n = 1.0 / n as f32;
+    for i in 0..r {
+        let arg = &args[i * h..(i + 1) * h];
+        let di = &dst[i * h..(i + 1) * h];
+        let (lo, hi) = (starts[i], starts[i + 1]);
         let gmax = &g[i * 2 * h..i * 2 * h + h];
         let gmean = &g[i * 2 * h + h..(i + 1) * 2 * h];
         let gdi = &mut gd[i * h..(i + 1) * h];

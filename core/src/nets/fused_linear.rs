@@ -56,21 +56,18 @@ impl CustomOp3 for LinearOp {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
+        use candle_core::backend::BackendStorage;
         let (r, i, o) = self.dims(l1.shape().dims(), l2.shape().dims(), l3.shape().dims())?;
-        let (x, w, b) = (
-            contiguous(s1, l1, "x")?,
-            contiguous(s2, l2, "weight")?,
-            contiguous(s3, l3, "bias")?,
-        );
-        let mut y = gemm_t(
-            &CpuStorage::F32(x.to_vec()),
-            false,
-            &CpuStorage::F32(w.to_vec()),
-            self.0 == WeightLayout::OutIn,
-            r,
-            i,
-            o,
-        )?;
+        let b = contiguous(s3, l3, "bias")?;
+        // The gemm reads x and W in place, through their layouts.
+        let wl = match self.0 {
+            WeightLayout::OutIn => l2.transpose(0, 1)?,
+            WeightLayout::InOut => l2.clone(),
+        };
+        let mut y = match s1.matmul(s2, (1, r, o, i), l1, &wl)? {
+            CpuStorage::F32(v) => v,
+            other => candle_core::bail!("fused linear: gemm returned {:?}", other.dtype()),
+        };
         for row in y.chunks_exact_mut(o.max(1)) {
             for (v, bv) in row.iter_mut().zip(b) {
                 *v += bv;

@@ -11,7 +11,7 @@
 //! ride in the matmuls as a row of ones, and everything is two gemms forward
 //! and four backward. The node features are data (no gradient).
 
-use super::fused_agg::{contiguous, max_mean_backward, max_mean_forward, present_runs};
+use super::fused_agg::{argmax_runs, contiguous, max_mean_backward_with_arg, max_mean_forward, present_runs};
 use super::gru::gemm;
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
@@ -23,6 +23,9 @@ struct NodePath {
     feat: usize,
     node_hidden: usize,
     hidden: usize,
+    /// The forward pass's intermediates and the max's nodes, kept for the
+    /// backward pass (which otherwise recomputes them: two gemms and a scan).
+    saved: std::sync::Mutex<Option<(Parts, Vec<u32>)>>,
 }
 
 /// Row-major `[rows, cols]` → `[cols, rows]`.
@@ -128,6 +131,12 @@ impl CustomOp3 for NodePath {
         );
         let parts = self.parts(nodes, w, r)?;
         let out = max_mean_forward(&parts.src, &parts.starts, dst, self.nodes, self.hidden);
+        // Kept only while the op is part of an autograd graph (an untracked
+        // op is dropped with its output's construction).
+        let args = argmax_runs(&parts.src, &parts.starts, dst, self.hidden);
+        if let Ok(mut saved) = self.saved.lock() {
+            *saved = Some((parts, args));
+        }
         Ok((CpuStorage::F32(out), Shape::from((r, 2 * self.hidden))))
     }
 
@@ -141,13 +150,20 @@ impl CustomOp3 for NodePath {
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let r = self.dims(nodes.dims(), dst.dims(), w.dims())?;
         let (f, nh, h) = (self.feat, self.node_hidden, self.hidden);
-        let nodes_v = nodes.flatten_all()?.to_vec1::<f32>()?;
         let dst_v = dst.flatten_all()?.to_vec1::<f32>()?;
         let w_v = w.flatten_all()?.to_vec1::<f32>()?;
         let g = grad.flatten_all()?.to_vec1::<f32>()?;
-        // Recomputed rather than stored: two small gemms.
-        let parts = self.parts(&nodes_v, &w_v, r)?;
-        let (gs, gd) = max_mean_backward(&parts.src, &parts.starts, &dst_v, &g, self.nodes, h);
+        let saved = self.saved.lock().ok().and_then(|mut s| s.take());
+        let (parts, args) = match saved {
+            Some(s) => s,
+            None => {
+                let nodes_v = nodes.flatten_all()?.to_vec1::<f32>()?;
+                let parts = self.parts(&nodes_v, &w_v, r)?;
+                let args = argmax_runs(&parts.src, &parts.starts, &dst_v, h);
+                (parts, args)
+            }
+        };
+        let (gs, gd) = max_mean_backward_with_arg(&parts.src, &parts.starts, &dst_v, &g, self.nodes, h, &args);
         let p = parts.present.len();
         let mut gw = vec![0f32; w_v.len()];
         if p > 0 {
@@ -203,6 +219,7 @@ pub fn node_path(nodes: &Tensor, dst: &Tensor, mask: &Tensor, packed: &Tensor, n
         feat: f,
         node_hidden,
         hidden: h,
+        saved: std::sync::Mutex::new(None),
     };
     nodes
         .contiguous()?
