@@ -50,7 +50,7 @@ pub fn seeded_init(varmap: &VarMap, prefix: &str, seed: u64) -> Result<()> {
         let values: Vec<f32> = (0..var.elem_count())
             .map(|_| rng.uniform_range(-bound, bound) as f32)
             .collect();
-        var.set(&Tensor::from_vec(values, dims.as_slice(), var.device())?)?;
+        var.set(&Tensor::from_vec(values, dims.as_slice(), var.device())?.to_dtype(var.dtype())?)?;
     }
     Ok(())
 }

@@ -420,6 +420,10 @@ mod tests {
             ..VaeConfig::default()
         };
         let vae = Vae::new(cfg, vb).unwrap();
+        // Seeded: candle's own initialisation is not, and about one draw in
+        // twenty put a ReLU kink within the finite-difference step of the
+        // gradient check, which then failed at random.
+        crate::nets::init::seeded_init(&varmap, "", 17).unwrap();
         (varmap, vae)
     }
 
