@@ -449,6 +449,15 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
             args.sgemm_reps,
             100.0 * gflops / sgemm
         );
+        // The loop runs on both cores: its share of what two cores' sgemm
+        // would do (the one-thread figure twice; candle's threads are off).
+        let cores = crate::threads::default_threads() as f64;
+        let per_core = sgemm / candle_core::utils::get_num_threads() as f64;
+        println!(
+            "two-core roofline: {:.1} GFLOP/s ({cores} × the measured sgemm per thread); the loop reaches {:.1}% of it",
+            cores * per_core,
+            100.0 * gflops / (cores * per_core)
+        );
     }
     print_threads(args);
     println!("train_samples_per_s: {sps:.0}");

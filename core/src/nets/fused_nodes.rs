@@ -12,7 +12,7 @@
 //! and four backward. The node features are data (no gradient).
 
 use super::fused_agg::{argmax_runs, contiguous, max_mean_backward_with_arg, max_mean_forward, present_runs};
-use super::gru::gemm;
+use super::gru::{gemm, gemm_t};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
 /// Sizes of the fused node path; the presence mask is data, not an input.
@@ -26,17 +26,9 @@ struct NodePath {
     /// The forward pass's intermediates and the max's nodes, kept for the
     /// backward pass (which otherwise recomputes them: two gemms and a scan).
     saved: std::sync::Mutex<Option<(Parts, Vec<u32>)>>,
-}
-
-/// Row-major `[rows, cols]` → `[cols, rows]`.
-fn transpose(a: &[f32], rows: usize, cols: usize) -> Vec<f32> {
-    let mut t = vec![0f32; a.len()];
-    for i in 0..rows {
-        for j in 0..cols {
-            t[j * rows + i] = a[i * cols + j];
-        }
-    }
-    t
+    /// Whether the output takes part in an autograd graph (then the forward
+    /// keeps what the backward needs).
+    keep_for_backward: bool,
 }
 
 /// Forward intermediates on the present nodes.
@@ -131,11 +123,13 @@ impl CustomOp3 for NodePath {
         );
         let parts = self.parts(nodes, w, r)?;
         let out = max_mean_forward(&parts.src, &parts.starts, dst, self.nodes, self.hidden);
-        // Kept only while the op is part of an autograd graph (an untracked
-        // op is dropped with its output's construction).
-        let args = argmax_runs(&parts.src, &parts.starts, dst, self.hidden);
-        if let Ok(mut saved) = self.saved.lock() {
-            *saved = Some((parts, args));
+        // Kept for the backward pass, when there will be one (inference
+        // skips the argmax scan).
+        if self.keep_for_backward {
+            let args = argmax_runs(&parts.src, &parts.starts, dst, self.hidden);
+            if let Ok(mut saved) = self.saved.lock() {
+                *saved = Some((parts, args));
+            }
         }
         Ok((CpuStorage::F32(out), Shape::from((r, 2 * self.hidden))))
     }
@@ -168,22 +162,31 @@ impl CustomOp3 for NodePath {
         let mut gw = vec![0f32; w_v.len()];
         if p > 0 {
             let (_, w2) = self.split(&w_v);
-            // W₂b's gradient (bias in its last row) = aᵀ gs.
-            let at = transpose(&parts.a, p, nh + 1);
+            // Transposed operands are read through strides (gemm_t), not copied.
+            let a = CpuStorage::F32(parts.a);
             let gs = CpuStorage::F32(gs);
-            let gw2 = gemm(&CpuStorage::F32(at), &gs, nh + 1, p, h)?;
+            // W₂b's gradient (bias in its last row) = aᵀ gs.
+            let gw2 = gemm_t(&a, true, &gs, false, nh + 1, p, h)?;
             // Through W₂ (without its bias row) and the first ReLU.
-            let w2t = transpose(&w2[..nh * h], nh, h);
-            let mut gz = gemm(&gs, &CpuStorage::F32(w2t), p, h, nh)?;
+            let w2 = CpuStorage::F32(w2[..nh * h].to_vec());
+            let mut gz = gemm_t(&gs, false, &w2, true, p, h, nh)?;
+            let a = a.as_slice::<f32>()?;
             for row in 0..p {
                 for c in 0..nh {
-                    if parts.a[row * (nh + 1) + c] <= 0.0 {
+                    if a[row * (nh + 1) + c] <= 0.0 {
                         gz[row * nh + c] = 0.0;
                     }
                 }
             }
-            let xt = transpose(&parts.x, p, f + 1);
-            let gw1 = gemm(&CpuStorage::F32(xt), &CpuStorage::F32(gz), f + 1, p, nh)?;
+            let gw1 = gemm_t(
+                &CpuStorage::F32(parts.x),
+                true,
+                &CpuStorage::F32(gz),
+                false,
+                f + 1,
+                p,
+                nh,
+            )?;
             let (g1, g2) = gw.split_at_mut(gw1.len());
             g1.copy_from_slice(&gw1);
             g2.copy_from_slice(&gw2);
@@ -220,6 +223,7 @@ pub fn node_path(nodes: &Tensor, dst: &Tensor, mask: &Tensor, packed: &Tensor, n
         node_hidden,
         hidden: h,
         saved: std::sync::Mutex::new(None),
+        keep_for_backward: dst.track_op() || packed.track_op(),
     };
     nodes
         .contiguous()?
