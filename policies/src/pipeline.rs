@@ -74,10 +74,12 @@ enum Output {
     Report(PathBuf),
 }
 
-/// One stage: its name, what marks it done, and its measured wall time at
-/// scale 1 on this machine (for the estimate): the full run of 2026-12-15,
-/// stages 1–6 built at 400223a, 7–11 at a9fc23b (the faster trainer; the
-/// estimate scales the rest by how the finished stages compared).
+/// One stage: its name, what marks it done, and its wall time at scale 1
+/// on this machine (for the estimate), measured stage by stage on
+/// 2026-12-16 at 7c46c60: the cheap stages whole, the ego stages on 1M
+/// samples scaled to their budgets plus their validations and evaluation
+/// (`vae_mixed`, `ego_ours_wo_guides` and the figure taken as their twins';
+/// the estimate scales the rest by how the finished stages compared).
 struct Stage {
     title: &'static str,
     output: Output,
@@ -132,52 +134,52 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "collect IDM trait-inference windows",
             output: Output::FileOr(idm_data.clone(), "vae"),
-            expected_s: 5.0,
+            expected_s: 2.0,
         },
         Stage {
             title: "pretrain the trait VAE `vae`",
             output: cks(&["vae"]),
-            expected_s: 195.0,
+            expected_s: 162.0,
         },
         Stage {
             title: "train the baseline ego `ego_liu2022` against IDM traffic",
             output: trained("ego_liu2022", budget::EGO_LIU),
-            expected_s: 1210.0,
+            expected_s: 545.0,
         },
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
             output: Output::Trained(social_outputs),
-            expected_s: 660.0,
+            expected_s: 141.0,
         },
         Stage {
             title: "collect mixed windows (IDM and meta-policy cars)",
             output: Output::FileOr(mixed_data.clone(), "vae_mixed"),
-            expected_s: 45.0,
+            expected_s: 29.0,
         },
         Stage {
             title: "pretrain the mixed trait VAE `vae_mixed`",
             output: cks(&["vae_mixed"]),
-            expected_s: 170.0,
+            expected_s: 162.0,
         },
         Stage {
             title: "train the robust ego `ego_ours` (IDM or meta-policy episodes)",
             output: trained("ego_ours", budget::EGO_OURS),
-            expected_s: 1300.0,
+            expected_s: 710.0,
         },
         Stage {
             title: "train `ego_ours_wo_guides` (IDM or ablation episodes)",
             output: trained("ego_ours_wo_guides", budget::EGO_OURS),
-            expected_s: 1140.0,
+            expected_s: 710.0,
         },
         Stage {
             title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
             output: trained("ego_ma2020", budget::EGO_MA),
-            expected_s: 1740.0,
+            expected_s: 1555.0,
         },
         Stage {
             title: "cross-evaluation (4 egos × 6 social sets)",
             output: Output::Report(args.reports.join("cross_eval.csv")),
-            expected_s: 80.0,
+            expected_s: 66.0,
         },
         Stage {
             title: "qualitative figure",
