@@ -17,7 +17,9 @@ fn bench(args: &[&str], env: &[(&str, &str)]) -> String {
     for (k, v) in env {
         cmd.env(k, v);
     }
-    let out = cmd.output().expect("running tjunction-policies");
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("running tjunction-policies: {e}"));
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
