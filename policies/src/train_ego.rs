@@ -136,7 +136,7 @@ pub struct TrainEgoArgs {
     pub rollout_threads: usize,
     /// Shards the worlds are split into for the rollout, each with its own
     /// seeds and action sampler (1: the single-shard collector of earlier
-    /// revisions, reproduced exactly).
+    /// revisions, reproduced exactly; at most one per world).
     #[arg(long, default_value_t = DEFAULT_ROLLOUT_SHARDS)]
     pub rollout_shards: usize,
     /// Updates between checkpoints.
@@ -300,6 +300,12 @@ pub struct EgoCollector {
 /// Default number of rollout shards: two, one per core of the 2-core machine.
 pub const DEFAULT_ROLLOUT_SHARDS: usize = 2;
 
+/// The shards a rollout of `envs` worlds really has when `shards` are asked
+/// for: at most one per world (what the manifests record).
+pub fn effective_shards(shards: usize, envs: usize) -> usize {
+    shards.clamp(1, envs.max(1))
+}
+
 /// The seed of shard `s` of `shards`: a single shard keeps the collector's
 /// own seed, so it replays the unsharded collector.
 pub(crate) fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {
@@ -329,11 +335,10 @@ impl EgoCollector {
         threads: usize,
         t_len: usize,
     ) -> Result<Self> {
-        anyhow::ensure!(
-            shards >= 1 && shards <= envs,
-            "rollout shards must be between 1 and --envs ({envs}), got {shards}"
-        );
+        anyhow::ensure!(shards >= 1, "rollout shards must be at least 1");
         anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
+        // No empty shards: fewer worlds than shards give one world each.
+        let shards = effective_shards(shards, envs);
         let shards = (0..shards)
             .map(|s| {
                 let n = (s + 1) * envs / shards - s * envs / shards;
@@ -996,7 +1001,7 @@ fn write_checkpoint(
             "lr": args.ppo.lr,
             "update_threads": args.update_threads,
             "rollout_threads": args.rollout_threads,
-            "rollout_shards": args.rollout_shards,
+            "rollout_shards": effective_shards(args.rollout_shards, args.envs),
             "history": meta.history,
             "selection": if args.select.active() {
                 serde_json::json!({
@@ -1097,6 +1102,9 @@ mod tests {
         // Uneven shards (5 worlds in 3) and more threads than shards work too.
         let (three, _) = rollout_of(3, 4);
         assert!(three.rewards.iter().all(|r| r.is_finite()));
-        assert!(EgoCollector::sharded(ScenarioConfig::default(), 2, 16, 9, 3, 1, 4).is_err());
+        // More shards than worlds: one world each.
+        let col = EgoCollector::sharded(ScenarioConfig::default(), 2, 16, 9, 3, 1, 4).unwrap();
+        assert_eq!(col.shards(), 2);
+        assert!(EgoCollector::sharded(ScenarioConfig::default(), 2, 16, 9, 0, 1, 4).is_err());
     }
 }

@@ -10,6 +10,7 @@
 //! the meta-policy's KL regulariser (`method.md` §6 step 3).
 
 use crate::rollout::Rollout;
+use crate::train_ego::effective_shards;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
 use tjunction_core::agents::Policy;
@@ -138,11 +139,10 @@ impl SocialCollector {
         mut ego: impl FnMut(usize) -> Result<Box<dyn Policy>>,
         teacher: Option<Teacher>,
     ) -> Result<Self> {
-        anyhow::ensure!(
-            shards >= 1 && shards <= envs,
-            "rollout shards must be between 1 and --envs ({envs}), got {shards}"
-        );
+        anyhow::ensure!(shards >= 1, "rollout shards must be at least 1");
         anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
+        // No empty shards: fewer worlds than shards give one world each.
+        let shards = effective_shards(shards, envs);
         let shards = (0..shards)
             .map(|s| {
                 let n = (s + 1) * envs / shards - s * envs / shards;

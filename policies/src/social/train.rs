@@ -80,7 +80,8 @@ pub struct SocialCommon {
     #[arg(long, default_value_t = crate::threads::default_threads())]
     pub rollout_threads: usize,
     /// Shards the worlds are split into for the rollout, each with its own
-    /// seeds, samplers and ego (1: the single-shard collector of earlier revisions).
+    /// seeds, samplers and ego (1: the single-shard collector of earlier
+    /// revisions; at most one per world).
     #[arg(long, default_value_t = crate::train_ego::DEFAULT_ROLLOUT_SHARDS)]
     pub rollout_shards: usize,
     /// Hide the progress bar.
@@ -588,7 +589,7 @@ fn manifest(
             "updates": updates,
             "envs": c.envs,
             "rollout_steps": c.steps,
-            "rollout_shards": c.rollout_shards,
+            "rollout_shards": crate::train_ego::effective_shards(c.rollout_shards, c.envs),
             "rollout_threads": c.rollout_threads,
             "lr": job.lr,
             "ppo": job.ppo,
