@@ -43,6 +43,37 @@ pub fn default_threads() -> usize {
     available().clamp(1, 2)
 }
 
+/// Runs `f` on every shard, the shards split into contiguous groups on
+/// `threads` threads (the first group on the calling thread; one thread:
+/// all in turn on the caller). The first error wins, in shard order.
+pub fn for_each_shard<S: Send>(
+    shards: &mut [S],
+    threads: usize,
+    f: impl Fn(&mut S) -> anyhow::Result<()> + Sync,
+) -> anyhow::Result<()> {
+    let threads = threads.clamp(1, shards.len().max(1));
+    if threads == 1 {
+        return shards.iter_mut().try_for_each(&f);
+    }
+    let per = shards.len().div_ceil(threads);
+    let f = &f;
+    std::thread::scope(|scope| {
+        let mut groups = shards.chunks_mut(per);
+        let first = groups.next();
+        let handles: Vec<_> = groups
+            .map(|g| scope.spawn(move || g.iter_mut().try_for_each(f)))
+            .collect();
+        let mut out = vec![first.map_or(Ok(()), |g| g.iter_mut().try_for_each(f))];
+        for h in handles {
+            out.push(
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a rollout thread panicked"))),
+            );
+        }
+        out.into_iter().collect()
+    })
+}
+
 /// candle's intra-op thread count as its CPU backend will see it.
 pub fn candle_threads() -> usize {
     candle_core::utils::get_num_threads()

@@ -393,31 +393,7 @@ impl EgoCollector {
         if let Some(l) = self.labels.as_mut() {
             l.begin();
         }
-        let threads = self.threads.clamp(1, self.shards.len());
-        if threads == 1 {
-            for s in &mut self.shards {
-                s.collect(net, model)?;
-            }
-        } else {
-            // Contiguous groups of shards, one group per thread.
-            let per = self.shards.len().div_ceil(threads);
-            let results: Vec<Result<()>> = std::thread::scope(|scope| {
-                let mut groups = self.shards.chunks_mut(per);
-                let first = groups.next();
-                let handles: Vec<_> = groups
-                    .map(|g| scope.spawn(move || g.iter_mut().try_for_each(|s| s.collect(net, model))))
-                    .collect();
-                let mut out = vec![first.map_or(Ok(()), |g| g.iter_mut().try_for_each(|s| s.collect(net, model)))];
-                for h in handles {
-                    out.push(
-                        h.join()
-                            .unwrap_or_else(|_| Err(anyhow::anyhow!("a rollout thread panicked"))),
-                    );
-                }
-                out
-            });
-            results.into_iter().collect::<Result<Vec<()>>>()?;
-        }
+        crate::threads::for_each_shard(&mut self.shards, self.threads, |s| s.collect(net, model))?;
         let mut col0 = 0;
         for s in &mut self.shards {
             r.scatter_shard(&s.part, col0);

@@ -178,31 +178,8 @@ impl SocialCollector {
             r.b == c && r.obs_dim == SOCIAL_OBS_DIM && r.extra_dim == self.extra_dim(&net.config().heads),
             "rollout shape does not match the collector"
         );
-        let threads = self.threads.clamp(1, self.shards.len());
         let like: &Rollout = r;
-        if threads == 1 {
-            for s in &mut self.shards {
-                s.collect(net, like)?;
-            }
-        } else {
-            let per = self.shards.len().div_ceil(threads);
-            let results: Vec<Result<()>> = std::thread::scope(|scope| {
-                let mut groups = self.shards.chunks_mut(per);
-                let first = groups.next();
-                let handles: Vec<_> = groups
-                    .map(|g| scope.spawn(move || g.iter_mut().try_for_each(|s| s.collect(net, like))))
-                    .collect();
-                let mut out = vec![first.map_or(Ok(()), |g| g.iter_mut().try_for_each(|s| s.collect(net, like)))];
-                for h in handles {
-                    out.push(
-                        h.join()
-                            .unwrap_or_else(|_| Err(anyhow::anyhow!("a rollout thread panicked"))),
-                    );
-                }
-                out
-            });
-            results.into_iter().collect::<Result<Vec<()>>>()?;
-        }
+        crate::threads::for_each_shard(&mut self.shards, self.threads, |s| s.collect(net, like))?;
         self.probs.clear();
         self.probs.resize(r.t_len * c * N_ACTIONS, 0.0);
         let (mut col0, mut valid) = (0, 0);
