@@ -85,6 +85,7 @@ pub fn tanh_tensor(x: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nets::test_util::max_abs;
     use candle_core::{Device, Var};
 
     /// Every f32 in [−10, 10] on a grid of 2·10⁶ points, plus the tails.
@@ -140,38 +141,17 @@ mod tests {
         let w = Tensor::randn(0f32, 1.0, (7, 5), &dev).unwrap();
         let y = tanh_tensor(x.as_tensor()).unwrap();
         let y_ref = x.as_tensor().tanh().unwrap();
-        let d = (&y - &y_ref)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = max_abs(&(&y - &y_ref).unwrap());
         assert!(d <= TANH_MAX_ABS_ERROR, "forward {d}");
         let g = (y * &w).unwrap().sum_all().unwrap().backward().unwrap();
         let g_ref = (y_ref * &w).unwrap().sum_all().unwrap().backward().unwrap();
         let (a, b) = (g.get(x.as_tensor()).unwrap(), g_ref.get(x.as_tensor()).unwrap());
-        let d = (a - b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = max_abs(&(a - b).unwrap());
         assert!(d <= 4.0 * TANH_MAX_ABS_ERROR, "gradient {d}");
         // A strided (transposed) input is made contiguous first.
         let t = tanh_tensor(&x.as_tensor().t().unwrap()).unwrap();
         let t_ref = x.as_tensor().t().unwrap().tanh().unwrap();
-        let d = (t - t_ref)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = max_abs(&(t - t_ref).unwrap());
         assert!(d <= TANH_MAX_ABS_ERROR);
     }
 }
