@@ -306,9 +306,21 @@ pub fn effective_shards(shards: usize, envs: usize) -> usize {
     shards.clamp(1, envs.max(1))
 }
 
+/// The worlds and the seed of each shard of a rollout of `envs` worlds
+/// seeded `seed` in `shards` contiguous shards (sizes differing by at most
+/// one, none empty), after checking the shard and thread counts.
+pub(crate) fn shard_layout(envs: usize, seed: u64, shards: usize, threads: usize) -> Result<Vec<(usize, u64)>> {
+    anyhow::ensure!(shards >= 1, "rollout shards must be at least 1");
+    anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
+    let shards = effective_shards(shards, envs);
+    Ok((0..shards)
+        .map(|s| ((s + 1) * envs / shards - s * envs / shards, shard_seed(seed, s, shards)))
+        .collect())
+}
+
 /// The seed of shard `s` of `shards`: a single shard keeps the collector's
 /// own seed, so it replays the unsharded collector.
-pub(crate) fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {
+fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {
     if shards == 1 {
         seed
     } else {
@@ -335,15 +347,9 @@ impl EgoCollector {
         threads: usize,
         t_len: usize,
     ) -> Result<Self> {
-        anyhow::ensure!(shards >= 1, "rollout shards must be at least 1");
-        anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
-        // No empty shards: fewer worlds than shards give one world each.
-        let shards = effective_shards(shards, envs);
-        let shards = (0..shards)
-            .map(|s| {
-                let n = (s + 1) * envs / shards - s * envs / shards;
-                EgoShard::new(cfg.clone(), n, hidden, shard_seed(seed, s, shards), t_len)
-            })
+        let shards = shard_layout(envs, seed, shards, threads)?
+            .into_iter()
+            .map(|(n, seed)| EgoShard::new(cfg.clone(), n, hidden, seed, t_len))
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             shards,

@@ -10,7 +10,7 @@
 //! the meta-policy's KL regulariser (`method.md` §6 step 3).
 
 use crate::rollout::Rollout;
-use crate::train_ego::effective_shards;
+use crate::train_ego::shard_layout;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
 use tjunction_core::agents::Policy;
@@ -139,16 +139,10 @@ impl SocialCollector {
         mut ego: impl FnMut(usize) -> Result<Box<dyn Policy>>,
         teacher: Option<Teacher>,
     ) -> Result<Self> {
-        anyhow::ensure!(shards >= 1, "rollout shards must be at least 1");
-        anyhow::ensure!(threads >= 1, "rollout threads must be at least 1");
-        // No empty shards: fewer worlds than shards give one world each.
-        let shards = effective_shards(shards, envs);
-        let shards = (0..shards)
-            .map(|s| {
-                let n = (s + 1) * envs / shards - s * envs / shards;
-                let seed = crate::train_ego::shard_seed(seed, s, shards);
-                SocialShard::new(cfg.clone(), n, hidden, seed, ego(s)?, teacher.clone())
-            })
+        let shards = shard_layout(envs, seed, shards, threads)?
+            .into_iter()
+            .enumerate()
+            .map(|(s, (n, seed))| SocialShard::new(cfg.clone(), n, hidden, seed, ego(s)?, teacher.clone()))
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             shards,
