@@ -314,10 +314,6 @@ pub fn update(
     let dev = Device::Cpu;
     let t_len = rollout.t_len;
     let b = rollout.b;
-    let mb = cfg.minibatches.clamp(1, b);
-    let rt = tensors(rollout, net.hidden(), &dev)?;
-    let mut stats = UpdateStats::default();
-    let mut n_mb = 0f32;
     // Columns without a valid sample (a social slot that held no learned
     // car this rollout) add nothing to the loss: leave them out of the
     // minibatches instead of running the network on them. The ego's columns
@@ -329,8 +325,11 @@ pub fn update(
     if b_active == 0 {
         return Ok(UpdateStats::default());
     }
-    let mb = mb.min(b_active);
+    let mb = cfg.minibatches.clamp(1, b_active);
     let per = b_active / mb;
+    let rt = tensors(rollout, net.hidden(), &dev)?;
+    let mut stats = UpdateStats::default();
+    let mut n_mb = 0f32;
     for _ in 0..cfg.epochs {
         // A seeded shuffle of the agents into minibatches.
         for i in (1..b_active).rev() {
