@@ -3,8 +3,8 @@
 //! values, rewards, done flags, episode-start flags and validity, plus the
 //! recurrent state at the start of the rollout, and GAE.
 
-/// One rollout of `T` steps of `B` agents.
-#[derive(Clone, Debug)]
+/// One rollout of `T` steps of `B` agents (the default: an empty one).
+#[derive(Clone, Debug, Default)]
 pub struct Rollout {
     /// Steps.
     pub t_len: usize,

@@ -451,7 +451,7 @@ impl EgoShard {
 
     /// Fills its part of the rollout with `T` steps of every world.
     fn collect(&mut self, net: &PolicyNet, model: &EgoModel) -> Result<()> {
-        let mut part = std::mem::replace(&mut self.part, Rollout::new(0, 0, 0, 0, 0));
+        let mut part = std::mem::take(&mut self.part);
         let res = self.collect_into(net, model, &mut part);
         self.part = part;
         res

@@ -235,7 +235,7 @@ impl SocialShard {
             probs: Vec::new(),
             lives: Vec::new(),
             ego_outcomes: Vec::new(),
-            part: Rollout::new(0, 0, 0, 0, 0),
+            part: Rollout::default(),
             valid: 0,
         })
     }
@@ -254,7 +254,7 @@ impl SocialShard {
         if (self.part.t_len, self.part.b, self.part.extra_dim) != (like.t_len, c, like.extra_dim) {
             self.part = Rollout::new(like.t_len, c, like.obs_dim, like.extra_dim, net.hidden());
         }
-        let mut part = std::mem::replace(&mut self.part, Rollout::new(0, 0, 0, 0, 0));
+        let mut part = std::mem::take(&mut self.part);
         let res = self.collect_into(net, &mut part);
         self.part = part;
         self.valid = res?;
