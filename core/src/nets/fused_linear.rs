@@ -209,8 +209,10 @@ mod tests {
         let g2 = loss(&y).backward().unwrap();
         let want = gc.get(w.as_tensor()).unwrap().t().unwrap();
         assert!(max_abs(&(g2.get(w2.as_tensor()).unwrap() - want).unwrap()) < 1e-4);
-        // Shapes that do not fit are errors.
-        assert!(linear(x.as_tensor(), &wt.contiguous().unwrap(), b.as_tensor()).is_err() || i == o);
+        // Shapes that do not fit are errors: a [in, out] weight given as
+        // [out, in] (in ≠ o here), a bias of the wrong length.
+        assert_ne!(i, o);
+        assert!(linear(x.as_tensor(), &wt.contiguous().unwrap(), b.as_tensor()).is_err());
         assert!(
             linear(
                 x.as_tensor(),
