@@ -206,10 +206,11 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             update_threads: args.update_threads,
             rollout_threads: args.rollout_threads,
             rollout_shards: args.rollout_shards,
+            ego_reward: st::EgoReward::Present,
             quiet: true,
         };
         save_bench_ego(&common.checkpoints, "ego_bench", args.hidden)?;
-        let ppo = crate::ppo_args::PpoArgs::default();
+        let ppo = crate::ppo_args::SocialPpoArgs::default();
         let guides = st::train_guides(&st::TrainGuidesArgs {
             common: common.clone(),
             name: "social_guides".into(),
@@ -233,6 +234,7 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             samples: args.social_samples,
             lr: 7e-4,
             entropy: 0.01,
+            n_steps: st::A2C_N_STEPS,
         })?;
         let mut out = vec![guides, meta];
         out.append(&mut a2c);

@@ -16,7 +16,6 @@ use anyhow::{Context, Result};
 use plotters::prelude::*;
 use plotters::style::full_palette::{BLUE_300, GREEN_600, GREY_700, RED_400};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::time::Instant;
 use tjunction_core::agents::Policy;
 use tjunction_core::sim::ScenarioConfig;
@@ -150,57 +149,27 @@ pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
         }
     }
     let n = todo.len();
-    let next = Mutex::new(0usize);
-    let done: Mutex<Vec<Option<Cell>>> = Mutex::new(vec![None; n]);
     let start = Instant::now();
-    let finished = Mutex::new(0usize);
-    let jobs = args.jobs.clamp(1, n);
-    std::thread::scope(|s| -> Result<()> {
-        let workers: Vec<_> = (0..jobs)
-            .map(|_| {
-                s.spawn(|| -> Result<()> {
-                    loop {
-                        let k = {
-                            let mut g = next.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?;
-                            if *g >= n {
-                                return Ok(());
-                            }
-                            *g += 1;
-                            *g - 1
-                        };
-                        let (ego, social, ood) = &todo[k];
-                        let cell = eval_cell(args, ego, social, *ood)?;
-                        let r = &cell.result;
-                        let mut f = finished.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?;
-                        *f += 1;
-                        let el = start.elapsed().as_secs_f64();
-                        eprintln!(
-                            "[{}/{n}] {ego:<15} vs {social:<15}{} success {:.3} collision {:.3} timeout {:.3}   \
-                             ({el:.0} s, about {:.0} s left)",
-                            *f,
-                            if *ood { " (ood)" } else { "      " },
-                            r.success.p,
-                            r.collision.p,
-                            r.timeout.p,
-                            el / *f as f64 * (n - *f) as f64
-                        );
-                        drop(f);
-                        done.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?[k] = Some(cell);
-                    }
-                })
-            })
-            .collect();
-        for w in workers {
-            w.join()
-                .map_err(|_| anyhow::anyhow!("an evaluation thread panicked"))??;
-        }
-        Ok(())
-    })?;
-    done.into_inner()
-        .map_err(|_| anyhow::anyhow!("worker lock poisoned"))?
-        .into_iter()
-        .map(|c| c.ok_or_else(|| anyhow::anyhow!("a cell was not evaluated")))
-        .collect()
+    crate::threads::par_map(
+        &todo,
+        args.jobs,
+        |(ego, social, ood)| eval_cell(args, ego, social, *ood),
+        |_, cell, f| {
+            let r = &cell.result;
+            let el = start.elapsed().as_secs_f64();
+            eprintln!(
+                "[{f}/{n}] {:<15} vs {:<15}{} success {:.3} collision {:.3} timeout {:.3}   \
+                 ({el:.0} s, about {:.0} s left)",
+                cell.ego,
+                cell.social,
+                if cell.ood { " (ood)" } else { "      " },
+                r.success.p,
+                r.collision.p,
+                r.timeout.p,
+                el / f as f64 * (n - f) as f64
+            );
+        },
+    )
 }
 
 /// The CSV text of the cells.

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod cli_eval;
 pub mod cross_eval;
+pub mod dial;
 pub mod eval;
 pub mod ma2020;
 pub mod pipeline;

@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use tjunction_policies::{bench, cli_eval, cross_eval, pipeline, qualitative, social, train_ego, vae};
+use tjunction_policies::{bench, cli_eval, cross_eval, dial, pipeline, qualitative, social, train_ego, vae};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -31,6 +31,8 @@ enum Command {
     Eval(cli_eval::EvalArgs),
     /// Every ego method against every social set (the paper's Fig. 7).
     CrossEval(cross_eval::CrossEvalArgs),
+    /// Turn the β dial: an ego among cars all at one β, for every β.
+    Dial(dial::DialArgs),
     /// One seeded episode per ego as a strip of frames (the paper's Fig. 8).
     Qualitative(qualitative::QualitativeArgs),
     /// Measure the trainer's throughput.
@@ -61,6 +63,7 @@ fn main() -> Result<()> {
         Command::TrainEgo(a) => train_ego::train_ego(&a),
         Command::Eval(a) => cli_eval::run(&a),
         Command::CrossEval(a) => cross_eval::run(&a),
+        Command::Dial(a) => dial::run(&a),
         Command::Qualitative(a) => qualitative::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),
         Command::TrainSocialGuides(a) => social::train::train_guides(&a).map(|_| ()),

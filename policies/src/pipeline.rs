@@ -7,10 +7,13 @@
 //! the social drivers and their reports (`train-social`) → mixed windows
 //! (IDM and meta-policy cars) → `vae_mixed` → the robust egos `ego_ours`
 //! and `ego_ours_wo_guides` → the Ma et al. 2020 baseline `ego_ma2020` →
-//! the cross-evaluation → the qualitative figure.
+//! the cross-evaluation → the qualitative figure; the dial check runs after
+//! the social drivers (with the baseline ego) and again at the end (with
+//! the robust egos too).
 
 use crate::checkpoint;
 use crate::cross_eval::{self, CrossEvalArgs};
+use crate::dial::{self, DialArgs};
 use crate::qualitative::{self, QualitativeArgs};
 use crate::social::train::{self as social_train, TrainSocialArgs};
 use crate::social::{A2C_BETAS, a2c_name};
@@ -72,6 +75,13 @@ enum Output {
     FileOr(PathBuf, &'static str),
     /// A report file.
     Report(PathBuf),
+    /// The dial report with rows for this ego.
+    DialWith(PathBuf, &'static str),
+}
+
+/// Whether the dial report `csv` has rows for the ego `ego`.
+fn dial_has(csv: &Path, ego: &str) -> bool {
+    std::fs::read_to_string(csv).is_ok_and(|t| t.lines().skip(1).any(|l| l.split(',').nth(1) == Some(ego)))
 }
 
 /// One stage: its name, what marks it done, and its wall time at scale 1
@@ -97,6 +107,7 @@ mod budget {
     pub const EGO_OURS: u64 = 12_000_000;
     pub const EGO_MA: u64 = 10_000_000;
     pub const CROSS_EVAL_EPISODES: u64 = 500;
+    pub const DIAL_EPISODES: u64 = 500;
 }
 
 /// Runs `pipeline`.
@@ -152,6 +163,11 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             expected_s: 141.0,
         },
         Stage {
+            title: "the dial check of the social drivers with the baseline ego",
+            output: Output::DialWith(args.reports.join("dial.csv"), "liu2022"),
+            expected_s: 30.0,
+        },
+        Stage {
             title: "collect mixed windows (IDM and meta-policy cars)",
             output: Output::FileOr(mixed_data.clone(), "vae_mixed"),
             expected_s: 29.0,
@@ -186,6 +202,11 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             output: Output::Report(args.reports.join("qualitative.png")),
             expected_s: 10.0,
         },
+        Stage {
+            title: "the dial check with the baseline and the robust egos",
+            output: Output::DialWith(args.reports.join("dial.csv"), "ours"),
+            expected_s: 90.0,
+        },
     ];
     let n = stages.len();
     // The estimate: the remaining stages' scale-1 times, times the scale,
@@ -200,6 +221,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     .all(|(name, target)| checkpoint::finished(&args.checkpoints, name, *target)),
                 Output::FileOr(f, c) => f.is_file() || checkpoint::exists(&args.checkpoints, c),
                 Output::Report(f) => f.is_file(),
+                Output::DialWith(f, ego) => dial_has(f, ego),
             }
     };
     for (k, stage) in stages.iter().enumerate() {
@@ -231,6 +253,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     .join(", "),
                 Output::FileOr(f, c) => format!("{} or checkpoint `{c}`", f.display()),
                 Output::Report(f) => f.display().to_string(),
+                Output::DialWith(f, ego) => format!("{} with rows for `{ego}`", f.display()),
             };
             eprintln!("skipped: {what} exists");
             continue;
@@ -265,7 +288,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 }
                 social_train::train_social(&s)?;
             }
-            4 => {
+            5 => {
                 let mut c: CollectArgs = defaults(&strings(&[
                     "--seed",
                     "2",
@@ -280,9 +303,9 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 c.windows = scaled(budget::VAE_WINDOWS) as usize;
                 vae::collect(&c)?;
             }
-            5 => pretrain(args, &mixed_data, "vae_mixed", tiny, scaled)?,
-            6 | 7 => {
-                let (name, set) = if k == 6 {
+            6 => pretrain(args, &mixed_data, "vae_mixed", tiny, scaled)?,
+            7 | 8 => {
+                let (name, set) = if k == 7 {
                     ("ego_ours", "meta")
                 } else {
                     ("ego_ours_wo_guides", "meta_wo_guides")
@@ -301,7 +324,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 ];
                 train(&flags, budget::EGO_OURS)?;
             }
-            8 => {
+            9 => {
                 let flags = [
                     "--name",
                     "ego_ma2020",
@@ -314,10 +337,20 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 ];
                 train(&flags, budget::EGO_MA)?;
             }
-            9 => {
+            10 => {
                 let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 c.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
                 cross_eval::run(&c)?;
+            }
+            4 | 12 => {
+                let egos = if k == 4 {
+                    "liu2022"
+                } else {
+                    "liu2022,ours_wo_guides,ours"
+                };
+                let mut d: DialArgs = defaults(&with_dirs(strings(&["--egos", egos]), "--checkpoints"))?;
+                d.episodes = scaled(budget::DIAL_EPISODES).max(2) as usize;
+                dial::run(&d)?;
             }
             _ => {
                 let mut q: QualitativeArgs = defaults(&strings(&["--checkpoints", &ck]))?;

@@ -31,6 +31,13 @@ pub struct PpoConfig {
     pub epochs: usize,
     /// Minibatches per pass (the agents are split between them).
     pub minibatches: usize,
+    /// Value clipping: how far one update may move a sample's value from
+    /// the rollout's (in return units; 0: unclipped). [L] clips with the
+    /// surrogate's 0.2, which suits returns of a few units (the ego's ±3);
+    /// a social car's R^i + β·r⁰ spans ±12, and a 0.2 step per update kept
+    /// its value far behind its returns.
+    #[serde(default = "default_value_clip")]
+    pub value_clip: f32,
     /// Value loss weight.
     pub value_coef: f32,
     /// Entropy bonus weight.
@@ -48,6 +55,10 @@ pub struct PpoConfig {
 /// Default of [`PpoConfig::update_threads`]: one per core of the 2-core machine.
 pub const DEFAULT_UPDATE_THREADS: usize = 2;
 
+fn default_value_clip() -> f32 {
+    0.2
+}
+
 fn default_update_threads() -> usize {
     DEFAULT_UPDATE_THREADS
 }
@@ -58,6 +69,7 @@ impl Default for PpoConfig {
             gamma: 0.99,
             lambda: 0.95,
             clip: 0.2,
+            value_clip: default_value_clip(),
             epochs: 5,
             minibatches: 2,
             value_coef: 0.5,
@@ -210,8 +222,14 @@ fn part_loss(s: &Shared, cols: &[usize]) -> Result<Part> {
     let policy_loss = masked_mean(&s1.minimum(&s2)?.neg()?, &valid, count)?;
     let old_v = sel(&rt.values)?;
     let ret = sel(&rt.ret)?;
-    let v_clip = (&old_v + (&values - &old_v)?.clamp(-clip, clip)?)?;
-    let vl = (&values - &ret)?.sqr()?.maximum(&(v_clip - &ret)?.sqr()?)?;
+    let vl = (&values - &ret)?.sqr()?;
+    let vl = if cfg.value_clip > 0.0 {
+        let vc = cfg.value_clip as f64;
+        let v_clip = (&old_v + (&values - &old_v)?.clamp(-vc, vc)?)?;
+        vl.maximum(&(v_clip - &ret)?.sqr()?)?
+    } else {
+        vl
+    };
     let value_loss = (masked_mean(&vl, &valid, count)? * 0.5)?;
     let probs = logp_all.exp()?;
     let entropy = masked_mean(&(probs * &logp_all)?.sum(D::Minus1)?.neg()?, &valid, count)?;

@@ -74,6 +74,56 @@ pub fn for_each_shard<S: Send>(
     })
 }
 
+/// Maps `f` over `items` on `jobs` worker threads taking the next item as
+/// they finish one (a work queue, for jobs of uneven length), calling
+/// `done(k, &result, finished)` as each finishes; results come back in item
+/// order. The first error stops the workers from taking more items.
+pub fn par_map<I: Sync, T: Send>(
+    items: &[I],
+    jobs: usize,
+    f: impl Fn(&I) -> anyhow::Result<T> + Sync,
+    done: impl Fn(usize, &T, usize) + Sync,
+) -> anyhow::Result<Vec<T>> {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let n = items.len();
+    let next = AtomicUsize::new(0);
+    let finished = Mutex::new(0usize);
+    let failed = AtomicBool::new(false);
+    let results: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
+    let work = || -> anyhow::Result<()> {
+        loop {
+            let k = next.fetch_add(1, Ordering::SeqCst);
+            if k >= n || failed.load(Ordering::SeqCst) {
+                return Ok(());
+            }
+            let r = f(&items[k]).inspect_err(|_| failed.store(true, Ordering::SeqCst))?;
+            let mut fin = finished.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?;
+            *fin += 1;
+            done(k, &r, *fin);
+            drop(fin);
+            results.lock().map_err(|_| anyhow::anyhow!("worker lock poisoned"))?[k] = Some(r);
+        }
+    };
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let handles: Vec<_> = (1..jobs.clamp(1, n.max(1))).map(|_| scope.spawn(work)).collect();
+        let mut first = work();
+        for h in handles {
+            let r = h
+                .join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("a worker thread panicked")));
+            first = first.and(r);
+        }
+        first
+    })?;
+    results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("worker lock poisoned"))?
+        .into_iter()
+        .map(|r| r.ok_or_else(|| anyhow::anyhow!("an item was not processed")))
+        .collect()
+}
+
 /// candle's intra-op thread count as its CPU backend will see it.
 pub fn candle_threads() -> usize {
     candle_core::utils::get_num_threads()

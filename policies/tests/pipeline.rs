@@ -66,6 +66,9 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         "cross_eval.csv",
         "cross_eval.png",
         "qualitative.png",
+        "dial.csv",
+        "dial.json",
+        "dial.png",
     ] {
         assert!(rp.join(f).is_file(), "{f} missing");
     }
@@ -80,12 +83,20 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     assert!(!ood("ours", "meta") && !ood("ours", "idm") && ood("ours", "a2c_u-1_3"));
     assert!(ood("liu2022", "meta") && !ood("liu2022", "idm"));
     assert!(ood("ma2020", "meta") && !ood("ma2020", "idm"));
+    // The dial: the three learned drivers at every integer β, for the
+    // baseline and both robust egos (the last dial stage).
+    let dial = std::fs::read_to_string(rp.join("dial.csv")).unwrap();
+    assert_eq!(dial.lines().next(), Some("policy,ego,beta,success,collision,timeout"));
+    assert_eq!(dial.lines().count(), 1 + 3 * 3 * 7, "{dial}");
+    for row in ["meta,liu2022,-3,", "a2c,ours,3,", "meta_wo_guides,ours_wo_guides,0,"] {
+        assert!(dial.contains(row), "{row} missing:\n{dial}");
+    }
 
     // A second run finds everything done.
     let out = bin().args(args(&[])).output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(log.matches("skipped").count(), 11, "every stage skipped:\n{log}");
+    assert_eq!(log.matches("skipped").count(), 13, "every stage skipped:\n{log}");
 
     // The evaluator loads the checkpoint; its last line has the fixed format.
     let out = bin()

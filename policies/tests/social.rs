@@ -176,6 +176,7 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
         update_threads: 2,
         rollout_threads: 2,
         rollout_shards: 2,
+        ego_reward: train::EgoReward::Present,
         quiet: true,
     }
 }
@@ -233,10 +234,15 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
     let (wo_m, _) = checkpoint::read(&ck, "social_meta_wo_guides").unwrap();
     assert_eq!(wo_m.notes["stage"]["w_reg"], 0.0);
     let rep = dir.join("reports");
-    for (file, header, rows) in [
-        ("kl_vs_beta.csv", "beta,kl_meta,kl_meta_wo_guides", 9),
-        ("reward_vs_beta.csv", "beta,reward_meta,reward_meta_wo_guides", 9),
-        ("speed_vs_beta.csv", "beta,speed_meta,speed_meta_wo_guides", 17),
+    for (file, header, rows, cols) in [
+        ("kl_vs_beta.csv", "beta,kl_meta,kl_meta_wo_guides", 9, 3),
+        (
+            "reward_vs_beta.csv",
+            "beta,reward_meta,reward_meta_wo_guides,reward_meta_ci95,reward_meta_wo_guides_ci95",
+            9,
+            5,
+        ),
+        ("speed_vs_beta.csv", "beta,speed_meta,speed_meta_wo_guides", 17, 3),
     ] {
         let text = std::fs::read_to_string(rep.join(file)).unwrap();
         let mut lines = text.lines();
@@ -245,7 +251,7 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
             .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
             .collect();
         assert_eq!(body.len(), rows, "{file}");
-        assert!(body.iter().all(|r| r.len() == 3 && r.iter().all(|v| v.is_finite())));
+        assert!(body.iter().all(|r| r.len() == cols && r.iter().all(|v| v.is_finite())));
         assert_eq!(body[0][0], -1.0);
         assert_eq!(body[rows - 1][0], 3.0);
         assert!(rep.join(file.replace(".csv", ".png")).is_file());
@@ -268,9 +274,114 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
         assert_eq!(r.episodes, 2);
     }
     assert!(tjunction_policies::social::social_set("nope", &ck, 1).is_err());
+    // The dial: each driver at each β it has, every car at that β.
+    std::fs::copy(ck.join("ego_tiny.json"), ck.join("ego_liu2022.json")).unwrap();
+    std::fs::copy(ck.join("ego_tiny.safetensors"), ck.join("ego_liu2022.safetensors")).unwrap();
+    let dial_args = tjunction_policies::dial::DialArgs {
+        policies: vec!["meta".into(), "a2c".into(), "guides".into()],
+        egos: vec!["liu2022".into()],
+        betas: vec![-3.0, 0.5, 1.0],
+        episodes: 2,
+        seed: 5,
+        con_prob: 0.75,
+        greedy: false,
+        jobs: 2,
+        checkpoints: ck.clone(),
+        reports: rep.clone(),
+    };
+    tjunction_policies::dial::run(&dial_args).unwrap();
+    let text = std::fs::read_to_string(rep.join("dial.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "policy,ego,beta,success,collision,timeout");
+    let keys: Vec<String> = rows[1..]
+        .iter()
+        .map(|l| l.split(',').take(3).collect::<Vec<_>>().join(","))
+        .collect();
+    // A2C has no driver at 0.5, the guides none at -3 or 0.5.
+    assert_eq!(
+        keys,
+        [
+            "meta,liu2022,-3",
+            "meta,liu2022,0.5",
+            "meta,liu2022,1",
+            "a2c,liu2022,-3",
+            "a2c,liu2022,1",
+            "guides,liu2022,1"
+        ]
+    );
+    for l in &rows[1..] {
+        let v: Vec<f64> = l.split(',').skip(3).map(|x| x.parse().unwrap()).collect();
+        assert!((v.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{l}");
+    }
+    assert!(rep.join("dial.png").is_file() && rep.join("dial.json").is_file());
+    for (policy, beta) in [("meta", -3.0), ("a2c", 1.0), ("guides", 1.0)] {
+        let (mix, mut pol) = tjunction_policies::dial::fixed_beta_driver(policy, beta, &ck, 3)
+            .unwrap()
+            .unwrap();
+        assert_eq!(mix.beta, BetaDist::Fixed(beta));
+        let mut w = World::new(learned_cfg(mix.beta.clone()), 8).unwrap();
+        let mut acts = [0u8; MAX_SOCIAL];
+        pol.act(std::slice::from_ref(&w), &mut acts).unwrap();
+        w.step(1, &acts).unwrap();
+        let present: Vec<usize> = (1..=MAX_SOCIAL).filter(|s| w.is_present(*s)).collect();
+        assert!(!present.is_empty());
+        assert!(present.iter().all(|s| w.beta(*s) == beta), "{policy} at {beta}");
+    }
+    // A driver without a checkpoint fails before any episode runs.
+    let e = tjunction_policies::dial::run_cells(&tjunction_policies::dial::DialArgs {
+        checkpoints: dir.join("nowhere"),
+        ..dial_args
+    })
+    .unwrap_err();
+    assert!(format!("{e:#}").contains("social_meta"), "{e:#}");
     // The merging situation has the ego in the crossing and one learned car.
     let (w, slot) = reports::merging_situation(1.0).unwrap();
     assert_eq!(w.social_count(), 1);
     assert!(w.position(0).y > 2.0 && w.position(0).y < 4.0);
     assert!(w.position(slot).x < w.position(0).x);
+}
+
+#[test]
+fn departed_cars_get_the_rest_of_their_episodes_ego_reward() {
+    let n = net(HeadKind::BetaConditioned, 1.0);
+    // The same seeded collection, with the ego's reward shared or not: the
+    // actions do not depend on rewards, so only the rewards may differ.
+    let run = |share: bool, beta: f64| {
+        let ego = Box::new(ConstantPolicy::new(Role::Ego, 2).unwrap());
+        let mut col = SocialCollector::new(learned_cfg(BetaDist::Fixed(beta)), 3, 16, 11, ego, None).unwrap();
+        let xd = col.extra_dim(&n.config().heads);
+        let mut r = Rollout::new(16, 3 * MAX_SOCIAL, SOCIAL_OBS_DIM, xd, 16);
+        let valid = col.collect_episodes(&n, &mut r, 0.99, 0.95, share).unwrap();
+        assert_eq!(valid, r.valid.iter().filter(|v| **v > 0.0).count() as u64);
+        // Every column holds samples of a finished episode.
+        for j in 0..r.b {
+            assert!((0..r.t_len).any(|t| r.valid[t * r.b + j] > 0.0), "column {j} is empty");
+        }
+        (r, col.shared_credit)
+    };
+    let (present, none) = run(false, 1.0);
+    let (shared, credit) = run(true, 1.0);
+    assert_eq!(none, 0);
+    assert_eq!(present.actions, shared.actions);
+    assert_eq!(present.dones, shared.dones);
+    let mut changed = 0;
+    for i in 0..present.rewards.len() {
+        if present.rewards[i] != shared.rewards[i] {
+            // Only a departed car's last step takes the rest of the episode.
+            assert!(shared.dones[i] == 1.0 && shared.valid[i] == 1.0, "sample {i}");
+            changed += 1;
+        }
+    }
+    assert!(credit > 0 && changed > 0, "no car left before its episode ended");
+    let diffs: Vec<f32> = (0..present.rewards.len())
+        .filter(|&i| present.rewards[i] != shared.rewards[i])
+        .map(|i| shared.rewards[i] - present.rewards[i])
+        .collect();
+    eprintln!("credit diffs: {diffs:?}");
+    assert_ne!(present.adv, shared.adv);
+    // At β = 0 the ego's reward is worth nothing to a car.
+    let (p0, _) = run(false, 0.0);
+    let (s0, _) = run(true, 0.0);
+    assert_eq!(p0.rewards, s0.rewards);
+    assert_eq!(p0.adv, s0.adv);
 }

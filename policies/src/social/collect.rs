@@ -5,10 +5,16 @@
 //! GRU starts each car from a zero state. The ego is a fixed policy (the
 //! baseline ego of `method.md` §6 step 2).
 //!
+//! Training takes whole episodes ([`SocialCollector::collect_episodes`],
+//! see [`super::episodes`]), where the ego's reward can reach every car
+//! that shared the episode; the reports take plain rollouts
+//! ([`SocialCollector::collect`]).
+//!
 //! A frozen guide network can run alongside ([`Teacher`]), recurrent with
 //! its own state per column, recording the guide's action probabilities for
 //! the meta-policy's KL regulariser (`method.md` §6 step 3).
 
+use super::episodes::{EpisodeAssembler, StepInfo};
 use crate::rollout::Rollout;
 use crate::train_ego::shard_layout;
 use anyhow::Result;
@@ -99,6 +105,9 @@ pub struct SocialCollector {
     pub lives: Vec<(f64, f64)>,
     /// Ego episodes ended since the last drain.
     pub ego_outcomes: Vec<Outcome>,
+    /// Departed car lives since the last drain that received the rest of
+    /// their episode's β·r⁰.
+    pub shared_credit: u64,
 }
 
 impl SocialCollector {
@@ -150,7 +159,81 @@ impl SocialCollector {
             probs: Vec::new(),
             lives: Vec::new(),
             ego_outcomes: Vec::new(),
+            shared_credit: 0,
         })
+    }
+
+    /// Fills `r` (`[T, B]`, extra width [`extra_dim`](Self::extra_dim),
+    /// any `B`) with columns of finished episodes, advantages and returns
+    /// included (discount `gamma`, GAE `lambda`; `share`: the ego's reward
+    /// reaches every car that shared the episode, see [`super::episodes`]),
+    /// collecting `r.t_len`-step rollouts of every world until enough
+    /// episodes have ended; returns the number of valid samples. Columns
+    /// left over wait for the next call; `gamma`, `lambda` and `share` must
+    /// stay the same across calls.
+    pub fn collect_episodes(
+        &mut self,
+        net: &PolicyNet,
+        r: &mut Rollout,
+        gamma: f32,
+        lambda: f32,
+        share: bool,
+    ) -> Result<u64> {
+        anyhow::ensure!(
+            r.obs_dim == SOCIAL_OBS_DIM && r.extra_dim == self.extra_dim(&net.config().heads),
+            "rollout shape does not match the collector"
+        );
+        let like = Rollout {
+            t_len: r.t_len,
+            obs_dim: r.obs_dim,
+            extra_dim: r.extra_dim,
+            ..Rollout::default()
+        };
+        for s in &mut self.shards {
+            if s.asm.is_none() {
+                s.asm = Some(EpisodeAssembler::new(s.env.len(), gamma, lambda, share));
+            }
+        }
+        let ready = |shards: &[SocialShard]| -> usize {
+            shards
+                .iter()
+                .map(|s| s.asm.as_ref().map_or(0, |a| a.ready_columns()))
+                .sum()
+        };
+        while ready(&self.shards) < r.b {
+            crate::threads::for_each_shard(&mut self.shards, self.threads, |s| {
+                s.collect(net, &like)?;
+                if let Some(a) = s.asm.as_mut() {
+                    a.absorb(&s.part, &s.info);
+                }
+                Ok(())
+            })?;
+            for s in &mut self.shards {
+                self.lives.append(&mut s.lives);
+                self.ego_outcomes.append(&mut s.ego_outcomes);
+            }
+        }
+        // Round-robin over the shards, a world's worth of columns at a
+        // time, so no shard's episodes wait long.
+        let mut col = 0;
+        while col < r.b {
+            let before = col;
+            for s in &mut self.shards {
+                if let Some(a) = s.asm.as_mut() {
+                    col = a.take_into(r, col, (col + MAX_SOCIAL).min(r.b));
+                }
+            }
+            if col == before {
+                break;
+            }
+        }
+        anyhow::ensure!(col == r.b, "the episode pool ran dry");
+        for s in &mut self.shards {
+            if let Some(a) = s.asm.as_mut() {
+                self.shared_credit += std::mem::take(&mut a.credited);
+            }
+        }
+        Ok(r.valid.iter().filter(|v| **v > 0.0).count() as u64)
     }
 
     /// Columns of a rollout (`envs × 12`).
@@ -207,6 +290,10 @@ struct SocialShard {
     part: Rollout,
     /// Valid samples of the last rollout.
     valid: u64,
+    /// What the last rollout's steps carry besides it.
+    info: StepInfo,
+    /// Whole episodes, when training takes them.
+    asm: Option<EpisodeAssembler>,
 }
 
 impl SocialShard {
@@ -237,6 +324,8 @@ impl SocialShard {
             ego_outcomes: Vec::new(),
             part: Rollout::default(),
             valid: 0,
+            info: StepInfo::default(),
+            asm: None,
         })
     }
 
@@ -277,6 +366,8 @@ impl SocialShard {
         self.probs.resize(r.t_len * c * N_ACTIONS, 0.0);
         r.extra.fill(0.0);
         let mut valid_total = 0u64;
+        let envs = self.env.len();
+        self.info.resize(r.t_len, envs);
         let mut betas = vec![0f64; c];
         for t in 0..r.t_len {
             self.env.write_social_obs(r.obs_at(t))?;
@@ -347,6 +438,13 @@ impl SocialShard {
             for s in 0..c {
                 r.rewards[t * c + s] = 0.0;
                 r.dones[t * c + s] = 0.0;
+            }
+            for e in 0..envs {
+                self.info.ego_reward[t * envs + e] = self.env.reward[e * N_SLOTS];
+                self.info.ended[t * envs + e] = self.env.ended[e].is_some();
+            }
+            for i in 0..c {
+                self.info.beta[t * c + i] = betas[i] as f32;
             }
             for &i in &rows {
                 let (e, k) = (i / MAX_SOCIAL, i % MAX_SOCIAL);

@@ -11,6 +11,7 @@
 //! `ego_liu2022`, acting greedily.
 
 pub mod collect;
+pub mod episodes;
 pub mod meta;
 pub mod reports;
 pub mod train;

@@ -9,9 +9,11 @@
 //!   KL to the two nearest guides (β ± 0.5), each estimated on half the
 //!   samples. The guide sees each car as one of its own preference (the
 //!   car's own β feature replaced by β̄) and runs recurrently alongside.
-//! - `reward_vs_beta.csv` (`beta,reward_meta,reward_meta_wo_guides`): the
-//!   mean undiscounted return R^i = Σ (r^i + β·r⁰) per finished car life,
-//!   from the same runs.
+//! - `reward_vs_beta.csv` (`beta,reward_meta,reward_meta_wo_guides,
+//!   reward_meta_ci95,reward_meta_wo_guides_ci95`): the mean undiscounted
+//!   return R^i = Σ (r^i + β·r⁰) per finished car life while the car is
+//!   present, from the same runs, with the half-widths of their 95%
+//!   intervals.
 //! - `speed_vs_beta.csv` (`beta,speed_meta,speed_meta_wo_guides`): the
 //!   expected desired speed Σ_a p(a)·v(a) of one car in the fixed merging
 //!   situation of the paper's Fig. 1: the ego half-way through its turn,
@@ -93,6 +95,8 @@ pub struct BetaPoint {
     pub kl: f64,
     /// Mean return per finished car life.
     pub reward: f64,
+    /// Half-width of the reward's 95% interval (1.96 standard errors over lives).
+    pub reward_ci95: f64,
     /// Valid agent-samples used.
     pub samples: u64,
     /// Finished car lives.
@@ -152,10 +156,14 @@ pub fn kl_and_reward(
         total += count;
         lives.append(&mut col.lives);
     }
+    let n = lives.len().max(1) as f64;
+    let mean = lives.iter().map(|l| l.1).sum::<f64>() / n;
+    let var = lives.iter().map(|l| (l.1 - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
     Ok(BetaPoint {
         beta,
         kl: kl_sum / heads.len() as f64,
-        reward: lives.iter().map(|l| l.1).sum::<f64>() / lives.len().max(1) as f64,
+        reward: mean,
+        reward_ci95: 1.96 * (var / n).sqrt(),
         samples: total,
         lives: lives.len(),
     })
@@ -267,7 +275,7 @@ pub fn social_report(args: &SocialReportArgs) -> Result<()> {
     let mut points = Vec::new();
     for (a, b) in pa.into_iter().zip(pb) {
         kl_rows.push(vec![a.beta, a.kl, b.kl]);
-        rew_rows.push(vec![a.beta, a.reward, b.reward]);
+        rew_rows.push(vec![a.beta, a.reward, b.reward, a.reward_ci95, b.reward_ci95]);
         points.push((a, b));
     }
     let speed_rows = speed_table(&meta, &wo)?;
@@ -275,7 +283,7 @@ pub fn social_report(args: &SocialReportArgs) -> Result<()> {
     write_csv(&rep.join("kl_vs_beta.csv"), "beta,kl_meta,kl_meta_wo_guides", &kl_rows)?;
     write_csv(
         &rep.join("reward_vs_beta.csv"),
-        "beta,reward_meta,reward_meta_wo_guides",
+        "beta,reward_meta,reward_meta_wo_guides,reward_meta_ci95,reward_meta_wo_guides_ci95",
         &rew_rows,
     )?;
     write_csv(
@@ -335,6 +343,17 @@ pub fn claim_checks(kl: &[Vec<f64>], rew: &[Vec<f64>], speed: &[Vec<f64>]) -> se
     let kl_fail: Vec<f64> = kl.iter().filter(|r| r[1] >= r[2]).map(|r| r[0]).collect();
     let rew_fail: Vec<f64> = rew.iter().filter(|r| r[1] < r[2]).map(|r| r[0]).collect();
     let aggressive: Vec<f64> = rew.iter().filter(|r| r[0] <= 0.0).map(|r| r[1] - r[2]).collect();
+    // A gain counts when it exceeds the 95% interval of the difference
+    // (rows without intervals count every positive gain).
+    let significant: Vec<f64> = rew
+        .iter()
+        .filter(|r| r[0] <= 0.0)
+        .filter(|r| {
+            let ci = if r.len() >= 5 { r[3].hypot(r[4]) } else { 0.0 };
+            r[1] - r[2] > ci
+        })
+        .map(|r| r[0])
+        .collect();
     let non_mono = |c: usize| -> Vec<f64> {
         speed
             .windows(2)
@@ -349,6 +368,7 @@ pub fn claim_checks(kl: &[Vec<f64>], rew: &[Vec<f64>], speed: &[Vec<f64>]) -> se
         "reward_meta_at_least_ablation_everywhere": rew_fail.is_empty(),
         "reward_betas_where_not": rew_fail,
         "reward_gain_at_beta_le_0": aggressive,
+        "reward_gain_beyond_its_95pct_interval_at": significant,
         "speed_meta_monotone_decreasing": meta_up.is_empty(),
         "speed_meta_rises_at": meta_up,
         "speed_ablation_monotone_decreasing": non_mono(2).is_empty(),

@@ -10,11 +10,17 @@
 //! with a manifest recording the command, seed, samples, wall time and an
 //! evaluation over the last training window, a CSV log and a PNG curve.
 //!
-//! A2C here is the one-update-per-rollout special case of the PPO code: one
-//! epoch over one minibatch makes the probability ratio exactly 1, so the
-//! clipped surrogate is the plain policy gradient −A·∇log π and the clipped
-//! value loss the plain squared error; advantages are n-step returns
-//! (λ = 1) bootstrapped at the end of each rollout, normalised per rollout.
+//! Every stage trains on finished episodes ([`super::episodes`]): returns
+//! and GAE run over the whole episode (no bootstrap where a rollout cuts
+//! it), and with `--ego-reward shared` the ego's reward reaches every car
+//! that shared it.
+//!
+//! A2C here is the one-update-per-batch special case of the PPO code: one
+//! epoch over one minibatch makes the probability ratio exactly 1 for
+//! samples of the current policy, so the clipped surrogate is the plain
+//! policy gradient −A·∇log π and the clipped value loss the plain squared
+//! error; its batches are `--n-steps`-step pieces of finished episodes, and
+//! its advantages λ = 1 returns minus the value, normalised per batch.
 
 use super::collect::{GuideMatch, SocialCollector, Teacher, cond_width};
 use super::meta::{self, GUIDE_DISTANCE, W_REG};
@@ -23,7 +29,7 @@ use crate::adam::Adam;
 use crate::checkpoint;
 use crate::plot::{self, CsvLog, Series};
 use crate::ppo::{self, PpoConfig};
-use crate::ppo_args::PpoArgs;
+use crate::ppo_args::SocialPpoArgs;
 use crate::progress;
 use crate::rollout::Rollout;
 use crate::train_ego::{detached_net, trainable};
@@ -57,7 +63,8 @@ pub struct SocialCommon {
     /// Parallel environments (each gives up to 12 agent-samples per step).
     #[arg(long, default_value_t = 16)]
     pub envs: usize,
-    /// Rollout length (steps per environment per update).
+    /// Rollout length of the PPO stages (steps per environment per update;
+    /// the A2C drivers take `--n-steps`).
     #[arg(long, default_value_t = 32)]
     pub steps: usize,
     /// Hidden units.
@@ -84,9 +91,30 @@ pub struct SocialCommon {
     /// revisions; at most one per world).
     #[arg(long, default_value_t = crate::train_ego::DEFAULT_ROLLOUT_SHARDS)]
     pub rollout_shards: usize,
+    /// Which cars the ego's reward reaches: `present`, the cars present at
+    /// each step (`method.md` §2 read per step); `shared`, every car that
+    /// shared the episode, until its end (a car that left first gets the
+    /// rest of the episode's β·r⁰, discounted, on its last step). `shared`
+    /// removes a cooperative car's reason to drive away from an ego about
+    /// to fail, but every car then carries the noise of an outcome it
+    /// rarely decides: guides trained with it for 5 M agent-samples let
+    /// the baseline ego succeed at most 0.19 at any β, against 0.67 with
+    /// `present` (README, "the β dial").
+    #[arg(long, value_enum, default_value_t = EgoReward::Present)]
+    pub ego_reward: EgoReward,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Which cars the ego's reward reaches (see [`SocialCommon::ego_reward`]).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EgoReward {
+    /// Every car that shared the episode, until the episode's end.
+    Shared,
+    /// The cars present at each step.
+    Present,
 }
 
 /// Options of `train-social-guides`.
@@ -103,7 +131,7 @@ pub struct TrainGuidesArgs {
     pub samples: u64,
     /// Learning rate and PPO update options.
     #[command(flatten)]
-    pub ppo: PpoArgs,
+    pub ppo: SocialPpoArgs,
 }
 
 /// Options of `train-social-meta`.
@@ -120,7 +148,7 @@ pub struct TrainMetaArgs {
     pub samples: u64,
     /// Learning rate and PPO update options.
     #[command(flatten)]
-    pub ppo: PpoArgs,
+    pub ppo: SocialPpoArgs,
     /// The guide checkpoint (needed when --w-reg > 0).
     #[arg(long, default_value = "social_guides")]
     pub guides: String,
@@ -156,7 +184,17 @@ pub struct TrainA2cArgs {
     /// Entropy bonus.
     #[arg(long, default_value_t = 0.01)]
     pub entropy: f32,
+    /// Steps per piece of the A2C batches (A2C's n), one gradient step per
+    /// batch of `--envs`·12 pieces. A2C's usual 5 gives the driver a
+    /// gradient step per ~1000 agent-samples; at PPO's 32 steps A2C took
+    /// one per ~3600 and its drivers of 300 k agent-samples stayed the
+    /// uniform policy they started as (entropy 1.089 of ln 3 = 1.099).
+    #[arg(long, default_value_t = A2C_N_STEPS)]
+    pub n_steps: usize,
 }
+
+/// Default steps per piece of the A2C batches.
+pub const A2C_N_STEPS: usize = 5;
 
 /// Options of `train-social`: every stage, then the reports.
 #[derive(clap::Args, Debug, Clone)]
@@ -189,6 +227,8 @@ struct Job {
     beta: BetaDist,
     a2c_beta: Option<f64>,
     samples: u64,
+    /// Rollout length.
+    steps: usize,
     lr: f64,
     ppo: PpoConfig,
     teacher: Option<(PolicyNet, f64, f64)>,
@@ -224,6 +264,7 @@ pub fn train_guides(args: &TrainGuidesArgs) -> Result<StageSummary> {
         beta: BetaDist::guide_set(),
         a2c_beta: None,
         samples: args.samples,
+        steps: args.common.steps,
         lr: args.ppo.lr,
         ppo: args.ppo.config(args.common.update_threads),
         teacher: None,
@@ -264,6 +305,7 @@ pub fn train_meta(args: &TrainMetaArgs) -> Result<StageSummary> {
         },
         a2c_beta: None,
         samples: args.samples,
+        steps: args.common.steps,
         lr: args.ppo.lr,
         ppo: args.ppo.config(args.common.update_threads),
         teacher,
@@ -291,6 +333,7 @@ pub fn train_a2c(args: &TrainA2cArgs) -> Result<Vec<StageSummary>> {
             beta: BetaDist::Fixed(b as f64),
             a2c_beta: Some(b as f64),
             samples: args.samples,
+            steps: args.n_steps,
             lr: args.lr,
             ppo: PpoConfig {
                 epochs: 1,
@@ -320,7 +363,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             common: c.clone(),
             name: "social_guides".into(),
             samples: args.guide_samples,
-            ppo: PpoArgs::default(),
+            ppo: SocialPpoArgs::default(),
         })?;
     }
     for (name, w_reg) in [("social_meta", W_REG), ("social_meta_wo_guides", 0.0)] {
@@ -329,7 +372,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
                 common: c.clone(),
                 name: name.into(),
                 samples: args.meta_samples,
-                ppo: PpoArgs::default(),
+                ppo: SocialPpoArgs::default(),
                 guides: "social_guides".into(),
                 w_reg,
                 guide_distance: GUIDE_DISTANCE,
@@ -350,6 +393,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             samples: args.a2c_samples,
             lr: 7e-4,
             entropy: 0.01,
+            n_steps: A2C_N_STEPS,
         })?;
     }
     super::reports::social_report(&super::reports::SocialReportArgs {
@@ -363,7 +407,11 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
 }
 
 fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
-    anyhow::ensure!(c.envs >= 1 && c.steps >= 2, "--envs must be >= 1 and --steps >= 2");
+    anyhow::ensure!(c.envs >= 1, "--envs must be at least 1");
+    anyhow::ensure!(
+        job.steps >= 2,
+        "the rollout needs at least 2 steps (--steps, --n-steps)"
+    );
     anyhow::ensure!(job.samples > 0, "--samples must be positive");
     anyhow::ensure!(c.checkpoint_every > 0, "--checkpoint-every must be at least 1");
     anyhow::ensure!(c.update_threads > 0, "--update-threads must be at least 1");
@@ -401,9 +449,10 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         |_| load_ego(&c.checkpoints, &c.ego),
         teacher,
     )?;
+    let share = c.ego_reward == EgoReward::Shared;
     let cw = cond_width(&job.heads);
     let xd = col.extra_dim(&job.heads);
-    let mut rollout = Rollout::new(c.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
+    let mut rollout = Rollout::new(job.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
     let mut rng = Rng::new(derive_seed(job.seed ^ 0x9090, 0));
     let csv_path = c.reports.join(format!("{}_train.csv", job.name));
     let header = [
@@ -421,6 +470,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         "approx_kl",
         "reg_loss",
         "lr",
+        "departed_credited",
     ];
     let mut log = CsvLog::open(&csv_path, &header, false)?;
     let bar = progress::bar_unless(c.quiet, job.samples);
@@ -452,8 +502,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     while samples < job.samples {
         let t0 = Instant::now();
         let rnet = detached_net(&varmap, &model.policy, "policy")?;
-        samples += col.collect(&rnet, &mut rollout)?;
-        rollout.compute_gae(job.ppo.gamma, job.ppo.lambda);
+        samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, share)?;
         let t1 = Instant::now();
         rollout_s += (t1 - t0).as_secs_f64();
         opt.lr = job.lr * (1.0 - (samples as f64 / job.samples as f64).min(1.0)).max(0.02);
@@ -499,6 +548,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             stats.approx_kl as f64,
             stats.extra_loss as f64,
             opt.lr,
+            std::mem::take(&mut col.shared_credit) as f64,
         ])?;
         bar.set_position(samples.min(job.samples));
         bar.set_message(format!(
@@ -588,9 +638,10 @@ fn manifest(
             "ego": c.ego,
             "updates": updates,
             "envs": c.envs,
-            "rollout_steps": c.steps,
+            "rollout_steps": job.steps,
             "rollout_shards": crate::train_ego::effective_shards(c.rollout_shards, c.envs),
             "rollout_threads": c.rollout_threads,
+            "ego_reward": c.ego_reward,
             "lr": job.lr,
             "ppo": job.ppo,
             "stage": job.notes,
