@@ -235,6 +235,7 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             lr: 7e-4,
             entropy: 0.01,
             n_steps: st::A2C_N_STEPS,
+            lambda: 0.95,
         })?;
         let mut out = vec![guides, meta];
         out.append(&mut a2c);

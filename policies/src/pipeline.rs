@@ -100,9 +100,13 @@ struct Stage {
 mod budget {
     pub const VAE_WINDOWS: u64 = 500_000;
     pub const EGO_LIU: u64 = 10_000_000;
-    pub const GUIDES: u64 = 1_000_000;
-    pub const META: u64 = 500_000;
-    pub const A2C: u64 = 300_000;
+    /// The social budgets, from the curves of 2026-12-16: the meta-policy's
+    /// training success stopped rising after about 2 M agent-samples of a
+    /// 5 M run (README, "the β dial"); the A2C drivers of 2 M were still
+    /// moving away from uniform.
+    pub const GUIDES: u64 = 3_000_000;
+    pub const META: u64 = 3_000_000;
+    pub const A2C: u64 = 2_000_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
     pub const EGO_OURS: u64 = 12_000_000;
     pub const EGO_MA: u64 = 10_000_000;
@@ -160,7 +164,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
             output: Output::Trained(social_outputs),
-            expected_s: 141.0,
+            expected_s: 1020.0,
         },
         Stage {
             title: "the dial check of the social drivers with the baseline ego",

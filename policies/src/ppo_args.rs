@@ -85,9 +85,13 @@ pub struct SocialPpoArgs {
     /// PPO minibatches per epoch.
     #[arg(long, default_value_t = DEFAULT_MINIBATCHES)]
     pub minibatches: usize,
-    /// Entropy bonus.
+    /// Entropy bonus (at the start of the run).
     #[arg(long, default_value_t = SOCIAL_ENTROPY)]
     pub entropy: f32,
+    /// Entropy bonus at the end of the run, reached linearly (default: the
+    /// same as `--entropy`).
+    #[arg(long)]
+    pub entropy_final: Option<f32>,
     /// Value clipping per update, in return units (0: unclipped).
     #[arg(long, default_value_t = SOCIAL_VALUE_CLIP)]
     pub value_clip: f32,
@@ -101,6 +105,7 @@ impl Default for SocialPpoArgs {
             epochs: DEFAULT_EPOCHS,
             minibatches: DEFAULT_MINIBATCHES,
             entropy: SOCIAL_ENTROPY,
+            entropy_final: None,
             value_clip: SOCIAL_VALUE_CLIP,
         }
     }

@@ -373,11 +373,6 @@ fn departed_cars_get_the_rest_of_their_episodes_ego_reward() {
         }
     }
     assert!(credit > 0 && changed > 0, "no car left before its episode ended");
-    let diffs: Vec<f32> = (0..present.rewards.len())
-        .filter(|&i| present.rewards[i] != shared.rewards[i])
-        .map(|i| shared.rewards[i] - present.rewards[i])
-        .collect();
-    eprintln!("credit diffs: {diffs:?}");
     assert_ne!(present.adv, shared.adv);
     // At β = 0 the ego's reward is worth nothing to a car.
     let (p0, _) = run(false, 0.0);

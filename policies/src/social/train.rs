@@ -127,7 +127,7 @@ pub struct TrainGuidesArgs {
     #[arg(long, default_value = "social_guides")]
     pub name: String,
     /// Agent-samples to train for.
-    #[arg(long, default_value_t = 1_500_000)]
+    #[arg(long, default_value_t = 3_000_000)]
     pub samples: u64,
     /// Learning rate and PPO update options.
     #[command(flatten)]
@@ -144,7 +144,7 @@ pub struct TrainMetaArgs {
     #[arg(long, default_value = "social_meta")]
     pub name: String,
     /// Agent-samples to train for.
-    #[arg(long, default_value_t = 1_500_000)]
+    #[arg(long, default_value_t = 3_000_000)]
     pub samples: u64,
     /// Learning rate and PPO update options.
     #[command(flatten)]
@@ -176,7 +176,7 @@ pub struct TrainA2cArgs {
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_values_t = A2C_BETAS.to_vec())]
     pub betas: Vec<i32>,
     /// Agent-samples per driver.
-    #[arg(long, default_value_t = 300_000)]
+    #[arg(long, default_value_t = 2_000_000)]
     pub samples: u64,
     /// Learning rate (decays linearly to 0).
     #[arg(long, default_value_t = 7e-4)]
@@ -191,6 +191,10 @@ pub struct TrainA2cArgs {
     /// uniform policy they started as (entropy 1.089 of ln 3 = 1.099).
     #[arg(long, default_value_t = A2C_N_STEPS)]
     pub n_steps: usize,
+    /// GAE λ of the advantages (over whole episodes; 1: Monte-Carlo returns
+    /// minus the value, whose variance kept a 2 M-sample driver uniform).
+    #[arg(long, default_value_t = 0.95)]
+    pub lambda: f32,
 }
 
 /// Default steps per piece of the A2C batches.
@@ -203,13 +207,13 @@ pub struct TrainSocialArgs {
     #[command(flatten)]
     pub common: SocialCommon,
     /// Agent-samples of the guides.
-    #[arg(long, default_value_t = 1_500_000)]
+    #[arg(long, default_value_t = 3_000_000)]
     pub guide_samples: u64,
     /// Agent-samples of the meta-policy and of its ablation (each).
-    #[arg(long, default_value_t = 1_500_000)]
+    #[arg(long, default_value_t = 3_000_000)]
     pub meta_samples: u64,
     /// Agent-samples of each A2C driver.
-    #[arg(long, default_value_t = 300_000)]
+    #[arg(long, default_value_t = 2_000_000)]
     pub a2c_samples: u64,
     /// Agent-samples per β of the KL and reward evaluations.
     #[arg(long, default_value_t = 100_000)]
@@ -231,6 +235,9 @@ struct Job {
     steps: usize,
     lr: f64,
     ppo: PpoConfig,
+    /// The entropy bonus at the end of the run (the bonus moves linearly
+    /// from `ppo.entropy_coef` to it).
+    entropy_final: f32,
     teacher: Option<(PolicyNet, f64, f64)>,
     seed: u64,
     notes: serde_json::Value,
@@ -267,6 +274,7 @@ pub fn train_guides(args: &TrainGuidesArgs) -> Result<StageSummary> {
         steps: args.common.steps,
         lr: args.ppo.lr,
         ppo: args.ppo.config(args.common.update_threads),
+        entropy_final: args.ppo.entropy_final.unwrap_or(args.ppo.entropy),
         teacher: None,
         seed: args.common.seed,
         notes: serde_json::json!({ "algorithm": "ppo", "guides": GUIDE_BETAS }),
@@ -308,6 +316,7 @@ pub fn train_meta(args: &TrainMetaArgs) -> Result<StageSummary> {
         steps: args.common.steps,
         lr: args.ppo.lr,
         ppo: args.ppo.config(args.common.update_threads),
+        entropy_final: args.ppo.entropy_final.unwrap_or(args.ppo.entropy),
         teacher,
         seed: derive_seed(args.common.seed, 1),
         notes: serde_json::json!({
@@ -338,11 +347,12 @@ pub fn train_a2c(args: &TrainA2cArgs) -> Result<Vec<StageSummary>> {
             ppo: PpoConfig {
                 epochs: 1,
                 minibatches: 1,
-                lambda: 1.0,
+                lambda: args.lambda,
                 entropy_coef: args.entropy,
                 update_threads: args.common.update_threads,
                 ..PpoConfig::default()
             },
+            entropy_final: args.entropy,
             teacher: None,
             seed: derive_seed(args.common.seed, 100 + (b + 10) as u64),
             notes: serde_json::json!({ "algorithm": "a2c", "beta": b }),
@@ -394,6 +404,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             lr: 7e-4,
             entropy: 0.01,
             n_steps: A2C_N_STEPS,
+            lambda: 0.95,
         })?;
     }
     super::reports::social_report(&super::reports::SocialReportArgs {
@@ -494,6 +505,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         let guide = extra.narrow(D::Minus1, cw + 1, 3)?;
         meta::regulariser(logits, &weight, &guide, valid, count, w_reg)
     };
+    let mut ppo_cfg = job.ppo.clone();
     let start = Instant::now();
     let (mut samples, mut updates) = (0u64, 0u64);
     let mut lives: Vec<(f64, f64)> = Vec::new();
@@ -505,13 +517,15 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, share)?;
         let t1 = Instant::now();
         rollout_s += (t1 - t0).as_secs_f64();
-        opt.lr = job.lr * (1.0 - (samples as f64 / job.samples as f64).min(1.0)).max(0.02);
+        let progress = (samples as f64 / job.samples as f64).min(1.0);
+        opt.lr = job.lr * (1.0 - progress).max(0.02);
+        ppo_cfg.entropy_coef = job.ppo.entropy_coef + (job.entropy_final - job.ppo.entropy_coef) * progress as f32;
         let stats = ppo::update(
             &net,
             &vars,
             &mut opt,
             &rollout,
-            &job.ppo,
+            &ppo_cfg,
             &inputs,
             job.teacher.is_some().then_some(&reg as &ppo::ExtraLossFn),
             &mut rng,
@@ -644,6 +658,7 @@ fn manifest(
             "ego_reward": c.ego_reward,
             "lr": job.lr,
             "ppo": job.ppo,
+            "entropy_final": job.entropy_final,
             "stage": job.notes,
             "samples_are": "agent-samples (valid car steps)",
         }),
