@@ -19,7 +19,7 @@ use tjunction_core::sim::{AgentEvent, Driver, EGO, Lane, N_SLOTS, Outcome};
 /// The scene's seed. With the shipped checkpoints, seed 0 is a scene where
 /// the car's β decides the episode (see the test's comment for the values).
 const SEED: u64 = 0;
-/// Step budget per run (the shipped ego ends this scene within ~120 steps).
+/// Step budget per run (the shipped ego ends this scene within ~100 steps).
 const MAX_STEPS: u32 = 400;
 /// The smallest difference in clearance that counts as a different gap: a
 /// tenth of a car length, far above numerical noise.
@@ -158,10 +158,11 @@ fn dragging_a_cars_beta_changes_whether_it_yields_to_the_ego() {
     // reward) leaves the ego at least MIN_GAP_DIFFERENCE more room than an
     // aggressive one (β = −3) does. This holds for any social driver whose
     // β matters in the intended sense, and fails if β has no effect (both
-    // runs are then identical). With the shipped checkpoints (measured on
-    // seed 0, car 4): at β = −3 the car drives on and hits the ego (step
-    // 50, clearance 0 m); at β = +3 it stops short of the crossing, the ego
-    // crosses first and reaches its goal (step 115, clearance 1.25 m).
+    // runs are then identical). With the shipped checkpoints of 2026-12-16
+    // (measured on seed 0, car 4): at β = −3 the car drives on and hits the
+    // ego (step 47, clearance 0 m); at β = +3 it stops short of the
+    // crossing, the ego crosses first and reaches its goal (step 82,
+    // clearance 1.97 m).
     assert!(
         cooperative.min_clearance >= aggressive.min_clearance + MIN_GAP_DIFFERENCE,
         "β = +3 should leave the ego a larger gap than β = −3: {:.2} m vs {:.2} m",
