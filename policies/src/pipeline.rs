@@ -89,7 +89,9 @@ fn dial_has(csv: &Path, ego: &str) -> bool {
 /// 2026-12-16 at 7c46c60: the cheap stages whole, the ego stages on 1M
 /// samples scaled to their budgets plus their validations and evaluation
 /// (`vae_mixed`, `ego_ours_wo_guides` and the figure taken as their twins';
-/// the estimate scales the rest by how the finished stages compared).
+/// the estimate scales the rest by how the finished stages compared); the
+/// social stage, the dial stages and the cross-evaluation from the
+/// `pipeline` run of 2026-12-16 at 84da082.
 struct Stage {
     title: &'static str,
     output: Output,
@@ -164,12 +166,12 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
             output: Output::Trained(social_outputs),
-            expected_s: 1020.0,
+            expected_s: 825.0,
         },
         Stage {
             title: "the dial check of the social drivers with the baseline ego",
             output: Output::DialWith(args.reports.join("dial.csv"), "liu2022"),
-            expected_s: 30.0,
+            expected_s: 19.0,
         },
         Stage {
             title: "collect mixed windows (IDM and meta-policy cars)",
@@ -199,7 +201,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "cross-evaluation (4 egos × 6 social sets)",
             output: Output::Report(args.reports.join("cross_eval.csv")),
-            expected_s: 66.0,
+            expected_s: 43.0,
         },
         Stage {
             title: "qualitative figure",
@@ -209,7 +211,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         Stage {
             title: "the dial check with the baseline and the robust egos",
             output: Output::DialWith(args.reports.join("dial.csv"), "ours"),
-            expected_s: 90.0,
+            expected_s: 110.0,
         },
     ];
     let n = stages.len();
