@@ -8,11 +8,8 @@
 
 mod common;
 
-use common::{harness, options};
-use egui::pos2;
-use egui_kittest::kittest::Queryable;
+use common::{drag_beta_slider, harness, options};
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
-use tjunction_app::sliders::slider_label;
 use tjunction_core::sim::geometry::{self, SIDE_ROAD};
 use tjunction_core::sim::{AgentEvent, Driver, EGO, Lane, N_SLOTS, Outcome};
 
@@ -81,17 +78,7 @@ fn run_scene(cooperative: bool) -> Run {
         .expect("a lower-lane car approaches the ego's crossing");
     assert_eq!(w.driver(slot), Driver::External, "the car is driven by the meta-policy");
 
-    let rect = h.get_by_label(&slider_label(slot)).rect();
-    let x = if cooperative {
-        rect.right() + 20.0
-    } else {
-        rect.left() - 20.0
-    };
-    h.hover_at(rect.center());
-    h.drag_at(rect.center());
-    h.hover_at(pos2(x, rect.center().y));
-    h.drop_at(pos2(x, rect.center().y));
-    h.run();
+    drag_beta_slider(&mut h, slot, cooperative);
     let beta = h.state().runner().world().beta(slot);
 
     let mut run = Run {

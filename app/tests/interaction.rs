@@ -7,11 +7,10 @@
 
 mod common;
 
-use common::{entering_car, harness, options, scratch_dir};
-use egui::{Key, pos2};
+use common::{drag_beta_slider, entering_car, harness, options, scratch_dir};
+use egui::Key;
 use egui_kittest::kittest::Queryable;
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
-use tjunction_app::sliders::slider_label;
 use tjunction_core::sim::N_SLOTS;
 
 fn steps(h: &egui_kittest::Harness<'_, tjunction_app::SandboxApp>) -> u32 {
@@ -28,13 +27,7 @@ fn dragging_a_slider_changes_that_cars_beta() {
         .map(|s| (s, h.state().runner().world().beta(s)))
         .collect();
     assert!(!others.is_empty());
-    let rect = h.get_by_label(&slider_label(slot)).rect();
-    let (from, to) = (rect.center(), pos2(rect.right() + 20.0, rect.center().y));
-    h.hover_at(from);
-    h.drag_at(from);
-    h.hover_at(to);
-    h.drop_at(to);
-    h.run();
+    drag_beta_slider(&mut h, slot, true);
     assert_eq!(h.state().runner().world().beta(slot), 3.0, "dragged to the right end");
     for (s, b) in others {
         assert_eq!(h.state().runner().world().beta(s), b, "car {s} untouched");
@@ -47,13 +40,7 @@ fn dragging_a_slider_changes_that_cars_beta() {
     // Back to the left end while the episode runs.
     h.state_mut().runner_mut().step_once();
     h.run();
-    let rect = h.get_by_label(&slider_label(slot)).rect();
-    let to = pos2(rect.left() - 20.0, rect.center().y);
-    h.hover_at(rect.center());
-    h.drag_at(rect.center());
-    h.hover_at(to);
-    h.drop_at(to);
-    h.run();
+    drag_beta_slider(&mut h, slot, false);
     assert_eq!(h.state().runner().world().beta(slot), -3.0);
 }
 

@@ -5,11 +5,9 @@
 
 mod common;
 
-use common::{entering_car, harness, options};
-use egui::pos2;
+use common::{drag_beta_slider, entering_car, harness, options};
 use egui_kittest::kittest::Queryable;
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
-use tjunction_app::sliders::slider_label;
 use tjunction_core::sim::Driver;
 
 fn shipped_dir() -> std::path::PathBuf {
@@ -42,13 +40,7 @@ fn probs_after_drag(right: bool) -> (usize, f64, [f32; 3]) {
         Driver::External,
         "the car is driven by the policy"
     );
-    let rect = h.get_by_label(&slider_label(slot)).rect();
-    let x = if right { rect.right() + 20.0 } else { rect.left() - 20.0 };
-    h.hover_at(rect.center());
-    h.drag_at(rect.center());
-    h.hover_at(pos2(x, rect.center().y));
-    h.drop_at(pos2(x, rect.center().y));
-    h.run();
+    drag_beta_slider(&mut h, slot, right);
     let beta = h.state().runner().world().beta(slot);
     h.state_mut().runner_mut().step_once();
     h.run();

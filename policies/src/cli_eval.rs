@@ -2,13 +2,12 @@
 //! social set over seeded episodes, as a table or JSON.
 
 use crate::checkpoint;
-use crate::eval::{self, EVAL_SEED_BASE};
+use crate::eval::{self, EpisodeSet};
 use crate::progress;
 use anyhow::{Context, Result};
 
 use std::path::PathBuf;
 use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
-use tjunction_core::sim::ScenarioConfig;
 
 /// Options of `eval`.
 #[derive(clap::Args, Debug, Clone)]
@@ -21,15 +20,9 @@ pub struct EvalArgs {
     /// `social::social_set`).
     #[arg(long, default_value = "idm")]
     pub social: String,
-    /// Episodes.
-    #[arg(long, default_value_t = 500)]
-    pub episodes: usize,
-    /// Base seed (default: the evaluation base, which training never uses).
-    #[arg(long, default_value_t = EVAL_SEED_BASE)]
-    pub seed: u64,
-    /// P(conservative) of spawned IDM cars.
-    #[arg(long, default_value_t = 0.75)]
-    pub con_prob: f64,
+    /// The episodes.
+    #[command(flatten)]
+    pub set: EpisodeSet,
     /// Checkpoint directory.
     #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
@@ -62,26 +55,19 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
 
 /// Runs `eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
-    let mut cfg = ScenarioConfig {
-        con_prob: args.con_prob,
-        ..ScenarioConfig::default()
-    };
+    let mut cfg = args.set.scenario();
     let mut social: Option<Box<dyn Policy>> = None;
     if args.social != "idm" {
-        let (mix, policy) = crate::social::social_set(&args.social, &args.checkpoints, args.seed)?;
+        let (mix, policy) = crate::social::social_set(&args.social, &args.checkpoints, args.set.seed)?;
         cfg.social = mix;
         social = Some(policy);
     }
     cfg.validate().context("scenario")?;
-    let mut ego = ego_policy(&args.ego, &args.checkpoints, args.seed)?;
-    let bar = progress::bar_unless(args.json, args.episodes as u64);
-    let social_ref: Option<&mut dyn Policy> = match social.as_mut() {
-        Some(s) => Some(s.as_mut()),
-        None => None,
-    };
-    let r = eval::evaluate(&cfg, ego.as_mut(), social_ref, args.episodes, args.seed, 50, |d| {
-        bar.set_position(d as u64)
-    })?;
+    let mut ego = ego_policy(&args.ego, &args.checkpoints, args.set.seed)?;
+    let bar = progress::bar_unless(args.json, args.set.episodes as u64);
+    let r = args
+        .set
+        .evaluate(&cfg, ego.as_mut(), &mut social, |d| bar.set_position(d as u64))?;
     bar.finish_and_clear();
     if let Some(path) = &args.episodes_csv {
         let mut csv = String::from(eval::EpisodeRecord::CSV_HEADER);

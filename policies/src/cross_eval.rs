@@ -9,7 +9,7 @@
 
 use crate::checkpoint;
 use crate::cli_eval::ego_policy;
-use crate::eval::{self, EVAL_SEED_BASE, EvalResult};
+use crate::eval::{EpisodeSet, EvalResult};
 use crate::plot::register_font;
 use crate::social::{SOCIAL_SETS, social_set};
 use anyhow::{Context, Result};
@@ -18,7 +18,6 @@ use plotters::style::full_palette::{BLUE_300, GREEN_600, GREY_700, RED_400};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tjunction_core::agents::Policy;
-use tjunction_core::sim::ScenarioConfig;
 
 /// The ego methods of the cross-evaluation, as (short name, checkpoint).
 pub const EGOS: &[(&str, &str)] = &[
@@ -44,15 +43,9 @@ pub struct CrossEvalArgs {
         default_value = "idm,meta,meta_wo_guides,a2c_u-1_3,meta_u-3_3,a2c_u-3_3"
     )]
     pub socials: Vec<String>,
-    /// Episodes per cell.
-    #[arg(long, default_value_t = 500)]
-    pub episodes: usize,
-    /// Base seed of the episodes (default: the evaluation base, which training never uses).
-    #[arg(long, default_value_t = EVAL_SEED_BASE)]
-    pub seed: u64,
-    /// P(conservative) of spawned IDM cars.
-    #[arg(long, default_value_t = 0.75)]
-    pub con_prob: f64,
+    /// The episodes of every cell.
+    #[command(flatten)]
+    pub set: EpisodeSet,
     /// Cells evaluated at once (threads).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -108,22 +101,17 @@ fn check_social(name: &str) -> Result<()> {
 
 /// Evaluates one cell.
 fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result<Cell> {
-    let mut cfg = ScenarioConfig {
-        con_prob: args.con_prob,
-        ..ScenarioConfig::default()
-    };
+    let mut cfg = args.set.scenario();
     let mut social_policy: Option<Box<dyn Policy>> = None;
     if social != "idm" {
-        let (mix, p) = social_set(social, &args.checkpoints, args.seed)?;
+        let (mix, p) = social_set(social, &args.checkpoints, args.set.seed)?;
         cfg.social = mix;
         social_policy = Some(p);
     }
-    let mut ego_p = ego_policy(ego_checkpoint(ego)?, &args.checkpoints, args.seed)?;
-    let social_ref: Option<&mut dyn Policy> = match social_policy.as_mut() {
-        Some(s) => Some(s.as_mut()),
-        None => None,
-    };
-    let r = eval::evaluate(&cfg, ego_p.as_mut(), social_ref, args.episodes, args.seed, 50, |_| {})
+    let mut ego_p = ego_policy(ego_checkpoint(ego)?, &args.checkpoints, args.set.seed)?;
+    let r = args
+        .set
+        .evaluate(&cfg, ego_p.as_mut(), &mut social_policy, |_| {})
         .with_context(|| format!("evaluating {ego} against {social}"))?;
     Ok(Cell {
         ego: ego.into(),
@@ -135,7 +123,7 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
 
 /// Runs every cell, `jobs` at a time, in table order.
 pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
-    anyhow::ensure!(args.episodes > 0, "--episodes must be at least 1");
+    anyhow::ensure!(args.set.episodes > 0, "--episodes must be at least 1");
     anyhow::ensure!(!args.egos.is_empty() && !args.socials.is_empty(), "nothing to evaluate");
     let mut todo = Vec::new();
     for ego in &args.egos {
@@ -327,9 +315,9 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
     let csv_path = args.reports.join("cross_eval.csv");
     checkpoint::write_atomic(&csv_path, csv(&cells).as_bytes())?;
     let json = serde_json::json!({
-        "episodes": args.episodes,
-        "seed": args.seed,
-        "con_prob": args.con_prob,
+        "episodes": args.set.episodes,
+        "seed": args.set.seed,
+        "con_prob": args.set.con_prob,
         "command": checkpoint::command_line(),
         "git_rev": checkpoint::git_rev(),
         "cells": cells,

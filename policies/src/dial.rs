@@ -15,7 +15,7 @@
 use crate::checkpoint;
 use crate::cli_eval::ego_policy;
 use crate::cross_eval::ego_checkpoint;
-use crate::eval::{self, EVAL_SEED_BASE, EvalResult, Rate};
+use crate::eval::{EpisodeSet, EvalResult, Rate};
 use crate::plot::register_font;
 use crate::social::{GUIDE_BETAS, a2c_name, load_social_net};
 use anyhow::{Context, Result};
@@ -27,7 +27,7 @@ use tjunction_core::agents::learned_social::LearnedSocial;
 use tjunction_core::agents::{Policy, Sampling};
 use tjunction_core::rng::{Rng, derive_seed};
 use tjunction_core::sim::config::validate_beta;
-use tjunction_core::sim::{BetaDist, Outcome, ScenarioConfig, SocialMix};
+use tjunction_core::sim::{BetaDist, Outcome, SocialMix};
 
 /// The columns of `dial.csv`.
 pub const CSV_HEADER: &str = "policy,ego,beta,success,collision,timeout";
@@ -70,16 +70,10 @@ pub struct DialArgs {
         default_value = "-3,-2,-1,0,1,2,3"
     )]
     pub betas: Vec<f64>,
-    /// Episodes per (driver, ego, β), and for each ego's IDM reference.
-    #[arg(long, default_value_t = 500)]
-    pub episodes: usize,
-    /// Base seed of the episodes (default: the evaluation base, which
-    /// training never uses; every cell runs the same episodes).
-    #[arg(long, default_value_t = EVAL_SEED_BASE)]
-    pub seed: u64,
-    /// P(conservative) of the IDM reference's cars.
-    #[arg(long, default_value_t = 0.75)]
-    pub con_prob: f64,
+    /// The episodes of every (driver, ego, β) and of each ego's IDM
+    /// reference (`--con-prob`: of the reference's IDM cars).
+    #[command(flatten)]
+    pub set: EpisodeSet,
     /// The social cars take their most likely action instead of sampling
     /// one (the cross-evaluation and training sample).
     #[arg(long)]
@@ -261,16 +255,13 @@ struct Todo {
 }
 
 fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
-    let mut cfg = ScenarioConfig {
-        con_prob: args.con_prob,
-        ..ScenarioConfig::default()
-    };
+    let mut cfg = args.set.scenario();
     let mut social: Option<Box<dyn Policy>> = None;
     if let Some(b) = t.beta {
         let sampling = if args.greedy {
             Sampling::Greedy
         } else {
-            Sampling::Sample(Rng::new(derive_seed(args.seed, 0xD1A1) ^ 0xD1A1_5EED))
+            Sampling::Sample(Rng::new(derive_seed(args.set.seed, 0xD1A1) ^ 0xD1A1_5EED))
         };
         let (mix, p) = fixed_beta_driver_with(&t.policy, b, &args.checkpoints, sampling)?
             .ok_or_else(|| anyhow::anyhow!("`{}` has no driver at β = {b}", t.policy))?;
@@ -278,17 +269,14 @@ fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
         social = Some(p);
     }
     cfg.validate().context("scenario")?;
-    let mut ego = ego_policy(ego_checkpoint(&t.ego)?, &args.checkpoints, args.seed)?;
-    let social_ref: Option<&mut dyn Policy> = match social.as_mut() {
-        Some(s) => Some(s.as_mut()),
-        None => None,
-    };
-    let r = eval::evaluate(&cfg, ego.as_mut(), social_ref, args.episodes, args.seed, 50, |_| {}).with_context(
-        || match t.beta {
+    let mut ego = ego_policy(ego_checkpoint(&t.ego)?, &args.checkpoints, args.set.seed)?;
+    let r = args
+        .set
+        .evaluate(&cfg, ego.as_mut(), &mut social, |_| {})
+        .with_context(|| match t.beta {
             Some(b) => format!("evaluating {} among `{}` cars at β = {b}", t.ego, t.policy),
             None => format!("evaluating {} among IDM cars", t.ego),
-        },
-    )?;
+        })?;
     Ok(DialCell {
         policy: t.policy.clone(),
         ego: t.ego.clone(),
@@ -301,7 +289,7 @@ fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
 /// Runs every cell, `jobs` at a time: each ego's IDM reference, then every
 /// (driver, ego, β) that has a driver.
 pub fn run_cells(args: &DialArgs) -> Result<Vec<DialCell>> {
-    anyhow::ensure!(args.episodes > 0, "--episodes must be at least 1");
+    anyhow::ensure!(args.set.episodes > 0, "--episodes must be at least 1");
     anyhow::ensure!(
         !args.egos.is_empty() && !args.policies.is_empty() && !args.betas.is_empty(),
         "nothing to evaluate"
@@ -373,13 +361,8 @@ pub fn csv(cells: &[DialCell]) -> String {
     s
 }
 
-/// A markdown table per ego: one row per driver, one column per β, each
-/// cell `success / collision / timeout`; the IDM reference under it; then
-/// the properties.
-pub fn markdown(cells: &[DialCell], props: &[Properties]) -> String {
-    let mut betas: Vec<f64> = cells.iter().filter_map(|c| c.beta).collect();
-    betas.sort_by(f64::total_cmp);
-    betas.dedup();
+/// The egos and the drivers (IDM references left out) among `cells`, in order of appearance.
+fn egos_and_policies(cells: &[DialCell]) -> (Vec<&str>, Vec<&str>) {
     let mut egos: Vec<&str> = Vec::new();
     let mut policies: Vec<&str> = Vec::new();
     for c in cells {
@@ -390,6 +373,17 @@ pub fn markdown(cells: &[DialCell], props: &[Properties]) -> String {
             policies.push(&c.policy);
         }
     }
+    (egos, policies)
+}
+
+/// A markdown table per ego: one row per driver, one column per β, each
+/// cell `success / collision / timeout`; the IDM reference under it; then
+/// the properties.
+pub fn markdown(cells: &[DialCell], props: &[Properties]) -> String {
+    let mut betas: Vec<f64> = cells.iter().filter_map(|c| c.beta).collect();
+    betas.sort_by(f64::total_cmp);
+    betas.dedup();
+    let (egos, policies) = egos_and_policies(cells);
     let mut s = String::new();
     for ego in egos {
         s += &format!("ego `{ego}`: success / collision / timeout with every social car at one β\n\n| driver |");
@@ -442,16 +436,7 @@ pub fn markdown(cells: &[DialCell], props: &[Properties]) -> String {
 /// one panel per ego, the IDM reference dashed.
 pub fn plot(cells: &[DialCell], path: &Path) -> Result<()> {
     register_font();
-    let mut egos: Vec<&str> = Vec::new();
-    let mut policies: Vec<&str> = Vec::new();
-    for c in cells {
-        if !egos.contains(&c.ego.as_str()) {
-            egos.push(&c.ego);
-        }
-        if c.beta.is_some() && !policies.contains(&c.policy.as_str()) {
-            policies.push(&c.policy);
-        }
-    }
+    let (egos, policies) = egos_and_policies(cells);
     let (b0, b1) = cells
         .iter()
         .filter_map(|c| c.beta)
@@ -539,9 +524,9 @@ pub fn run(args: &DialArgs) -> Result<()> {
     checkpoint::write_atomic(&csv_path, csv(&cells).as_bytes())?;
     let json = serde_json::json!({
         "what": "every social car driven by one learned driver at one fixed β; the ego's outcome rates (95% Wilson intervals)",
-        "episodes": args.episodes,
-        "seed": args.seed,
-        "con_prob_of_the_idm_reference": args.con_prob,
+        "episodes": args.set.episodes,
+        "seed": args.set.seed,
+        "con_prob_of_the_idm_reference": args.set.con_prob,
         "social_actions": if args.greedy { "greedy" } else { "sampled" },
         "command": checkpoint::command_line(),
         "git_rev": checkpoint::git_rev(),

@@ -12,6 +12,59 @@ use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
 /// The base of every evaluation seed; training streams use other bases.
 pub const EVAL_SEED_BASE: u64 = 0x5EED_0E7A_1000_0000;
 
+/// The seeded episodes an evaluation runs (`eval`, `cross-eval`, `dial`).
+#[derive(clap::Args, Debug, Clone, PartialEq)]
+pub struct EpisodeSet {
+    /// Episodes (per cell, where there are cells).
+    #[arg(long, default_value_t = 500)]
+    pub episodes: usize,
+    /// Base seed of the episodes (default: the evaluation base, which
+    /// training never uses; every cell runs the same episodes).
+    #[arg(long, default_value_t = EVAL_SEED_BASE)]
+    pub seed: u64,
+    /// P(conservative) of spawned IDM cars.
+    #[arg(long, default_value_t = 0.75)]
+    pub con_prob: f64,
+}
+
+impl Default for EpisodeSet {
+    /// The command-line defaults.
+    fn default() -> Self {
+        Self {
+            episodes: 500,
+            seed: EVAL_SEED_BASE,
+            con_prob: 0.75,
+        }
+    }
+}
+
+impl EpisodeSet {
+    /// The default scenario with these episodes' `con_prob`.
+    pub fn scenario(&self) -> ScenarioConfig {
+        ScenarioConfig {
+            con_prob: self.con_prob,
+            ..ScenarioConfig::default()
+        }
+    }
+
+    /// Runs the episodes of `cfg` with `ego` among `social` (for cars with
+    /// external drivers), 50 worlds at a time.
+    pub fn evaluate(
+        &self,
+        cfg: &ScenarioConfig,
+        ego: &mut dyn Policy,
+        social: &mut Option<Box<dyn Policy>>,
+        progress: impl FnMut(usize),
+    ) -> Result<EvalResult> {
+        anyhow::ensure!(self.episodes > 0, "--episodes must be at least 1");
+        let social: Option<&mut dyn Policy> = match social {
+            Some(s) => Some(s.as_mut()),
+            None => None,
+        };
+        evaluate(cfg, ego, social, self.episodes, self.seed, 50, progress)
+    }
+}
+
 /// A rate with its 95% interval.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct Rate {

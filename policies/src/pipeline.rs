@@ -345,7 +345,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             }
             10 => {
                 let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
-                c.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
+                c.set.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
                 cross_eval::run(&c)?;
             }
             4 | 12 => {
@@ -355,7 +355,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     "liu2022,ours_wo_guides,ours"
                 };
                 let mut d: DialArgs = defaults(&with_dirs(strings(&["--egos", egos]), "--checkpoints"))?;
-                d.episodes = scaled(budget::DIAL_EPISODES).max(2) as usize;
+                d.set.episodes = scaled(budget::DIAL_EPISODES).max(2) as usize;
                 dial::run(&d)?;
             }
             _ => {

@@ -33,9 +33,10 @@ pub struct PpoArgs {
     /// Entropy bonus.
     #[arg(long, default_value_t = DEFAULT_ENTROPY)]
     pub entropy: f32,
-    /// Value clipping per update, in return units (0: unclipped).
-    #[arg(long, default_value_t = DEFAULT_VALUE_CLIP)]
-    pub value_clip: f32,
+    /// Value clipping per update, in return units (0: unclipped; default:
+    /// 0.2 for the ego, 0 for the social stages).
+    #[arg(long)]
+    pub value_clip: Option<f32>,
 }
 
 impl Default for PpoArgs {
@@ -46,81 +47,53 @@ impl Default for PpoArgs {
             epochs: DEFAULT_EPOCHS,
             minibatches: DEFAULT_MINIBATCHES,
             entropy: DEFAULT_ENTROPY,
-            value_clip: DEFAULT_VALUE_CLIP,
+            value_clip: None,
         }
     }
 }
 
 impl PpoArgs {
-    /// The update's configuration, the rest at [`PpoConfig::default`].
-    pub fn config(&self, update_threads: usize) -> PpoConfig {
+    /// The update's configuration, the rest at [`PpoConfig::default`];
+    /// `value_clip` applies where the flag is not given.
+    pub fn config(&self, update_threads: usize, value_clip: f32) -> PpoConfig {
         PpoConfig {
             epochs: self.epochs,
             minibatches: self.minibatches,
             entropy_coef: self.entropy,
-            value_clip: self.value_clip,
+            value_clip: self.value_clip.unwrap_or(value_clip),
             update_threads,
             ..PpoConfig::default()
         }
     }
 }
 
-/// Default entropy bonus of the social PPO stages.
-pub const SOCIAL_ENTROPY: f32 = 0.01;
 /// Default value clipping of the social PPO stages: none, since a car's
 /// return R^i + β·r⁰ spans ±12 and [L]'s 0.2 per update kept its value far
 /// behind it.
 pub const SOCIAL_VALUE_CLIP: f32 = 0.0;
 
 /// The PPO options of the social stages (`train-social-guides`,
-/// `train-social-meta`): those of [`PpoArgs`] with the social defaults.
-#[derive(clap::Args, Debug, Clone)]
+/// `train-social-meta`): those of [`PpoArgs`], unclipped values by default,
+/// and an entropy schedule.
+#[derive(clap::Args, Debug, Clone, Default)]
 pub struct SocialPpoArgs {
-    /// Initial learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = DEFAULT_LR)]
-    pub lr: f64,
-    /// PPO epochs per update.
-    #[arg(long, default_value_t = DEFAULT_EPOCHS)]
-    pub epochs: usize,
-    /// PPO minibatches per epoch.
-    #[arg(long, default_value_t = DEFAULT_MINIBATCHES)]
-    pub minibatches: usize,
-    /// Entropy bonus (at the start of the run).
-    #[arg(long, default_value_t = SOCIAL_ENTROPY)]
-    pub entropy: f32,
-    /// Entropy bonus at the end of the run, reached linearly (default: the
-    /// same as `--entropy`).
+    /// The options shared with `train-ego`.
+    #[command(flatten)]
+    pub base: PpoArgs,
+    /// Entropy bonus at the end of the run, reached linearly from
+    /// `--entropy` (default: the same as `--entropy`).
     #[arg(long)]
     pub entropy_final: Option<f32>,
-    /// Value clipping per update, in return units (0: unclipped).
-    #[arg(long, default_value_t = SOCIAL_VALUE_CLIP)]
-    pub value_clip: f32,
-}
-
-impl Default for SocialPpoArgs {
-    /// The command-line defaults.
-    fn default() -> Self {
-        Self {
-            lr: DEFAULT_LR,
-            epochs: DEFAULT_EPOCHS,
-            minibatches: DEFAULT_MINIBATCHES,
-            entropy: SOCIAL_ENTROPY,
-            entropy_final: None,
-            value_clip: SOCIAL_VALUE_CLIP,
-        }
-    }
 }
 
 impl SocialPpoArgs {
     /// The update's configuration, the rest at [`PpoConfig::default`].
     pub fn config(&self, update_threads: usize) -> PpoConfig {
-        PpoArgs {
-            lr: self.lr,
-            epochs: self.epochs,
-            minibatches: self.minibatches,
-            entropy: self.entropy,
-            value_clip: self.value_clip,
-        }
-        .config(update_threads)
+        self.base.config(update_threads, SOCIAL_VALUE_CLIP)
+    }
+
+    /// The entropy bonus at the end of the run.
+    pub fn entropy_final(&self) -> f32 {
+        self.entropy_final.unwrap_or(self.base.entropy)
     }
 }

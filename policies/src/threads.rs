@@ -189,4 +189,31 @@ mod tests {
             assert!(k.starts_with("glibc.malloc.") && v.parse::<u64>().is_ok(), "{pair}");
         }
     }
+
+    #[test]
+    fn par_map_keeps_item_order_and_reports_the_first_error() {
+        let items: Vec<u64> = (0..37).collect();
+        let seen = std::sync::Mutex::new(Vec::new());
+        let out = par_map(&items, 3, |x| Ok(x * x), |k, _, f| seen.lock().unwrap().push((k, f))).unwrap();
+        assert_eq!(out, items.iter().map(|x| x * x).collect::<Vec<_>>());
+        // Every item was reported once, with the finished counts 1..=n.
+        let mut seen = seen.into_inner().unwrap();
+        seen.sort();
+        assert_eq!(
+            seen.iter().map(|s| s.0).collect::<Vec<_>>(),
+            (0..37).collect::<Vec<_>>()
+        );
+        let mut counts: Vec<usize> = seen.iter().map(|s| s.1).collect();
+        counts.sort();
+        assert_eq!(counts, (1..=37).collect::<Vec<_>>());
+        let err = par_map(
+            &items,
+            2,
+            |x| if *x == 5 { anyhow::bail!("item {x}") } else { Ok(*x) },
+            |_, _, _| {},
+        )
+        .unwrap_err();
+        assert_eq!(err.to_string(), "item 5");
+        assert!(par_map(&[] as &[u64], 2, |x| Ok(*x), |_, _, _| {}).unwrap().is_empty());
+    }
 }

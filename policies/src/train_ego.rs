@@ -664,7 +664,9 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         None => load_vae(&args.checkpoints, &args.vae)?,
     };
     let mut tr = EgoTrainer::with_traits(args.hidden, vae, labels, args.ppo.lr, derive_seed(args.seed, 0x1417))?;
-    let ppo_cfg = args.ppo.config(args.update_threads);
+    let ppo_cfg = args
+        .ppo
+        .config(args.update_threads, crate::ppo_args::DEFAULT_VALUE_CLIP);
     let per_update = (args.envs * args.steps) as u64;
     let total_updates = args.samples.div_ceil(per_update);
 

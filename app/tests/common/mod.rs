@@ -72,3 +72,17 @@ pub fn entering_car(app: &SandboxApp) -> usize {
         })
         .expect("a social car on the road")
 }
+
+/// Drags car `slot`'s β slider past its right end (`right`) or its left
+/// end, as a person would, and lets the app take the drop.
+pub fn drag_beta_slider(h: &mut Harness<'static, SandboxApp>, slot: usize, right: bool) {
+    use egui_kittest::kittest::Queryable;
+    let rect = h.get_by_label(&tjunction_app::sliders::slider_label(slot)).rect();
+    let x = if right { rect.right() + 20.0 } else { rect.left() - 20.0 };
+    let to = egui::pos2(x, rect.center().y);
+    h.hover_at(rect.center());
+    h.drag_at(rect.center());
+    h.hover_at(to);
+    h.drop_at(to);
+    h.run();
+}
