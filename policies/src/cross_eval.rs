@@ -143,18 +143,15 @@ pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
         args.jobs,
         |(ego, social, ood)| eval_cell(args, ego, social, *ood),
         |_, cell, f| {
-            let r = &cell.result;
-            let el = start.elapsed().as_secs_f64();
-            eprintln!(
-                "[{f}/{n}] {:<15} vs {:<15}{} success {:.3} collision {:.3} timeout {:.3}   \
-                 ({el:.0} s, about {:.0} s left)",
+            let label = format!(
+                "{:<15} vs {:<15}{}",
                 cell.ego,
                 cell.social,
-                if cell.ood { " (ood)" } else { "      " },
-                r.success.p,
-                r.collision.p,
-                r.timeout.p,
-                el / f as f64 * (n - f) as f64
+                if cell.ood { " (ood)" } else { "      " }
+            );
+            eprintln!(
+                "{}",
+                cell.result.progress_line(f, n, &label, start.elapsed().as_secs_f64())
             );
         },
     )
@@ -164,15 +161,7 @@ pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
 pub fn csv(cells: &[Cell]) -> String {
     let mut s = format!("{CSV_HEADER}\n");
     for c in cells {
-        s += &format!(
-            "{},{},{:.3},{:.3},{:.3},{}\n",
-            c.ego,
-            c.social,
-            c.result.success.p,
-            c.result.collision.p,
-            c.result.timeout.p,
-            u8::from(c.ood)
-        );
+        s += &format!("{},{},{},{}\n", c.ego, c.social, c.result.rates_csv(), u8::from(c.ood));
     }
     s
 }

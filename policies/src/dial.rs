@@ -328,19 +328,14 @@ pub fn run_cells(args: &DialArgs) -> Result<Vec<DialCell>> {
         args.jobs,
         |t| eval_cell(args, t),
         |_, c, f| {
-            let r = &c.result;
-            let el = start.elapsed().as_secs_f64();
             let at = c.beta.map_or("      ".to_string(), |b| format!("β {b:+.1}"));
+            let label = format!(
+                "{:<15} {:<10} {at} (deadlocks {})",
+                c.policy, c.ego, c.failures.deadlock
+            );
             eprintln!(
-                "[{f}/{n}] {:<15} {:<10} {at}  success {:.3} collision {:.3} timeout {:.3} \
-                 (deadlocks {})   ({el:.0} s, about {:.0} s left)",
-                c.policy,
-                c.ego,
-                r.success.p,
-                r.collision.p,
-                r.timeout.p,
-                c.failures.deadlock,
-                el / f as f64 * (n - f) as f64
+                "{}",
+                c.result.progress_line(f, n, &label, start.elapsed().as_secs_f64())
             );
         },
     )
@@ -351,11 +346,7 @@ pub fn csv(cells: &[DialCell]) -> String {
     let mut s = format!("{CSV_HEADER}\n");
     for c in cells {
         if let Some(b) = c.beta {
-            let r = &c.result;
-            s += &format!(
-                "{},{},{b},{:.3},{:.3},{:.3}\n",
-                c.policy, c.ego, r.success.p, r.collision.p, r.timeout.p
-            );
+            s += &format!("{},{},{b},{}\n", c.policy, c.ego, c.result.rates_csv());
         }
     }
     s

@@ -181,6 +181,25 @@ impl EvalResult {
     }
 }
 
+impl EvalResult {
+    /// Success, collision and timeout rates as `0.900,0.050,0.050`.
+    pub fn rates_csv(&self) -> String {
+        format!("{:.3},{:.3},{:.3}", self.success.p, self.collision.p, self.timeout.p)
+    }
+
+    /// A progress line for the `f`-th finished of `n` cells, `label` naming
+    /// it, `elapsed_s` after the start: its rates and the time left.
+    pub fn progress_line(&self, f: usize, n: usize, label: &str, elapsed_s: f64) -> String {
+        format!(
+            "[{f}/{n}] {label}  success {:.3} collision {:.3} timeout {:.3}   ({elapsed_s:.0} s, about {:.0} s left)",
+            self.success.p,
+            self.collision.p,
+            self.timeout.p,
+            elapsed_s / f.max(1) as f64 * n.saturating_sub(f) as f64
+        )
+    }
+}
+
 /// Runs `episodes` seeded episodes of `cfg` with `ego` (and `social` for
 /// cars with external drivers), `parallel` worlds at a time.
 pub fn evaluate(
