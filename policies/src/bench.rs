@@ -232,7 +232,7 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             common,
             betas: vec![1],
             samples: args.social_samples,
-            lr: 7e-4,
+            lr: st::A2C_LR,
             entropy: 0.01,
             n_steps: st::A2C_N_STEPS,
             lambda: 0.95,

@@ -179,7 +179,7 @@ pub struct TrainA2cArgs {
     #[arg(long, default_value_t = 2_000_000)]
     pub samples: u64,
     /// Learning rate (decays linearly to 0).
-    #[arg(long, default_value_t = 7e-4)]
+    #[arg(long, default_value_t = A2C_LR)]
     pub lr: f64,
     /// Entropy bonus.
     #[arg(long, default_value_t = 0.01)]
@@ -196,6 +196,12 @@ pub struct TrainA2cArgs {
     #[arg(long, default_value_t = 0.95)]
     pub lambda: f32,
 }
+
+/// Default learning rate of the A2C drivers. At 7e-4 the drivers of β = 2
+/// and 3 stayed near the uniform policy after 2 M agent-samples (entropy
+/// 0.92, 0.99); at 3e-3 they reached 0.33 and 0.58, with the ego's
+/// training success 0.24 and 0.33 instead of 0.20 and 0.23.
+pub const A2C_LR: f64 = 3e-3;
 
 /// Default steps per piece of the A2C batches.
 pub const A2C_N_STEPS: usize = 5;
@@ -401,7 +407,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             common: c.clone(),
             betas,
             samples: args.a2c_samples,
-            lr: 7e-4,
+            lr: A2C_LR,
             entropy: 0.01,
             n_steps: A2C_N_STEPS,
             lambda: 0.95,
