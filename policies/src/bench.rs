@@ -228,15 +228,7 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             beta_lo: -1.0,
             beta_hi: 3.0,
         })?;
-        let mut a2c = st::train_a2c(&st::TrainA2cArgs {
-            common,
-            betas: vec![1],
-            samples: args.social_samples,
-            lr: st::A2C_LR,
-            entropy: 0.01,
-            n_steps: st::A2C_N_STEPS,
-            lambda: 0.95,
-        })?;
+        let mut a2c = st::train_a2c(&st::TrainA2cArgs::new(common, vec![1], args.social_samples))?;
         let mut out = vec![guides, meta];
         out.append(&mut a2c);
         Ok(out)

@@ -307,17 +307,21 @@ pub fn run_cells(args: &DialArgs) -> Result<Vec<DialCell>> {
         });
     }
     for policy in &args.policies {
+        // Loading each driver once here reports a missing checkpoint before
+        // any episode runs, and which β it has.
+        let mut betas = Vec::new();
+        for &b in &args.betas {
+            if fixed_beta_driver(policy, b, &args.checkpoints, 0)?.is_some() {
+                betas.push(b);
+            }
+        }
         for ego in &args.egos {
-            for &b in &args.betas {
-                // Loading each driver once here reports a missing checkpoint
-                // before any episode runs.
-                if fixed_beta_driver(policy, b, &args.checkpoints, 0)?.is_some() {
-                    todo.push(Todo {
-                        policy: policy.clone(),
-                        ego: ego.clone(),
-                        beta: Some(b),
-                    });
-                }
+            for &b in &betas {
+                todo.push(Todo {
+                    policy: policy.clone(),
+                    ego: ego.clone(),
+                    beta: Some(b),
+                });
             }
         }
     }

@@ -208,10 +208,7 @@ impl SocialCollector {
                 }
                 Ok(())
             })?;
-            for s in &mut self.shards {
-                self.lives.append(&mut s.lives);
-                self.ego_outcomes.append(&mut s.ego_outcomes);
-            }
+            self.drain_shard_stats();
         }
         // Round-robin over the shards, a world's worth of columns at a
         // time, so no shard's episodes wait long.
@@ -234,6 +231,15 @@ impl SocialCollector {
             }
         }
         Ok(r.valid.iter().filter(|v| **v > 0.0).count() as u64)
+    }
+
+    /// Moves the shards' finished car lives and ego outcomes into the
+    /// collector's, shard by shard.
+    fn drain_shard_stats(&mut self) {
+        for s in &mut self.shards {
+            self.lives.append(&mut s.lives);
+            self.ego_outcomes.append(&mut s.ego_outcomes);
+        }
     }
 
     /// Columns of a rollout (`envs × 12`).
@@ -264,11 +270,10 @@ impl SocialCollector {
             let sc = s.columns();
             r.scatter_shard(&s.part, col0);
             crate::rollout::scatter_columns(&mut self.probs, &s.probs, r.t_len, c, col0, sc, N_ACTIONS);
-            self.lives.append(&mut s.lives);
-            self.ego_outcomes.append(&mut s.ego_outcomes);
             valid += s.valid;
             col0 += sc;
         }
+        self.drain_shard_stats();
         Ok(valid)
     }
 }

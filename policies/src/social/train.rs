@@ -20,7 +20,8 @@
 //! samples of the current policy, so the clipped surrogate is the plain
 //! policy gradient −A·∇log π and the clipped value loss the plain squared
 //! error; its batches are `--n-steps`-step pieces of finished episodes, and
-//! its advantages λ = 1 returns minus the value, normalised per batch.
+//! its advantages GAE(`--lambda`) over the whole episode, normalised per
+//! batch.
 
 use super::collect::{GuideMatch, SocialCollector, Teacher, cond_width};
 use super::meta::{self, GUIDE_DISTANCE, W_REG};
@@ -182,7 +183,7 @@ pub struct TrainA2cArgs {
     #[arg(long, default_value_t = A2C_LR)]
     pub lr: f64,
     /// Entropy bonus.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = A2C_ENTROPY)]
     pub entropy: f32,
     /// Steps per piece of the A2C batches (A2C's n), one gradient step per
     /// batch of `--envs`·12 pieces. A2C's usual 5 gives the driver a
@@ -193,8 +194,24 @@ pub struct TrainA2cArgs {
     pub n_steps: usize,
     /// GAE λ of the advantages (over whole episodes; 1: Monte-Carlo returns
     /// minus the value, whose variance kept a 2 M-sample driver uniform).
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = A2C_LAMBDA)]
     pub lambda: f32,
+}
+
+impl TrainA2cArgs {
+    /// The drivers of `betas`, `samples` agent-samples each, with the
+    /// command-line defaults for the rest.
+    pub fn new(common: SocialCommon, betas: Vec<i32>, samples: u64) -> Self {
+        Self {
+            common,
+            betas,
+            samples,
+            lr: A2C_LR,
+            entropy: A2C_ENTROPY,
+            n_steps: A2C_N_STEPS,
+            lambda: A2C_LAMBDA,
+        }
+    }
 }
 
 /// Default learning rate of the A2C drivers. At 7e-4 the drivers of β = 2
@@ -205,6 +222,10 @@ pub const A2C_LR: f64 = 3e-3;
 
 /// Default steps per piece of the A2C batches.
 pub const A2C_N_STEPS: usize = 5;
+/// Default entropy bonus of the A2C drivers.
+pub const A2C_ENTROPY: f32 = 0.01;
+/// Default GAE λ of the A2C drivers.
+pub const A2C_LAMBDA: f32 = 0.95;
 
 /// Options of `train-social`: every stage, then the reports.
 #[derive(clap::Args, Debug, Clone)]
@@ -403,15 +424,7 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
         .filter(|b| !skip(&a2c_name(*b), args.a2c_samples))
         .collect();
     if !betas.is_empty() {
-        train_a2c(&TrainA2cArgs {
-            common: c.clone(),
-            betas,
-            samples: args.a2c_samples,
-            lr: A2C_LR,
-            entropy: 0.01,
-            n_steps: A2C_N_STEPS,
-            lambda: 0.95,
-        })?;
+        train_a2c(&TrainA2cArgs::new(c.clone(), betas, args.a2c_samples))?;
     }
     super::reports::social_report(&super::reports::SocialReportArgs {
         checkpoints: c.checkpoints.clone(),
