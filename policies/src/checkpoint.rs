@@ -77,8 +77,27 @@ pub fn git_rev() -> String {
     env!("TJ_GIT_REV").to_string()
 }
 
-/// The command line of this process, for manifests.
+thread_local! {
+    // The command line of a run started in-process (the Python package's
+    // `tjunction.run`), which the process's own arguments do not describe.
+    static COMMAND: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` with `command` as the command line its manifests record.
+pub fn with_command_line<R>(command: String, f: impl FnOnce() -> R) -> R {
+    let old = COMMAND.with(|c| c.replace(Some(command)));
+    let r = f();
+    COMMAND.with(|c| *c.borrow_mut() = old);
+    r
+}
+
+/// The command line of this run, for manifests: the process's arguments
+/// with the program named `tjunction-policies`, or what
+/// [`with_command_line`] set.
 pub fn command_line() -> String {
+    if let Some(c) = COMMAND.with(|c| c.borrow().clone()) {
+        return c;
+    }
     let mut args: Vec<String> = std::env::args().collect();
     if let Some(first) = args.first_mut() {
         *first = "tjunction-policies".into();

@@ -4,6 +4,7 @@
 pub mod adam;
 pub mod bench;
 pub mod checkpoint;
+pub mod cli;
 pub mod cli_eval;
 pub mod cross_eval;
 pub mod dial;

@@ -47,8 +47,17 @@ pub fn load_ego(dir: &Path, name: &str) -> Result<Box<dyn Policy>> {
 
 /// Reads a social checkpoint of `kind` and builds its network.
 pub fn load_social_net(dir: &Path, name: &str, kind: &str) -> Result<SocialNet> {
-    let (manifest, bytes) = checkpoint::read(dir, name)
-        .with_context(|| format!("social checkpoint `{name}` (run the social training first)"))?;
+    social_net_from(&|n| checkpoint::read(dir, n), name, kind)
+}
+
+/// Reads checkpoints by name (a directory's, or copies held in memory, as
+/// the Python package's are): its manifest and weight bytes.
+pub type ReadCheckpoint<'a> = dyn Fn(&str) -> Result<(tjunction_core::nets::manifest::Manifest, Vec<u8>)> + 'a;
+
+/// [`load_social_net`] from any checkpoint source.
+pub fn social_net_from(read: &ReadCheckpoint, name: &str, kind: &str) -> Result<SocialNet> {
+    let (manifest, bytes) =
+        read(name).with_context(|| format!("social checkpoint `{name}` (run the social training first)"))?;
     anyhow::ensure!(
         manifest.kind == kind,
         "checkpoint `{name}` is a `{}`, not a `{kind}`",
@@ -105,16 +114,21 @@ pub fn shard_social_policy(name: &str, dir: &Path, seed: u64, s: usize) -> Resul
 /// - `a2c_u-1_3`, `a2c_u-3_3`: β uniform over the integers −1..3 (−3..3),
 ///   each car driven by the A2C driver of its β.
 pub fn social_set(name: &str, dir: &Path, seed: u64) -> Result<(SocialMix, Box<dyn Policy>)> {
+    social_set_from(name, &|n| checkpoint::read(dir, n), seed)
+}
+
+/// [`social_set`] with its checkpoints from any source.
+pub fn social_set_from(name: &str, read: &ReadCheckpoint, seed: u64) -> Result<(SocialMix, Box<dyn Policy>)> {
     let sampling = Sampling::Sample(Rng::new(seed ^ 0x50C1_A15E));
     let uniform = |lo: f64, hi: f64| BetaDist::Uniform { lo, hi };
     let ints = |lo: i32, hi: i32| BetaDist::Set((lo..=hi).map(f64::from).collect());
     let meta = |ckpt: &str| -> Result<Box<dyn Policy>> {
-        let net = load_social_net(dir, ckpt, "social_meta")?;
+        let net = social_net_from(read, ckpt, "social_meta")?;
         Ok(Box::new(LearnedSocial::new(ckpt, net, sampling.clone())))
     };
     let a2c = |lo: i32, hi: i32| -> Result<Box<dyn Policy>> {
         let nets = (lo..=hi)
-            .map(|b| load_social_net(dir, &a2c_name(b), "social_a2c"))
+            .map(|b| social_net_from(read, &a2c_name(b), "social_a2c"))
             .collect::<Result<Vec<_>>>()?;
         Ok(Box::new(LearnedSocial::from_set(name, nets, sampling.clone())?))
     };

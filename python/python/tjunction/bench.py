@@ -1,0 +1,104 @@
+"""``python -m tjunction.bench``: steps per second from Python.
+
+Prints the vector environment's env steps/s (IDM social cars, random ego
+actions) at N = 1, 64 and 1024 worlds, the single environment's steps/s and
+the PettingZoo environment's agent-steps/s, and last the line
+``py_vector_steps_per_s: N`` (N = 1024). Random actions are drawn up front
+(a block of them, reused) so the figure is the environment's, not numpy's
+generator's. One thread: the environments are single-threaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import tjunction
+
+
+def _timed(fn, min_s: float) -> tuple[int, float]:
+    """Runs ``fn()`` (which returns steps done) until ``min_s`` have passed."""
+    fn()  # warm up
+    steps, t0 = 0, time.perf_counter()
+    while True:
+        steps += fn()
+        dt = time.perf_counter() - t0
+        if dt >= min_s:
+            return steps, dt
+
+
+def bench_vector(n: int, min_s: float) -> float:
+    env = tjunction.TJunctionVectorEnv(num_envs=n)
+    env.reset(seed=0)
+    block = np.random.default_rng(0).integers(0, 3, size=(64, n), dtype=np.int64)
+
+    def run():
+        for a in block:
+            env.step(a)
+        return len(block) * n
+
+    steps, dt = _timed(run, min_s)
+    return steps / dt
+
+
+def bench_single(min_s: float) -> float:
+    env = tjunction.TJunctionEnv()
+    env.reset(seed=0)
+    block = np.random.default_rng(0).integers(0, 3, size=4096).tolist()
+
+    def run():
+        for a in block:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        return len(block)
+
+    steps, dt = _timed(run, min_s)
+    return steps / dt
+
+
+def bench_parallel(min_s: float) -> tuple[float, float]:
+    env = tjunction.parallel_env()
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    block = rng.integers(0, 3, size=4096).tolist()
+    counts = {"agent_steps": 0}
+
+    def run():
+        steps = 0
+        for i, a in enumerate(block):
+            if not env.agents:
+                env.reset()
+            actions = {agent: block[(i + j) % len(block)] for j, agent in enumerate(env.agents)}
+            counts["agent_steps"] += len(actions)
+            env.step(actions)
+            steps += 1
+        return steps
+
+    counts["agent_steps"] = 0
+    steps, dt = _timed(run, min_s)
+    # The warm-up's agent steps are counted too: rescale by the timed share.
+    agent_steps = counts["agent_steps"] * steps / (steps + len(block))
+    return steps / dt, agent_steps / dt
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(prog="python -m tjunction.bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--seconds", type=float, default=2.0, help="time per measurement (default 2)")
+    args = p.parse_args(argv)
+    print("tjunction", tjunction.__version__, "- steps/s from Python, one thread, IDM social cars, random ego actions")
+    vec = {}
+    for n in (1, 64, 1024):
+        vec[n] = bench_vector(n, args.seconds)
+        print(f"vector env  N={n:<5} {vec[n]:>12,.0f} env steps/s")
+    single = bench_single(args.seconds)
+    print(f"single env           {single:>12,.0f} steps/s")
+    steps, agent_steps = bench_parallel(args.seconds)
+    print(f"pettingzoo env       {agent_steps:>12,.0f} agent-steps/s ({steps:,.0f} env steps/s)")
+    print(f"py_vector_steps_per_s: {vec[1024]:.0f}")
+
+
+if __name__ == "__main__":
+    main()
