@@ -201,28 +201,42 @@ pub fn markdown(cells: &[Cell]) -> String {
     s
 }
 
+/// One bar of the Fig. 7 plot: a cell's rates (means, over seeds) and
+/// their spread (±1 sd error bars on the success and collision tops).
+pub struct Bar<'a> {
+    /// Ego method.
+    pub ego: &'a str,
+    /// Social set.
+    pub social: &'a str,
+    /// Out of distribution (the set's label in red).
+    pub ood: bool,
+    /// Success, collision, timeout.
+    pub rates: [f64; 3],
+    /// Their standard deviations, where there are seeds.
+    pub sd: Option<[f64; 3]>,
+}
+
 /// Stacked outcome bars per cell, grouped by ego, in the style of the
-/// paper's Fig. 7; the social-set labels of out-of-distribution cells are red.
-pub fn plot(cells: &[Cell], path: &Path) -> Result<()> {
+/// paper's Fig. 7; the social-set labels of out-of-distribution cells are
+/// red. Below the chart, in separate rows: the rotated set labels, the ego
+/// names, the legend.
+pub fn plot_bars(bars: &[Bar], title: &str, path: &Path) -> Result<()> {
     register_font();
     let mut egos: Vec<&str> = Vec::new();
-    for c in cells {
-        if !egos.contains(&c.ego.as_str()) {
-            egos.push(&c.ego);
+    for c in bars {
+        if !egos.contains(&c.ego) {
+            egos.push(c.ego);
         }
     }
-    let per = cells.len().div_ceil(egos.len().max(1));
+    let per = bars.len().div_ceil(egos.len().max(1));
     let gap = 1.0;
     let width = egos.len() as f64 * (per as f64 + gap);
     let err = |e: String| anyhow::anyhow!("plotting {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (1400, 620)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1400, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let (top, bottom) = root.split_vertically(520);
     let mut chart = ChartBuilder::on(&top)
-        .caption(
-            "cross-evaluation: success / collision / timeout (labels in red: out of distribution)",
-            ("sans-serif", 22),
-        )
+        .caption(title, ("sans-serif", 20))
         .margin(12)
         .y_label_area_size(50)
         .x_label_area_size(10)
@@ -236,65 +250,92 @@ pub fn plot(cells: &[Cell], path: &Path) -> Result<()> {
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| err(e.to_string()))?;
-    let x_of = |c: &Cell, idx_in_group: usize| -> f64 {
-        let g = egos.iter().position(|e| *e == c.ego).unwrap_or(0);
-        g as f64 * (per as f64 + gap) + gap / 2.0 + idx_in_group as f64
-    };
     let mut idx = vec![0usize; egos.len()];
     let mut label_pos = Vec::new();
-    for c in cells {
+    for c in bars {
         let g = egos.iter().position(|e| *e == c.ego).unwrap_or(0);
-        let x = x_of(c, idx[g]);
+        let x = g as f64 * (per as f64 + gap) + gap / 2.0 + idx[g] as f64;
         idx[g] += 1;
-        let r = &c.result;
-        let segs = [
-            (0.0, r.success.p, GREEN_600),
-            (r.success.p, r.success.p + r.collision.p, RED_400),
-            (r.success.p + r.collision.p, 1.0, BLUE_300),
-        ];
-        for (lo, hi, col) in segs {
+        let [s, co, _] = c.rates;
+        for (lo, hi, col) in [(0.0, s, GREEN_600), (s, s + co, RED_400), (s + co, 1.0, BLUE_300)] {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
-                    [(x + 0.08, lo), (x + 0.92, hi)],
+                    [(x + 0.08, lo), (x + 0.92, hi.min(1.0))],
                     col.filled(),
                 )))
                 .map_err(|e| err(e.to_string()))?;
         }
-        label_pos.push((chart.backend_coord(&(x + 0.5, 0.0)).0, c.social.clone(), c.ood));
+        if let Some(sd) = c.sd {
+            for (at, d, dx) in [(s, sd[0], 0.4), (s + co, sd[1], 0.6)] {
+                let (lo, hi) = ((at - d).max(0.0), (at + d).min(1.0));
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(x + dx, lo), (x + dx, hi)],
+                        BLACK.stroke_width(2),
+                    )))
+                    .map_err(|e| err(e.to_string()))?;
+                for y in [lo, hi] {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![(x + dx - 0.1, y), (x + dx + 0.1, y)],
+                            BLACK,
+                        )))
+                        .map_err(|e| err(e.to_string()))?;
+                }
+            }
+        }
+        label_pos.push((chart.backend_coord(&(x + 0.5, 0.0)).0, c.social, c.ood));
     }
-    // Legend.
-    for (i, (name, col)) in [("success", GREEN_600), ("collision", RED_400), ("timeout", BLUE_300)]
-        .iter()
-        .enumerate()
-    {
-        let x0 = 1000 + i as i32 * 120;
-        bottom
-            .draw(&Rectangle::new([(x0, 78), (x0 + 16, 92)], col.filled()))
-            .map_err(|e| err(e.to_string()))?;
-        bottom
-            .draw(&Text::new(*name, (x0 + 22, 77), ("sans-serif", 15)))
-            .map_err(|e| err(e.to_string()))?;
-    }
-    // Set labels, rotated, and the ego names under each group.
+    // Row 1 (y 4..~110): the set labels, rotated.
     for (px, name, ood) in &label_pos {
-        let color = if *ood { RED } else { BLACK };
         let style = TextStyle::from(("sans-serif", 13).into_font())
-            .color(&color)
+            .color(if *ood { &RED } else { &BLACK })
             .transform(FontTransform::Rotate90);
         bottom
-            .draw(&Text::new(name.clone(), (*px - 6, 2), style))
+            .draw(&Text::new(name.to_string(), (*px - 6, 4), style))
             .map_err(|e| err(e.to_string()))?;
     }
+    // Row 2 (y 122): the ego names under their groups.
     for (g, e) in egos.iter().enumerate() {
         let mid = g as f64 * (per as f64 + gap) + gap / 2.0 + per as f64 / 2.0;
         let px = chart.backend_coord(&(mid, 0.0)).0;
         let style = TextStyle::from(("sans-serif", 18).into_font()).color(&GREY_700);
         bottom
-            .draw(&Text::new(e.to_string(), (px - 4 * e.len() as i32, 80), style))
+            .draw(&Text::new(e.to_string(), (px - 4 * e.len() as i32, 122), style))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    // Row 3 (y 165): the legend.
+    let legend = [("success", GREEN_600), ("collision", RED_400), ("timeout", BLUE_300)];
+    for (i, (name, col)) in legend.iter().enumerate() {
+        let x0 = 560 + i as i32 * 120;
+        bottom
+            .draw(&Rectangle::new([(x0, 166), (x0 + 16, 180)], col.filled()))
+            .map_err(|e| err(e.to_string()))?;
+        bottom
+            .draw(&Text::new(*name, (x0 + 22, 165), ("sans-serif", 15)))
             .map_err(|e| err(e.to_string()))?;
     }
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
+}
+
+/// [`plot_bars`] of the cells of one run.
+pub fn plot(cells: &[Cell], path: &Path) -> Result<()> {
+    let bars: Vec<Bar> = cells
+        .iter()
+        .map(|c| Bar {
+            ego: &c.ego,
+            social: &c.social,
+            ood: c.ood,
+            rates: [c.result.success.p, c.result.collision.p, c.result.timeout.p],
+            sd: None,
+        })
+        .collect();
+    plot_bars(
+        &bars,
+        "cross-evaluation: success / collision / timeout (labels in red: out of distribution)",
+        path,
+    )
 }
 
 /// Runs `cross-eval`.

@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod cli;
 pub mod cli_eval;
 pub mod cross_eval;
+pub mod cross_eval_seeds;
 pub mod dial;
 pub mod eval;
 pub mod ma2020;

@@ -65,6 +65,19 @@ fn manifest(name: &str) -> PyResult<&'static str> {
     })
 }
 
+/// Writes shipped checkpoint `name` (`NAME.safetensors`, then `NAME.json`,
+/// each atomically) into directory `dir`, which it creates.
+#[pyfunction]
+fn export_checkpoint(name: &str, dir: std::path::PathBuf) -> PyResult<()> {
+    let (_, bytes) = store::Store::Shipped.read(name).map_err(errors::value_err)?;
+    let json = store::shipped_manifest(name).unwrap_or_default();
+    std::fs::create_dir_all(&dir).map_err(|e| errors::bad(format!("creating {}: {e}", dir.display())))?;
+    let (w, m) = tjunction_policies::checkpoint::paths(&dir, name);
+    tjunction_policies::checkpoint::write_atomic(&w, &bytes).map_err(errors::value_err)?;
+    tjunction_policies::checkpoint::write_atomic(&m, json.as_bytes()).map_err(errors::value_err)?;
+    Ok(())
+}
+
 /// The observation layout: dimensions and offsets of the flat rows.
 fn layout(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
@@ -103,6 +116,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
     m.add_function(wrap_pyfunction!(shipped_checkpoints, m)?)?;
     m.add_function(wrap_pyfunction!(manifest, m)?)?;
+    m.add_function(wrap_pyfunction!(export_checkpoint, m)?)?;
+    m.add("MALLOC_TUNABLES", tjunction_policies::threads::MALLOC_TUNABLES)?;
     m.add("LAYOUT", layout(m.py())?)?;
     m.add("SCENARIO_KEYS", config::KEYS.to_vec())?;
     m.add("SOCIAL_SETS", drivers::social_set_names())?;
