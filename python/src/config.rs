@@ -26,26 +26,24 @@ pub const KEYS: &[&str] = &[
 /// A β distribution from a number, a list of numbers or
 /// `{"uniform": [lo, hi]}` (a 2-tuple `(lo, hi)` is read as uniform too).
 pub fn beta_dist(v: &Bound<'_, PyAny>) -> PyResult<BetaDist> {
+    // A range: {"uniform": [lo, hi]}, or the tuple (lo, hi).
+    let range = |lohi: &Bound<'_, PyAny>, what: &str| -> PyResult<BetaDist> {
+        let lohi: Vec<f64> = lohi
+            .extract()
+            .map_err(|_| bad(format!("{what} must be a pair of numbers (lo, hi)")))?;
+        match lohi.as_slice() {
+            [lo, hi] => Ok(BetaDist::Uniform { lo: *lo, hi: *hi }),
+            _ => Err(bad(format!("{what} must be (lo, hi), got {} numbers", lohi.len()))),
+        }
+    };
     if let Ok(d) = v.cast::<PyDict>() {
         let u = d
             .get_item("uniform")?
             .ok_or_else(|| bad("a β distribution dict needs the key `uniform`: {\"uniform\": [lo, hi]}"))?;
-        let lohi: Vec<f64> = u
-            .extract()
-            .map_err(|_| bad("`uniform` must be a pair of numbers [lo, hi]"))?;
-        return match lohi.as_slice() {
-            [lo, hi] => Ok(BetaDist::Uniform { lo: *lo, hi: *hi }),
-            _ => Err(bad(format!("`uniform` must be [lo, hi], got {} numbers", lohi.len()))),
-        };
+        return range(&u, "`uniform`");
     }
-    if let Ok(t) = v.cast::<PyTuple>() {
-        let lohi: Vec<f64> = t
-            .extract()
-            .map_err(|_| bad("a β range (lo, hi) must hold two numbers"))?;
-        return match lohi.as_slice() {
-            [lo, hi] => Ok(BetaDist::Uniform { lo: *lo, hi: *hi }),
-            _ => Err(bad(format!("a β range (lo, hi) needs two numbers, got {}", lohi.len()))),
-        };
+    if v.cast::<PyTuple>().is_ok() {
+        return range(v, "a β range");
     }
     if v.cast::<PyList>().is_ok() {
         let set: Vec<f64> = v.extract().map_err(|_| bad("a β set must be a list of numbers"))?;

@@ -111,4 +111,13 @@ def scenario(
     return {k: v for k, v in opts.items() if v is not None}
 
 
+def make_worlds(num_envs: int, social, con_prob, beta, reward, latents, checkpoints, render_mode, who: str):
+    """The Rust worlds behind an environment, from the options every
+    environment class takes."""
+    if render_mode is not None:
+        raise ValueError(f"{who} renders nothing itself: use the viewer (tjunction-app)")
+    opts = scenario(con_prob=con_prob, beta=beta, reward=reward)
+    return _core.VecEnv(num_envs, 0, social, opts, checkpoints, latents)
+
+
 OUTCOMES = {-1: None, 0: "success", 1: "collision", 2: "offroad", 3: "timeout", 4: "deadlock"}

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from . import _core
-from ._spaces import LATENT_DIM, MAX_SOCIAL, OUTCOMES, ego_space, scenario
+from ._spaces import LATENT_DIM, MAX_SOCIAL, OUTCOMES, ego_space, make_worlds
 
 _L = _core.LAYOUT
 _SELF, _MASK = _L["EGO_SELF_DIM"], _L["EGO_MASK_OFFSET"]
@@ -55,10 +55,7 @@ class TJunctionEnv(gym.Env):
         checkpoints: str | None = None,
         render_mode: str | None = None,
     ):
-        if render_mode is not None:
-            raise ValueError("TJunctionEnv renders nothing itself: use the viewer (tjunction-app)")
-        opts = scenario(con_prob=con_prob, beta=beta, reward=reward)
-        self._core = _core.VecEnv(1, 0, social, opts, checkpoints, latents)
+        self._core = make_worlds(1, social, con_prob, beta, reward, latents, checkpoints, render_mode, "TJunctionEnv")
         b = self._core.buffers()
         self._flat, self._latents = b["obs"], b["latents"]
         self._reward, self._term, self._trunc = b["reward"], b["terminated"], b["truncated"]

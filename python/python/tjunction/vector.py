@@ -10,8 +10,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import _core
-from ._spaces import ego_space, ego_views, scenario
+from ._spaces import ego_space, ego_views, make_worlds
 
 
 class TJunctionVectorEnv(VectorEnv):
@@ -45,11 +44,10 @@ class TJunctionVectorEnv(VectorEnv):
         checkpoints: str | None = None,
         render_mode: str | None = None,
     ):
-        if render_mode is not None:
-            raise ValueError("TJunctionVectorEnv renders nothing itself: use the viewer (tjunction-app)")
-        opts = scenario(con_prob=con_prob, beta=beta, reward=reward)
         self.num_envs = int(num_envs)
-        self._core = _core.VecEnv(self.num_envs, 0, social, opts, checkpoints, latents)
+        self._core = make_worlds(
+            self.num_envs, social, con_prob, beta, reward, latents, checkpoints, render_mode, "TJunctionVectorEnv"
+        )
         b = self._core.buffers()
         n = self.num_envs
         self._obs = ego_views(b["obs"], b["latents"] if latents else None, n)
