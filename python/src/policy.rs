@@ -8,16 +8,16 @@
 //! each agent's own β `[B]` (an A2C set picks, per row, the network whose
 //! β is nearest).
 
-use crate::errors::{bad, value_err};
+use crate::errors::{agent_err, bad, value_err};
 use crate::store::Store;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use std::path::PathBuf;
-use tjunction_core::agents::learned_social::{SOCIAL_KINDS, SocialModelConfig, SocialNet, nearest, social_cond};
-use tjunction_core::agents::{EgoModel, EgoModelConfig};
-use tjunction_core::nets::inputs::{LATENT_DIM, ego_inputs, social_inputs};
+use tjunction_core::agents::learned_social::{SOCIAL_KINDS, SocialModelConfig, SocialNet, step_rows};
+use tjunction_core::agents::{EgoModel, EgoModelConfig, Sampling};
+use tjunction_core::nets::inputs::{LATENT_DIM, ego_inputs};
 use tjunction_core::nets::policy_net::PolicyNet;
 use tjunction_core::obs::{EGO_OBS_DIM, SOCIAL_OBS_DIM};
 use tjunction_core::sim::{MAX_SOCIAL, N_ACTIONS};
@@ -183,7 +183,7 @@ impl ObsPolicy {
         let dev = Device::Cpu;
         let rows_v: Vec<f32> = rows.as_array().iter().copied().collect();
         let state_v: Vec<f32> = state.as_array().iter().copied().collect();
-        let (logits, hidden) = match &self.model {
+        let (probs, hidden): (Vec<[f32; N_ACTIONS]>, Vec<f32>) = match &self.model {
             Model::Ego { policy, infers_traits } => {
                 if d != EGO_OBS_DIM {
                     return Err(bad(format!("an ego reads rows of {EGO_OBS_DIM}, got {d}")));
@@ -212,9 +212,18 @@ impl ObsPolicy {
                     let z = Tensor::from_vec(z, (b, MAX_SOCIAL * LATENT_DIM), &dev)?;
                     let h0 = Tensor::from_vec(state_v, (b, self.hidden), &dev)?;
                     let o = policy.step(&ego_inputs(&r, &z)?, &h0)?;
-                    Ok((o.logits.to_vec2()?, o.hidden.flatten_all()?.to_vec1()?))
+                    let p = candle_nn::ops::softmax_last_dim(&o.logits)?;
+                    Ok((p.to_vec2()?, o.hidden.flatten_all()?.to_vec1()?))
                 });
-                out.map_err(net)?
+                let (p, hidden) = out.map_err(net)?;
+                if p.iter()
+                    .any(|r| r.len() != N_ACTIONS || r.iter().any(|v| !v.is_finite()))
+                {
+                    return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                        "network error: the policy produced non-finite probabilities",
+                    ));
+                }
+                (p.into_iter().map(|r| [r[0], r[1], r[2]]).collect::<Vec<_>>(), hidden)
             }
             Model::Social { nets } => {
                 if d != SOCIAL_OBS_DIM {
@@ -234,63 +243,16 @@ impl ObsPolicy {
                         tjunction_core::sim::config::BETA_LIMIT
                     )));
                 }
-                let h = self.hidden;
-                let out = py.detach(|| -> candle_core::Result<(Vec<Vec<f32>>, Vec<f32>)> {
-                    let mut logits = vec![vec![0f32; N_ACTIONS]; b];
-                    let mut hidden = vec![0f32; b * h];
-                    let net_betas: Vec<f64> = nets.iter().map(|n| n.beta.unwrap_or(f64::NAN)).collect();
-                    for (g, sn) in nets.iter().enumerate() {
-                        let idx: Vec<usize> = (0..b)
-                            .filter(|&i| nets.len() == 1 || nearest(&net_betas, betas[i] as f64) == g)
-                            .collect();
-                        if idx.is_empty() {
-                            continue;
-                        }
-                        let r = idx.len();
-                        let mut x = Vec::with_capacity(r * SOCIAL_OBS_DIM);
-                        let mut h0 = Vec::with_capacity(r * h);
-                        let mut bs = Vec::with_capacity(r);
-                        for &i in &idx {
-                            x.extend_from_slice(&rows_v[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM]);
-                            h0.extend_from_slice(&state_v[i * h..(i + 1) * h]);
-                            bs.push(betas[i]);
-                        }
-                        let cond = social_cond(&sn.net.config().heads, &bs, &dev)?;
-                        let xt = Tensor::from_vec(x, (r, SOCIAL_OBS_DIM), &dev)?;
-                        let h0 = Tensor::from_vec(h0, (r, h), &dev)?;
-                        let o = sn.net.step(&social_inputs(&xt, cond)?, &h0)?;
-                        let l: Vec<Vec<f32>> = o.logits.to_vec2()?;
-                        let hv: Vec<f32> = o.hidden.flatten_all()?.to_vec1()?;
-                        for (j, &i) in idx.iter().enumerate() {
-                            logits[i] = l[j].clone();
-                            hidden[i * h..(i + 1) * h].copy_from_slice(&hv[j * h..(j + 1) * h]);
-                        }
-                    }
-                    Ok((logits, hidden))
-                });
-                out.map_err(net)?
+                let idx: Vec<usize> = (0..b).collect();
+                let step = py
+                    .detach(|| step_rows(nets, &rows_v, &state_v, &betas, &idx, &dev))
+                    .map_err(agent_err)?;
+                (step.probs, step.hidden)
             }
         };
-        let mut probs = vec![0f32; b * N_ACTIONS];
-        let mut actions = vec![0i64; b];
-        for (i, l) in logits.iter().enumerate() {
-            let m = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let e: Vec<f32> = l.iter().map(|v| (v - m).exp()).collect();
-            let s: f32 = e.iter().sum();
-            if !s.is_finite() || s <= 0.0 {
-                return Err(pyo3::exceptions::PyRuntimeError::new_err(
-                    "network error: the policy produced non-finite probabilities",
-                ));
-            }
-            let mut best = 0;
-            for k in 0..N_ACTIONS {
-                probs[i * N_ACTIONS + k] = e[k] / s;
-                if e[k] > e[best] {
-                    best = k;
-                }
-            }
-            actions[i] = best as i64;
-        }
+        // Greedy, as every shipped driver acts in evaluation.
+        let actions: Vec<i64> = probs.iter().map(|p| i64::from(Sampling::Greedy.pick(p))).collect();
+        let probs: Vec<f32> = probs.into_iter().flatten().collect();
         let probs = PyArray1::from_vec(py, probs).reshape([b, N_ACTIONS])?;
         let hidden = PyArray1::from_vec(py, hidden).reshape([b, self.hidden])?;
         Ok((PyArray1::from_vec(py, actions), probs, hidden))

@@ -176,15 +176,10 @@ impl Inner {
             s.act(&self.worlds, &mut self.social_actions).map_err(agent_err)?;
             // The policy's own draws come from one generator shared by the
             // batch; draw again from each world's.
-            for (e, w) in self.worlds.iter().enumerate() {
-                if !self.stepped[e] {
-                    continue;
-                }
+            // (`probs` is there exactly for the cars it drove in this call.)
+            for e in (0..n).filter(|&e| self.stepped[e]) {
                 for k in 0..MAX_SOCIAL {
-                    if let Some(p) = s.probs(e, k + 1)
-                        && w.is_present(k + 1)
-                        && w.driver(k + 1) == Driver::External
-                    {
+                    if let Some(p) = s.probs(e, k + 1) {
                         self.social_actions[e * MAX_SOCIAL + k] = self.samplers[e].pick(&p);
                     }
                 }

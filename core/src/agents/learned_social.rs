@@ -69,6 +69,94 @@ pub fn social_cond(heads: &HeadKind, betas: &[f32], dev: &Device) -> candle_core
     }
 }
 
+/// One recurrent step of the rows `idx` of `rows` (`[· × SOCIAL_OBS_DIM]`),
+/// with their states in `hidden` (`[· × H]`, same row indices) and their own
+/// preferences `betas[i]`: each row through the network of `nets` whose β is
+/// nearest to its own (the only one, for a single network), the rows of one
+/// network batched together in the order of `idx`. Returns, in the order of
+/// `idx`, each row's action probabilities and its new state (`[len × H]`).
+/// Fails on non-finite probabilities.
+pub fn step_rows(
+    nets: &[SocialNet],
+    rows: &[f32],
+    hidden: &[f32],
+    betas: &[f32],
+    idx: &[usize],
+    dev: &Device,
+) -> Result<RowsStep, AgentError> {
+    let Some(first) = nets.first() else {
+        return Ok(RowsStep::default());
+    };
+    let h = first.net.hidden();
+    let net_betas: Vec<f64> = nets.iter().map(|n| n.beta.unwrap_or(f64::NAN)).collect();
+    let net_of = |i: usize| {
+        if nets.len() == 1 {
+            0
+        } else {
+            nearest(&net_betas, betas[i] as f64)
+        }
+    };
+    let mut out = RowsStep {
+        probs: vec![[0f32; N_ACTIONS]; idx.len()],
+        hidden: vec![0f32; idx.len() * h],
+        order: Vec::with_capacity(idx.len()),
+    };
+    for (g, sn) in nets.iter().enumerate() {
+        // Positions in `idx` of this network's rows.
+        let mine: Vec<usize> = (0..idx.len()).filter(|&j| net_of(idx[j]) == g).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        out.order.extend_from_slice(&mine);
+        let r = mine.len();
+        let mut x = Vec::with_capacity(r * SOCIAL_OBS_DIM);
+        let mut h0 = Vec::with_capacity(r * h);
+        let mut bs = Vec::with_capacity(r);
+        for &j in &mine {
+            let i = idx[j];
+            x.extend_from_slice(&rows[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM]);
+            h0.extend_from_slice(&hidden[i * h..(i + 1) * h]);
+            bs.push(betas[i]);
+        }
+        let net = &sn.net;
+        let cond = social_cond(&net.config().heads, &bs, dev).map_err(net_err)?;
+        let rows_t = Tensor::from_vec(x, (r, SOCIAL_OBS_DIM), dev).map_err(net_err)?;
+        let inp = social_inputs(&rows_t, cond).map_err(net_err)?;
+        let h0 = Tensor::from_vec(h0, (r, h), dev).map_err(net_err)?;
+        let o = net.step(&inp, &h0).map_err(net_err)?;
+        let p = candle_nn::ops::softmax_last_dim(&o.logits)
+            .and_then(|p| p.to_vec2::<f32>())
+            .map_err(net_err)?;
+        let hid = o
+            .hidden
+            .flatten_all()
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(net_err)?;
+        for (k, &j) in mine.iter().enumerate() {
+            let pk = &p[k];
+            if pk.len() != N_ACTIONS || pk.iter().any(|v| !v.is_finite()) {
+                return Err(AgentError::Net("policy produced non-finite probabilities".into()));
+            }
+            out.probs[j] = [pk[0], pk[1], pk[2]];
+            out.hidden[j * h..(j + 1) * h].copy_from_slice(&hid[k * h..(k + 1) * h]);
+        }
+    }
+    Ok(out)
+}
+
+/// What [`step_rows`] returns, row by row in the order of its `idx`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RowsStep {
+    /// Action probabilities.
+    pub probs: Vec<[f32; N_ACTIONS]>,
+    /// New states, `[len × H]`.
+    pub hidden: Vec<f32>,
+    /// Positions in `idx` in the order the networks ran them (network by
+    /// network): a sampler drawing in this order draws as the grouped
+    /// forward passes always have.
+    pub order: Vec<usize>,
+}
+
 /// One network of a social driver and the β it serves (A2C), if one.
 #[derive(Clone, Debug)]
 pub struct SocialNet {
@@ -185,14 +273,6 @@ impl LearnedSocial {
             self.probs = vec![[1.0 / 3.0; 3]; n * MAX_SOCIAL];
         }
     }
-
-    fn net_for(&self, beta: f64) -> usize {
-        if self.nets.len() == 1 {
-            return 0;
-        }
-        let betas: Vec<f64> = self.nets.iter().map(|n| n.beta.unwrap_or(f64::NAN)).collect();
-        nearest(&betas, beta)
-    }
 }
 
 impl Policy for LearnedSocial {
@@ -213,8 +293,9 @@ impl Policy for LearnedSocial {
         }
         self.resize(n);
         let h = self.nets[0].net.hidden();
-        // Rows to run, grouped by network: (column index, β, observation row).
-        let mut groups: Vec<Vec<(usize, f32)>> = vec![Vec::new(); self.nets.len()];
+        // The rows to run, in world and slot order, and every slot's β.
+        let mut live = Vec::new();
+        let mut betas = vec![0f32; n * MAX_SOCIAL];
         let mut obs = vec![0f32; n * MAX_SOCIAL * SOCIAL_OBS_DIM];
         for (e, w) in worlds.iter().enumerate() {
             for k in 0..MAX_SOCIAL {
@@ -231,47 +312,16 @@ impl Policy for LearnedSocial {
                 }
                 self.live[i] = true;
                 write_social_obs(w, slot, &mut obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM])?;
-                let beta = w.beta(slot);
-                groups[self.net_for(beta)].push((i, beta as f32));
+                betas[i] = w.beta(slot) as f32;
+                live.push(i);
             }
         }
-        let dev = self.device.clone();
-        for (g, rows) in groups.iter().enumerate() {
-            if rows.is_empty() {
-                continue;
-            }
-            let r = rows.len();
-            let mut x = Vec::with_capacity(r * SOCIAL_OBS_DIM);
-            let mut h0 = Vec::with_capacity(r * h);
-            let mut betas = Vec::with_capacity(r);
-            for &(i, b) in rows {
-                x.extend_from_slice(&obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM]);
-                h0.extend_from_slice(&self.hidden[i * h..(i + 1) * h]);
-                betas.push(b);
-            }
-            let net = &self.nets[g].net;
-            let cond = social_cond(&net.config().heads, &betas, &dev).map_err(net_err)?;
-            let rows_t = Tensor::from_vec(x, (r, SOCIAL_OBS_DIM), &dev).map_err(net_err)?;
-            let inp = social_inputs(&rows_t, cond).map_err(net_err)?;
-            let h0 = Tensor::from_vec(h0, (r, h), &dev).map_err(net_err)?;
-            let o = net.step(&inp, &h0).map_err(net_err)?;
-            let probs = candle_nn::ops::softmax_last_dim(&o.logits)
-                .and_then(|p| p.to_vec2::<f32>())
-                .map_err(net_err)?;
-            let hid = o
-                .hidden
-                .flatten_all()
-                .and_then(|t| t.to_vec1::<f32>())
-                .map_err(net_err)?;
-            for (j, &(i, _)) in rows.iter().enumerate() {
-                let p = &probs[j];
-                if p.len() != N_ACTIONS || p.iter().any(|v| !v.is_finite()) {
-                    return Err(AgentError::Net("policy produced non-finite probabilities".into()));
-                }
-                self.hidden[i * h..(i + 1) * h].copy_from_slice(&hid[j * h..(j + 1) * h]);
-                self.probs[i] = [p[0], p[1], p[2]];
-                out[i] = self.sampling.pick(p);
-            }
+        let step = step_rows(&self.nets, &obs, &self.hidden, &betas, &live, &self.device)?;
+        for &j in &step.order {
+            let i = live[j];
+            self.hidden[i * h..(i + 1) * h].copy_from_slice(&step.hidden[j * h..(j + 1) * h]);
+            self.probs[i] = step.probs[j];
+            out[i] = self.sampling.pick(&step.probs[j]);
         }
         Ok(())
     }
