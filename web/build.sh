@@ -14,7 +14,9 @@ BUDGET_BYTES=$((8 * 1000 * 1000))
 
 if ! wasm-bindgen --version 2>/dev/null | grep -qx "wasm-bindgen $WASM_BINDGEN_VERSION"; then
   echo "installing wasm-bindgen-cli $WASM_BINDGEN_VERSION"
-  cargo install wasm-bindgen-cli --version "=$WASM_BINDGEN_VERSION"
+  # No default features: they are TLS for the test runner's downloads (rustls
+  # with aws-lc's C build), which neither the build nor the Node tests use.
+  cargo install wasm-bindgen-cli --version "=$WASM_BINDGEN_VERSION" --no-default-features
 fi
 
 cargo build --profile wasm-release -p tjunction-web --lib --target wasm32-unknown-unknown
