@@ -1,17 +1,18 @@
 #!/usr/bin/env python3
-"""Fails on broken internal links of the book: every relative Markdown link in
-docs/src must name a file that exists, and a `#fragment` must match a heading
+"""Fails on broken internal links of the book: every relative Markdown link or
+image in docs/src must name a file that exists, and a `#fragment` must match a heading
 of that file (mdBook's anchor rule: lower case, spaces to hyphens, other
 punctuation dropped). Links to the web and to `mailto:` are not checked.
 
-Usage: python3 docs/check_links.py [docs/src]
+Usage: python3 docs/check_links.py [docs/src] [MORE.md ...]   (e.g. README.md too)
 """
 
 import re
 import sys
 from pathlib import Path
 
-LINK = re.compile(r"(?<!\!)\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
+# Links and images alike: an image's file must exist too.
+LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 HEADING = re.compile(r"^#{1,6}\s+(.*?)\s*#*\s*$")
 FENCE = re.compile(r"^\s*(```|~~~)")
 
@@ -26,7 +27,8 @@ def anchors(path: Path) -> set[str]:
         m = None if fenced else HEADING.match(line)
         if not m:
             continue
-        text = re.sub(r"`|\*|_(?=\w)|(?<=\w)_", "", m.group(1))
+        # `_` is emphasis only at a word boundary; inside a word (ego_ours) it stays.
+        text = re.sub(r"`|\*|(?<!\w)_(?=\w)|(?<=\w)_(?!\w)", "", m.group(1))
         slug = "".join(c for c in text.lower().replace(" ", "-") if c.isalnum() or c in "-_")
         n = seen.get(slug, 0)
         seen[slug] = n + 1
@@ -49,7 +51,7 @@ def links(path: Path):
 
 def main() -> int:
     root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "src")
-    pages = sorted(root.rglob("*.md"))
+    pages = sorted(root.rglob("*.md")) + [Path(f) for f in sys.argv[2:]]
     if not pages:
         print(f"no pages under {root}", file=sys.stderr)
         return 1
