@@ -1,0 +1,432 @@
+#!/usr/bin/env python3
+"""Fails when a figure of the README's results table or of the book's result
+tables disagrees with the report it comes from.
+
+Checked, each against its source:
+
+- README.md, the table under "## Results": every decimal figure of its
+  "figure" column, row by row, against policies/reports/{cross_eval,dial}.csv,
+  the trainer benchmark log (docs/record/bench-2026-12-16.log) and the
+  simulator's table in docs/src/performance.md;
+- docs/src/results/cross_eval.md: every cell of the cross-evaluation table
+  (success, collision, its 95% interval, timeout, the out-of-distribution
+  mark) against cross_eval.csv and cross_eval.json, the `ours` vs `liu2022`
+  collision table and the baseline ego's table against cross_eval.csv;
+- docs/src/results/dial.md: every cell of the three dial tables and the IDM
+  reference above each against dial.csv and dial.json;
+- docs/src/results/validation.md: the KL, reward (with interval) and speed of
+  every β against kl_vs_beta.csv, reward_vs_beta.csv and speed_vs_beta.csv;
+- docs/src/drivers/egos.md: the VAE separation table against vae_separation.csv;
+- docs/src/performance.md: the trainer tables (medians, ranges, rollout,
+  update, achieved GFLOP/s, sgemm roofline) against the benchmark log.
+
+A figure taken from a report with fixed decimals (the CSVs' rates) must equal
+it as written; a figure computed from raw values (intervals, medians, KL) must
+be that value rounded half up to the decimals the table uses.
+
+Usage: python3 docs/check_figures.py      (exit 1 and one line per mismatch)
+"""
+
+import csv
+import json
+import re
+import statistics
+import sys
+from decimal import ROUND_HALF_UP, Decimal
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+REPORTS = ROOT / "policies" / "reports"
+BOOK = ROOT / "docs" / "src"
+BENCH_LOG = ROOT / "docs" / "record" / "bench-2026-12-16.log"
+
+NUM = re.compile(r"(?<![\w.])-?\d+\.\d+(?![\w.]*\d)")
+SETS = {
+    "IDM": "idm",
+    "Meta-RL": "meta",
+    "Meta-RL-w/o-g": "meta_wo_guides",
+    "A2C-U{−1,3}": "a2c_u-1_3",
+    "Meta-RL-U(−3,3)": "meta_u-3_3",
+    "A2C-U{−3,3}": "a2c_u-3_3",
+}
+
+errors: list[str] = []
+checked = 0
+
+
+def rel(p: Path) -> str:
+    return str(p.relative_to(ROOT))
+
+
+def rounded(x, places: int) -> str:
+    """`x` (a float or a decimal string) rounded half up to `places` decimals."""
+    q = Decimal(1).scaleb(-places)
+    return str(Decimal(str(x)).quantize(q, rounding=ROUND_HALF_UP))
+
+
+def decimals(s: str) -> int:
+    return len(s.split(".")[1]) if "." in s else 0
+
+
+def expect(where: str, what: str, quoted: str, expected: str, source: str) -> None:
+    global checked
+    checked += 1
+    if quoted != expected:
+        errors.append(f"{where}: {what}: the page says {quoted}, {source} gives {expected}")
+
+
+def expect_rounding(where: str, what: str, quoted: str, value: float, source: str) -> None:
+    """`quoted` must be `value` rounded half up at the quoted precision."""
+    expect(where, what, quoted, rounded(value, decimals(quoted)), source)
+
+
+def tables(path: Path):
+    """(line number of the table's first row, the last non-table line before it,
+    rows as lists of stripped cells) of every Markdown table of `path`."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    out, cur, start, before, last_text = [], [], 0, "", ""
+    for k, line in enumerate(lines, 1):
+        if line.lstrip().startswith("|"):
+            if not cur:
+                start, before = k, last_text
+            cells = [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
+            if not all(re.fullmatch(r":?-+:?", c) for c in cells):
+                cur.append(cells)
+        else:
+            if cur:
+                out.append((start, before, cur))
+                cur = []
+            if line.strip():
+                last_text = line.strip()
+    if cur:
+        out.append((start, before, cur))
+    return out
+
+
+def find_table(path: Path, header_start: list[str]):
+    found = [t for t in tables(path) if t[2][0][: len(header_start)] == header_start]
+    if not found:
+        errors.append(f"{rel(path)}: no table whose header starts {header_start}")
+    return found
+
+
+def strip_code(s: str) -> str:
+    return s.replace("`", "").replace("*", "").strip()
+
+
+# --- the reports --------------------------------------------------------------------------------
+
+def read_csv(name: str):
+    with open(REPORTS / name, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+CROSS = {(r["ego"], r["social"]): r for r in read_csv("cross_eval.csv")}
+CROSS_JSON = {(c["ego"], c["social"]): c for c in json.loads((REPORTS / "cross_eval.json").read_text())["cells"]}
+DIAL = {(r["policy"], r["ego"], r["beta"]): r for r in read_csv("dial.csv")}
+DIAL_JSON = json.loads((REPORTS / "dial.json").read_text())
+DIAL_IDM = {c["ego"]: c["result"] for c in DIAL_JSON["cells"] if c["policy"] == "idm"}
+
+
+def bench_log():
+    """Per label (`2b6aeb3 as written`, ...): lists of the five rounds' values."""
+    text = BENCH_LOG.read_text(encoding="utf-8")
+    labels = {"base-as-written": "2b6aeb3 as written", "base-rayon1": "2b6aeb3, `RAYON_NUM_THREADS=1`", "new": "current"}
+    out = {}
+    for key, label in labels.items():
+        ego = re.findall(rf"^ego {key} (.*)$", text, re.M)
+        social = re.findall(
+            rf"^social {key} guides: .*?\((\d+)/s \| meta: .*?\((\d+)/s \| a2c: .*?\((\d+)/s", text, re.M
+        )
+
+        def field(pattern):
+            return [float(re.search(pattern, line).group(1)) for line in ego]
+
+        g, m, a = ([float(r[i]) for r in social] for i in range(3))
+        out[label] = {
+            "end": field(r"train_samples_per_s: (\d+)"),
+            "rollout": field(r"rollout_samples_per_s: (\d+)"),
+            "update": field(r"update_samples_per_s: (\d+)"),
+            "achieved": field(r"achieved: ([\d.]+) GFLOP/s"),
+            "sgemm": field(r"sgemm 1024³ ([\d.]+) GFLOP/s"),
+            "guides": g,
+            "meta": m,
+            "a2c": a,
+            # The three trainers one after the other: 3 × 60k agent-samples over their summed times.
+            "all": [3 / (1 / x + 1 / y + 1 / z) for x, y, z in zip(g, m, a)],
+        }
+        if len(ego) != 5 or len(social) != 5:
+            errors.append(f"{rel(BENCH_LOG)}: expected 5 rounds of `{key}`, found {len(ego)} / {len(social)}")
+    return out
+
+
+BENCH = bench_log()
+
+
+def k(x: float) -> float:
+    return x / 1000
+
+
+# --- README ---------------------------------------------------------------------------------------
+
+def sim_speed_in_performance() -> str:
+    for line_no, _, rows in find_table(BOOK / "performance.md", ["what", "figure"]):
+        for r in rows:
+            if r[0] == "env steps/s, one core":
+                return NUM.findall(r[1])[0]
+    errors.append("docs/src/performance.md: no row `env steps/s, one core` in the simulator's table")
+    return "?"
+
+
+def check_readme() -> None:
+    path = ROOT / "README.md"
+    text = path.read_text(encoding="utf-8")
+    section = text.split("\n## Results", 1)
+    if len(section) < 2:
+        errors.append("README.md: no `## Results` section")
+        return
+    body = section[1].split("\n## ", 1)[0]
+    tmp = [t for t in tables_from_text(body) if t[0][:2] == ["what", "figure"]]
+    if len(tmp) != 1:
+        errors.append("README.md: the Results section needs exactly one table with columns `what | figure | ...`")
+        return
+    c = lambda ego, social, col: CROSS[(ego, social)][col]  # noqa: E731
+    d = lambda ego, beta: DIAL[("meta", ego, beta)]["success"]  # noqa: E731
+    ood = ["meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3"]
+    rows = {
+        "Simulator speed": (lambda: [sim_speed_in_performance()], "docs/src/performance.md"),
+        "Trainer speed": (
+            lambda: [rounded(k(statistics.median(BENCH["current"]["end"])), 1)],
+            rel(BENCH_LOG) + " (median of the `ego new` rounds)",
+        ),
+        "Baseline ego": (
+            lambda: [c("liu2022", "idm", x) for x in ("success", "collision", "timeout")],
+            "cross_eval.csv",
+        ),
+        "Cross-evaluation: collision": (
+            lambda: [v for s in ood for v in (c("ours", s, "collision"), c("liu2022", s, "collision"))],
+            "cross_eval.csv",
+        ),
+        "Cross-evaluation: success": (
+            lambda: [c("ours", "idm", "success"), c("liu2022", "idm", "success")],
+            "cross_eval.csv",
+        ),
+        "The dial: success of `liu2022`": (lambda: [d("liu2022", b) for b in ("-3", "0", "2")], "dial.csv"),
+        "The dial: success of `ours`": (lambda: [d("ours", b) for b in ("-3", "0", "2")], "dial.csv"),
+    }
+    seen = set()
+    for cells in tmp[0][1:]:
+        label, figure = cells[0], cells[1]
+        key = next((r for r in rows if label.startswith(r)), None)
+        if key is None:
+            errors.append(f"README.md: results row `{label}` has no check in docs/check_figures.py: add one")
+            continue
+        seen.add(key)
+        quoted = NUM.findall(figure)
+        want, source = rows[key][0](), rows[key][1]
+        global checked
+        checked += len(want)
+        if quoted != want:
+            errors.append(f"README.md: results row `{label}`: the figures are {quoted}, {source} gives {want}")
+    for r in rows:
+        if r not in seen:
+            errors.append(f"README.md: the results table has no row `{r}...`")
+
+
+def tables_from_text(text: str):
+    rows, out = [], []
+    for line in text.splitlines() + [""]:
+        if line.lstrip().startswith("|"):
+            cells = [x.strip() for x in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
+            if not all(re.fullmatch(r":?-+:?", x) for x in cells):
+                rows.append(cells)
+        elif rows:
+            out.append(rows)
+            rows = []
+    return out
+
+
+# --- the book's result tables -----------------------------------------------------------------
+
+CELL = re.compile(r"^(\d\.\d{3}) / (\d\.\d{3})(?: \[(\d\.\d{3}), (\d\.\d{3})\])? / (\d\.\d{3})( \*)?$")
+
+
+def check_cross_eval() -> None:
+    path = BOOK / "results" / "cross_eval.md"
+    where = rel(path)
+    for line, _, rows in find_table(path, ["ego \\ social"]):
+        header = rows[0]
+        socials = [SETS.get(h) for h in header[1:]]
+        if None in socials:
+            errors.append(f"{where}:{line}: unknown social set in the header {header[1:]}")
+            continue
+        for r in rows[1:]:
+            ego = strip_code(r[0])
+            for social, cell in zip(socials, r[1:]):
+                m = CELL.match(cell)
+                if not m or m.group(3) is None:
+                    errors.append(f"{where}:{line}: `{ego}` × `{social}`: cannot read the cell `{cell}`")
+                    continue
+                src = CROSS.get((ego, social))
+                js = CROSS_JSON.get((ego, social))
+                if src is None or js is None:
+                    errors.append(f"{where}:{line}: no cell `{ego}` × `{social}` in cross_eval.csv / .json")
+                    continue
+                w = f"{where}:{line}: `{ego}` × `{social}`"
+                expect(w, "success", m.group(1), src["success"], "cross_eval.csv")
+                expect(w, "collision", m.group(2), src["collision"], "cross_eval.csv")
+                expect(w, "timeout", m.group(5), src["timeout"], "cross_eval.csv")
+                expect(w, "collision interval, low", m.group(3), rounded(js["result"]["collision"]["lo"], 3), "cross_eval.json")
+                expect(w, "collision interval, high", m.group(4), rounded(js["result"]["collision"]["hi"], 3), "cross_eval.json")
+                expect(w, "out-of-distribution mark", "*" if m.group(6) else "none", "*" if src["ood"] == "1" else "none", "cross_eval.csv")
+    for line, _, rows in find_table(path, ["set", "`ours`", "`liu2022`"]):
+        for r in rows[1:]:
+            social = SETS.get(r[0])
+            for ego, cell in (("ours", r[1]), ("liu2022", r[2])):
+                expect(f"{where}:{line}: `{ego}` × `{social}`", "collision", cell, CROSS[(ego, social)]["collision"], "cross_eval.csv")
+    for line, _, rows in find_table(path, ["social set", "success", "collision", "timeout"]):
+        for r in rows[1:]:
+            social = SETS.get(r[0].split(" (")[0])
+            if social is None:
+                errors.append(f"{where}:{line}: unknown social set `{r[0]}`")
+                continue
+            for col, cell in zip(("success", "collision", "timeout"), r[1:]):
+                expect(f"{where}:{line}: `liu2022` × `{social}`", col, cell, CROSS[("liu2022", social)][col], "cross_eval.csv")
+
+
+def check_dial() -> None:
+    path = BOOK / "results" / "dial.md"
+    where = rel(path)
+    found = 0
+    for line, before, rows in tables(path):
+        if rows[0][0] != "driver":
+            continue
+        m = re.match(r"^ego `(\w+)` \(among IDM cars: (\d\.\d{3}) / (\d\.\d{3}) / (\d\.\d{3})\):$", before)
+        if not m:
+            errors.append(f"{where}:{line}: the line above a dial table must read `ego `NAME` (among IDM cars: s / c / t):`")
+            continue
+        found += 1
+        ego = m.group(1)
+        idm = DIAL_IDM.get(ego)
+        if idm is None:
+            errors.append(f"{where}:{line}: dial.json has no IDM reference for `{ego}`")
+            continue
+        for col, q in zip(("success", "collision", "timeout"), m.groups()[1:]):
+            expect(f"{where}:{line - 2}: `{ego}` among IDM cars", col, q, rounded(idm[col]["p"], 3), "dial.json")
+        betas = [h.replace("β = ", "").replace("−", "-") for h in rows[0][1:]]
+        for r in rows[1:]:
+            policy = strip_code(r[0])
+            for beta, cell in zip(betas, r[1:]):
+                src = DIAL.get((policy, ego, beta))
+                cm = re.match(r"^(\d\.\d{3}) / (\d\.\d{3}) / (\d\.\d{3})$", cell)
+                if src is None or cm is None:
+                    errors.append(f"{where}:{line}: `{policy}` × `{ego}` at β = {beta}: no such row in dial.csv or cannot read `{cell}`")
+                    continue
+                for col, q in zip(("success", "collision", "timeout"), cm.groups()):
+                    expect(f"{where}:{line}: `{policy}`, ego `{ego}`, β = {beta}", col, q, src[col], "dial.csv")
+    if found != 3:
+        errors.append(f"{where}: expected the dial tables of 3 egos, found {found}")
+
+
+def check_validation() -> None:
+    path = BOOK / "results" / "validation.md"
+    where = rel(path)
+    kl = {rounded(r["beta"], 1): r for r in read_csv("kl_vs_beta.csv")}
+    rw = {rounded(r["beta"], 1): r for r in read_csv("reward_vs_beta.csv")}
+    sp = {rounded(r["beta"], 1): r for r in read_csv("speed_vs_beta.csv")}
+    for line, _, rows in find_table(path, ["β", "KL(guide‖meta)"]):
+        if len(rows) != 10:
+            errors.append(f"{where}:{line}: expected 9 β rows, found {len(rows) - 1}")
+        for r in rows[1:]:
+            beta = rounded(r[0].replace("−", "-"), 1)
+            w = f"{where}:{line}: β = {r[0]}"
+            cells = [strip_code(x) for x in r[1:]]
+            if beta not in kl or beta not in rw or beta not in sp:
+                errors.append(f"{w}: no such β in the CSVs")
+                continue
+            expect(w, "KL meta", cells[0], rounded(kl[beta]["kl_meta"], 3), "kl_vs_beta.csv")
+            expect(w, "KL w/o guides", cells[1], rounded(kl[beta]["kl_meta_wo_guides"], 3), "kl_vs_beta.csv")
+            for i, (col, ci) in enumerate(
+                (("reward_meta", "reward_meta_ci95"), ("reward_meta_wo_guides", "reward_meta_wo_guides_ci95")), 2
+            ):
+                m = re.match(r"^(-?\d+\.\d{2}) ± (\d+\.\d{2})$", cells[i])
+                if not m:
+                    errors.append(f"{w}: cannot read the reward cell `{cells[i]}`")
+                    continue
+                expect(w, col, m.group(1), rounded(rw[beta][col], 2), "reward_vs_beta.csv")
+                expect(w, ci, m.group(2), rounded(rw[beta][ci], 2), "reward_vs_beta.csv")
+            expect(w, "speed meta", cells[4], rounded(sp[beta]["speed_meta"], 2), "speed_vs_beta.csv")
+            expect(w, "speed w/o guides", cells[5], rounded(sp[beta]["speed_meta_wo_guides"], 2), "speed_vs_beta.csv")
+
+
+def check_vae() -> None:
+    path = BOOK / "drivers" / "egos.md"
+    where = rel(path)
+    sep = {(r["features"], r["subset"]): r for r in read_csv("vae_separation.csv")}
+    want = {
+        "logistic regression (all windows)": [sep[("mu", "all")]["accuracy"]],
+        "logistic regression, windows with / without a front car": [
+            sep[("mu", "with_front_car")]["accuracy"],
+            sep[("mu", "no_front_car")]["accuracy"],
+        ],
+        "25-nearest neighbours": [sep[("mu_knn25", "all")]["accuracy"]],
+        "majority class": [sep[("mu", "all")]["majority"]],
+    }
+    for line, _, rows in find_table(path, ["classifier on the latent mean μ", "accuracy"]):
+        for r in rows[1:]:
+            if r[0] not in want:
+                errors.append(f"{where}:{line}: row `{r[0]}` has no check in docs/check_figures.py")
+                continue
+            for q, v in zip(NUM.findall(r[1]), want[r[0]]):
+                expect(f"{where}:{line}: {r[0]}", "accuracy", q, rounded(v, 3), "vae_separation.csv")
+
+
+def check_performance() -> None:
+    path = BOOK / "performance.md"
+    where = rel(path)
+    for line, _, rows in find_table(path, ["ego trainer (`bench-train`)"]):
+        for r in rows[1:]:
+            b = BENCH.get(r[0])
+            if b is None:
+                errors.append(f"{where}:{line}: unknown benchmark row `{r[0]}`")
+                continue
+            w = f"{where}:{line}: `{r[0]}`"
+            end = NUM.findall(r[1])
+            if len(end) != 3:
+                errors.append(f"{w}: the end-to-end cell needs median (low–high): `{r[1]}`")
+            else:
+                for q, v, what in zip(end, (statistics.median(b["end"]), min(b["end"]), max(b["end"])), ("median", "low", "high")):
+                    expect_rounding(w, f"end to end, {what} (k samples/s)", q, k(v), rel(BENCH_LOG))
+            for col, cell in (("rollout", r[2]), ("update", r[3])):
+                q = re.match(r"^\*?\*?(\d+(?:\.\d+)?)k", cell).group(1)
+                expect_rounding(w, f"{col} (k samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
+            q = re.match(r"^\*?\*?(\d+\.\d+) GFLOP/s", r[4]).group(1)
+            expect_rounding(w, "achieved GFLOP/s", q, statistics.median(b["achieved"]), rel(BENCH_LOG))
+            sg = re.search(r"its (\d+) GFLOP/s sgemm", r[4])
+            if sg:
+                expect_rounding(w, "sgemm GFLOP/s", sg.group(1), statistics.median(b["sgemm"]), rel(BENCH_LOG))
+    for line, _, rows in find_table(path, ["social trainers (60k agent-samples each, `ego_liu2022` driving)"]):
+        for r in rows[1:]:
+            b = BENCH.get(r[0])
+            if b is None:
+                errors.append(f"{where}:{line}: unknown benchmark row `{r[0]}`")
+                continue
+            for col, cell in zip(("guides", "meta", "a2c", "all"), r[1:]):
+                q = re.match(r"^\*?\*?(\d+\.\d+)k", cell).group(1)
+                expect_rounding(f"{where}:{line}: `{r[0]}`", f"{col} (k agent-samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
+
+
+def main() -> int:
+    for check in (check_readme, check_cross_eval, check_dial, check_validation, check_vae, check_performance):
+        try:
+            check()
+        except (KeyError, AttributeError, IndexError, ValueError) as e:
+            errors.append(f"{check.__name__}: a table could not be read ({type(e).__name__}: {e})")
+    for e in errors:
+        print(e, file=sys.stderr)
+    print(f"{checked} figures checked, {len(errors)} mismatches")
+    return 1 if errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
