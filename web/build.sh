@@ -29,7 +29,7 @@ wasm-bindgen --target web --no-typescript --remove-name-section --out-dir web/di
   "$target_dir/wasm32-unknown-unknown/wasm-release/tjunction_web.wasm"
 cp web/index.html web/dist/
 mkdir -p web/dist/checkpoints
-cargo run --quiet -p tjunction-web --bin checkpoint_index -- policies/checkpoints > web/dist/checkpoints/index.json
+python3 web/checkpoint_index.py policies/checkpoints > web/dist/checkpoints/index.json
 python3 -c 'import json, sys; print("\n".join(json.load(sys.stdin)))' < web/dist/checkpoints/index.json |
   while read -r name; do
     cp "policies/checkpoints/$name.json" "policies/checkpoints/$name.safetensors" web/dist/checkpoints/

@@ -49,23 +49,6 @@ pub fn parse_index(text: &str) -> Result<Vec<String>, String> {
     Ok(names)
 }
 
-/// The index `web/build.sh` writes for the checkpoint directory `dir`: the
-/// checkpoints the desktop's scan finds there (manifests, not the trainer's
-/// resume states) that have weights beside them, sorted, as JSON.
-pub fn index_of_dir(dir: &Path) -> Result<String, String> {
-    let cat = Catalogue::scan(dir);
-    if let Some(e) = cat.scan_error {
-        return Err(e);
-    }
-    let names: Vec<String> = cat
-        .entries
-        .into_iter()
-        .filter(|e| e.weights_path.is_file())
-        .map(|e| e.name)
-        .collect();
-    serde_json::to_string_pretty(&names).map_err(|e| e.to_string())
-}
-
 /// The catalogue of fetched checkpoints, shown as coming from
 /// [`CHECKPOINT_DIR`]; a corrupt manifest is listed with its error, as on the
 /// desktop.
@@ -100,6 +83,31 @@ pub(crate) mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints")
     }
 
+    /// The index `web/build.sh` writes for `dir` (`web/checkpoint_index.py`).
+    #[allow(clippy::unwrap_used)] // a test fixture: fails loudly
+    fn index_of_dir(dir: &Path) -> Result<String, String> {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("checkpoint_index.py");
+        let out = std::process::Command::new("python3")
+            .arg(&script)
+            .arg(dir)
+            .output()
+            .map_err(|e| format!("cannot run python3 {}: {e}", script.display()))?;
+        if !out.status.success() {
+            return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+        }
+        Ok(String::from_utf8(out.stdout).unwrap())
+    }
+
+    /// The desktop's scan of `dir`: the manifests with weights beside them.
+    fn scanned_with_weights(dir: &Path) -> Vec<String> {
+        Catalogue::scan(dir)
+            .entries
+            .into_iter()
+            .filter(|e| e.weights_path.is_file())
+            .map(|e| e.name)
+            .collect()
+    }
+
     /// What the page fetches, read from the repository's checkpoints.
     #[allow(clippy::unwrap_used)] // a test fixture: fails loudly
     pub(crate) fn shipped() -> Vec<Fetched> {
@@ -118,14 +126,37 @@ pub(crate) mod tests {
     #[test]
     fn the_index_lists_every_shipped_checkpoint_and_no_resume_state() {
         let names = parse_index(&index_of_dir(&shipped_dir()).unwrap()).unwrap();
-        let scanned: Vec<String> = Catalogue::scan(&shipped_dir())
-            .entries
-            .into_iter()
-            .map(|e| e.name)
-            .collect();
-        assert_eq!(names, scanned);
+        assert_eq!(names, scanned_with_weights(&shipped_dir()));
         assert!(names.iter().any(|n| n == "ego_liu2022"));
         assert!(names.iter().any(|n| n == "social_meta"));
+    }
+
+    #[test]
+    fn the_python_index_is_the_desktop_scan() {
+        // A directory with every case the rule tells apart: a checkpoint, a
+        // resume state, a manifest without weights, weights without a
+        // manifest, another file, and names that sort differently by case.
+        let dir = tempfile::tempdir().unwrap();
+        for f in [
+            "b_ego.json",
+            "b_ego.safetensors",
+            "b_ego.resume.json",
+            "b_ego.resume.safetensors",
+            "A_social.json",
+            "A_social.safetensors",
+            "no_weights.json",
+            "no_manifest.safetensors",
+            "notes.txt",
+            "a-2.json",
+            "a-2.safetensors",
+        ] {
+            std::fs::write(dir.path().join(f), "{}").unwrap();
+        }
+        let names = parse_index(&index_of_dir(dir.path()).unwrap()).unwrap();
+        assert_eq!(names, ["A_social", "a-2", "b_ego"]);
+        assert_eq!(names, scanned_with_weights(dir.path()));
+        let missing = index_of_dir(&dir.path().join("absent")).unwrap_err();
+        assert!(missing.contains("cannot list checkpoint directory"), "{missing}");
     }
 
     #[test]
