@@ -1,6 +1,6 @@
 //! Policies that need no network: a constant action and a uniformly random
 //! one (seeded). IDM social driving is not a policy here: cars whose driver
-//! is [`Driver::Idm`](crate::sim::Driver::Idm) drive themselves.
+//! is [`Driver::Idm`] drive themselves.
 
 use super::{AgentError, Policy, Role, check_out};
 use crate::rng::Rng;

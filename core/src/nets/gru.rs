@@ -1,6 +1,6 @@
 //! A GRU shaped for speed in candle: the input projection of a whole
 //! `[T·B, in]` sequence is one matmul outside the time loop, and the whole
-//! recurrence over the `T` steps is one fused op ([`GruSeq`]) with a
+//! recurrence over the `T` steps is one fused op (`GruSeq`) with a
 //! hand-written backward (BPTT), so an unroll costs a handful of candle ops
 //! instead of ~10 per step (the per-op overhead dominated PPO updates).
 //! Episode boundaries inside a sequence reset the hidden state through a mask.
@@ -434,7 +434,7 @@ impl Gru {
         self.step_projected(&self.project_input(x)?, h)
     }
 
-    /// Unrolls over a time-major sequence with the fused [`GruSeq`] op.
+    /// Unrolls over a time-major sequence with the fused `GruSeq` op.
     /// `xi` is the projected input `[T·B, 3H]` (row t·B + b), `keep` is
     /// `[T·B, 1]` with 0 where an episode starts at that step (the state is
     /// multiplied by it before the step), `h0` is `[B, H]`. Returns all states

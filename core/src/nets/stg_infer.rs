@@ -7,7 +7,7 @@
 //! 1. a first GRU per node over its features from the ego observation row
 //!    (the ego: its own absolute state and a one-hot of its previous action;
 //!    a social car: its relative position and velocity as in the ego row);
-//! 2. a node-type one-hot appended (ego `[0, 1]`, social `[1, 0]`, as [M]);
+//! 2. a node-type one-hot appended (ego `[0, 1]`, social `[1, 0]`, as \[M\]);
 //! 3. `graph_layers` GraphSAGE layers with mean aggregation,
 //!    `h_i' = ReLU(W_root h_i + W_neigh · mean_{j∈N(i)} h_j + b)`, over the
 //!    ego-centred graph of the present cars: every present car ↔ the ego,
@@ -16,15 +16,15 @@
 //! 4. absent nodes zeroed, a second GRU per social node, ReLU, and a linear
 //!    layer to 2 logits per social slot (class 0 aggressive, 1 conservative).
 //!
-//! Differences from [M], on purpose:
+//! Differences from \[M\], on purpose:
 //! - GRUs instead of LSTMs (the project's fused [`Gru`]; one state per node).
 //! - The ego node has its own first GRU (7 inputs) and the social nodes share
 //!   another (4 inputs), since the two kinds have different features (as the
 //!   original's input sizes imply).
 //! - Social node features are the ego row's (position relative to the ego,
-//!   absolute velocity) rather than [M]'s absolute positions, and there is no
+//!   absolute velocity) rather than \[M\]'s absolute positions, and there is no
 //!   observation noise.
-//! - The lane ring of [M]'s IDs is meaningful here: the world hands slots of
+//! - The lane ring of \[M\]'s IDs is meaningful here: the world hands slots of
 //!   a lane out round-robin (`World::free_slot`), so ring neighbours are the
 //!   cars ahead of and behind a car in its lane; edges join present cars only.
 //!
@@ -42,7 +42,7 @@ use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};
 use serde::{Deserialize, Serialize};
 
-/// Classes of the label: index 0 = aggressive, 1 = conservative ([M]'s
+/// Classes of the label: index 0 = aggressive, 1 = conservative (\[M\]'s
 /// `yld` label, 1 = conservative).
 pub const N_CLASSES: usize = 2;
 /// Class index of an aggressive car.
@@ -59,9 +59,9 @@ pub const TYPE_DIM: usize = 2;
 /// Sizes of an [`StgInference`] (stored in ego manifests).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StgConfig {
-    /// Hidden units of every GRU and graph layer ([M]: 18).
+    /// Hidden units of every GRU and graph layer (\[M\]: 18).
     pub hidden: usize,
-    /// Number of GraphSAGE layers ([M]: 3).
+    /// Number of GraphSAGE layers (\[M\]: 3).
     pub graph_layers: usize,
 }
 

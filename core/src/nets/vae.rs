@@ -26,15 +26,15 @@ use crate::obs::layout::{HIST_FEAT_DIM, HIST_MASK_OFFSET, HIST_OBS_DIM, HIST_STE
 
 /// Sizes and loss weights of the VAE.
 ///
-/// The layer structure follows [L] (`scenario.md` §9.1–9.2): per-step MLP
+/// The layer structure follows \[L\] (`scenario.md` §9.1–9.2): per-step MLP
 /// 32 → 64 with ReLU, a GRU, an MLP head to μ and log σ²; the decoder feeds
 /// `[previous output, z]` through the same kind of MLP into its own GRU and
-/// an MLP to the next step. The recurrent width is 64 instead of [L]'s 256
+/// an MLP to the next step. The recurrent width is 64 instead of \[L\]'s 256
 /// and the heads 64 instead of 256/128: the latent is only 2-D and a window
 /// only 20 × 4 numbers, so a 256-wide GRU is far more capacity than the
 /// task needs, and on the 2-core CPU trainer (and in the browser, where the
 /// ego runs the encoder every 20th step for 12 cars) a 64-wide GRU is about
-/// 16× cheaper per step. The decoder output is linear where [L] used tanh,
+/// 16× cheaper per step. The decoder output is linear where \[L\] used tanh,
 /// because our front distance feature reaches 2 (a car up to 40 m ahead,
 /// divided by 20), outside tanh's range.
 ///
@@ -59,13 +59,13 @@ pub struct VaeConfig {
     pub embed1: usize,
     /// Width of the second per-step layer, the GRU input (64).
     pub embed2: usize,
-    /// GRU hidden size of encoder and decoder (64; [L]: 256).
+    /// GRU hidden size of encoder and decoder (64; \[L\]: 256).
     pub hidden: usize,
-    /// Width of the encoder's head after the GRU (64; [L]: 256).
+    /// Width of the encoder's head after the GRU (64; \[L\]: 256).
     pub enc_head: usize,
-    /// Width of the decoder's output MLP (64; [L]: 128).
+    /// Width of the decoder's output MLP (64; \[L\]: 128).
     pub dec_head: usize,
-    /// Value of the decoder's start token in every feature ([L]: −2).
+    /// Value of the decoder's start token in every feature (\[L\]: −2).
     pub start_token: f64,
     /// Weight of the masked reconstruction MSE (10).
     pub recon_weight: f64,
@@ -265,7 +265,7 @@ impl Vae {
 
     /// Reconstructs `[B, steps, feat]` windows from latents `z` `[B, latent]`,
     /// autoregressively (each step sees the previous output, the first a
-    /// start token) without teacher forcing, as [L] does. The recurrence runs
+    /// start token) without teacher forcing, as \[L\] does. The recurrence runs
     /// in standardised units; the result is in the raw feature units.
     pub fn decode(&self, z: &Tensor) -> Result<Tensor> {
         let (b, l) = z.dims2()?;
@@ -290,7 +290,7 @@ impl Vae {
         Tensor::stack(&outs, 1)?.broadcast_mul(&std)?.broadcast_add(&mean)
     }
 
-    /// The loss of [L] §9.3 on one batch: `recon_weight` · masked MSE of the
+    /// The loss of \[L\] §9.3 on one batch: `recon_weight` · masked MSE of the
     /// reconstruction from z = μ + σ·`eps` plus `kl_weight` · KL. `eps` is
     /// `[B, latent]` standard normal noise for training, zeros for a
     /// deterministic loss (z = μ).

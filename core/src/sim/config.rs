@@ -1,6 +1,6 @@
 //! The scenario configuration: traffic density, how social cars are driven,
 //! rewards and controller constants. Defaults follow `scenario.md` for the
-//! [L] variant and `method.md` where it decides; [`ScenarioConfig::validate`]
+//! \[L\] variant and `method.md` where it decides; [`ScenarioConfig::validate`]
 //! checks every value on construction of a world.
 
 use crate::error::{Result, SimError};
@@ -101,13 +101,13 @@ pub struct RewardConfig {
     pub fail: f64,
     /// Per-step reward per m/s of speed.
     pub speed: f64,
-    /// [K]'s anti-stall term for social agents (−0.1 when the gap ahead is
+    /// \[K\]'s anti-stall term for social agents (−0.1 when the gap ahead is
     /// ≥ 18 m and the speed < 1 m/s). It exists because a learned social car
     /// can otherwise learn to park in an empty lane when β·r⁰ outweighs its
     /// own speed reward; off by default, as `method.md` decides.
     pub anti_stall: bool,
     /// Added to the ego's reward on every non-terminal step: a time cost.
-    /// 0 in `method.md`'s rewards; [L] used −0.013.
+    /// 0 in `method.md`'s rewards; \[L\] used −0.013.
     pub ego_step: f64,
 }
 
@@ -124,7 +124,7 @@ impl Default for RewardConfig {
 }
 
 impl RewardConfig {
-    /// The ego reward of Liu et al. 2022 ([L], `scenario.md` §7.1): goal
+    /// The ego reward of Liu et al. 2022 (\[L\], `scenario.md` §7.1): goal
     /// +2.5, collision or off-road −2, and 0.05·|v|/3 − 0.013 per other step.
     pub fn liu2022() -> Self {
         Self {
@@ -144,14 +144,14 @@ pub struct ScenarioConfig {
     pub dt: f64,
     /// Episode length limit in steps (500).
     pub time_limit: u32,
-    /// P(conservative) of the trait drawn for every spawn attempt ([L] `con_prob`).
+    /// P(conservative) of the trait drawn for every spawn attempt (\[L\] `con_prob`).
     pub con_prob: f64,
-    /// P(conservative) for the cars placed at reset ([L]: 0.5 unless con_prob is 0.67).
+    /// P(conservative) for the cars placed at reset (\[L\]: 0.5 unless con_prob is 0.67).
     pub reset_con_prob: f64,
     /// Whether cars are placed at reset and spawned during the episode.
     /// Off gives the clear road of the scripted tests.
     pub traffic: bool,
-    /// Std-dev of the IDM acceleration noise ([L]: 0).
+    /// Std-dev of the IDM acceleration noise (\[L\]: 0).
     pub idm_noise: f64,
     /// Ego emergency brake: the distance within which a car is of concern.
     pub brake_concern: f64,
@@ -171,9 +171,9 @@ pub struct ScenarioConfig {
     /// End the episode as an ego failure ([`crate::sim::Outcome::Deadlock`],
     /// reward `reward.fail`) once the ego has been held at rest by its
     /// emergency brake, beside a car that is also at rest, for this many
-    /// steps; 0 (the default, as [L]) never does. Such a state never
+    /// steps; 0 (the default, as \[L\]) never does. Such a state never
     /// resolves: the other car yields to the ego and the brake holds the
-    /// ego, so the episode would run to its time limit. [K] counts a
+    /// ego, so the episode would run to its time limit. \[K\] counts a
     /// similar configuration as a collision in training; a trainer may
     /// switch this on so the ego learns to avoid the trap and no samples
     /// are spent in it. Evaluations keep it off.

@@ -9,7 +9,7 @@ use crate::rng::Rng;
 /// The IDM trait of a social car.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Trait {
-    /// Yields to the ego ([L] `yld = True`).
+    /// Yields to the ego (\[L\] `yld = True`).
     Conservative,
     /// Ignores the ego.
     Aggressive,
