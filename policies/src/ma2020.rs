@@ -8,7 +8,7 @@
 //!   per-step reset flags, the previous ego actions and the classes).
 //! - After every PPO update the [`StgInference`] classifier takes a few
 //!   supervised steps on the rollout's `[T, B]` ego-observation sequences
-//!   ([`LabelLearner`]: masked NLL over present slots, its own Adam). [M]
+//!   ([`LabelLearner`]: masked NLL over present slots, its own Adam). \[M\]
 //!   sampled 5-path minibatches from a 5000-path replay buffer; we train on
 //!   the fresh on-policy rollout, whole, starting from the classifier's
 //!   recurrent state at the rollout start.

@@ -104,7 +104,7 @@ mod budget {
     pub const EGO_LIU: u64 = 10_000_000;
     /// The social budgets, from the curves of 2026-12-16: the meta-policy's
     /// training success stopped rising after about 2 M agent-samples of a
-    /// 5 M run (README, "the β dial"); at 2 M every A2C driver (learning
+    /// 5 M run (the book, *Drivers → Learned social drivers*); at 2 M every A2C driver (learning
     /// rate 3e-3) is a trained policy (entropy 0.01–0.58 of ln 3 = 1.10).
     pub const GUIDES: u64 = 3_000_000;
     pub const META: u64 = 3_000_000;

@@ -1,4 +1,4 @@
-//! Recurrent PPO (`method.md` §6, [L] §10.1): clipped surrogate, clipped
+//! Recurrent PPO (`method.md` §6, \[L\] §10.1): clipped surrogate, clipped
 //! value loss, entropy bonus, global grad-norm clipping and Adam, over
 //! minibatches of whole `[T, B_mb]` sequences so the GRU is trained by
 //! backpropagation through each rollout chunk. An optional extra loss term
@@ -32,7 +32,7 @@ pub struct PpoConfig {
     /// Minibatches per pass (the agents are split between them).
     pub minibatches: usize,
     /// Value clipping: how far one update may move a sample's value from
-    /// the rollout's (in return units; 0: unclipped). [L] clips with the
+    /// the rollout's (in return units; 0: unclipped). \[L\] clips with the
     /// surrogate's 0.2, which suits returns of a few units (the ego's ±3);
     /// a social car's R^i + β·r⁰ spans ±12, and a 0.2 step per update kept
     /// its value far behind its returns.

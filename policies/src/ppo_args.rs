@@ -12,13 +12,13 @@ pub const DEFAULT_EPOCHS: usize = 5;
 pub const DEFAULT_MINIBATCHES: usize = 2;
 /// Default entropy bonus.
 pub const DEFAULT_ENTROPY: f32 = 0.01;
-/// Default value clipping ([L]'s: the surrogate's clip range).
+/// Default value clipping (\[L\]'s: the surrogate's clip range).
 pub const DEFAULT_VALUE_CLIP: f32 = 0.2;
 
 /// Learning rate and PPO update options.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PpoArgs {
-    /// Initial learning rate (decays linearly to 0). [L] used 1e-4 with
+    /// Initial learning rate (decays linearly to 0). `[L]` used 1e-4 with
     /// 360-sample updates; our updates are 2048 samples, and 3e-4 moved the
     /// ego's policy too little (approximate KL ~0.001 per update, no progress
     /// in 300k samples), so the default is 1e-3.
@@ -68,7 +68,7 @@ impl PpoArgs {
 }
 
 /// Default value clipping of the social PPO stages: none, since a car's
-/// return R^i + β·r⁰ spans ±12 and [L]'s 0.2 per update kept its value far
+/// return R^i + β·r⁰ spans ±12 and \[L\]'s 0.2 per update kept its value far
 /// behind it.
 pub const SOCIAL_VALUE_CLIP: f32 = 0.0;
 

@@ -2,7 +2,7 @@
 //! greedy policy is scored every few updates on validation episodes, whose
 //! seeds come from a base that neither training nor the held-out evaluation
 //! uses, and the run ships the best-scoring weights instead of the last.
-//! [L] shipped a chosen checkpoint too (update 26800 of 27777, `scenario.md`
+//! \[L\] shipped a chosen checkpoint too (update 26800 of 27777, `scenario.md`
 //! §11.1). The held-out evaluation in the manifest is run once, on the
 //! chosen weights, so it stays an unbiased estimate.
 

@@ -38,7 +38,7 @@ use tjunction_core::sim::{MAX_SOCIAL, N_SLOTS, Outcome, RewardConfig, ScenarioCo
 /// The ego's training reward (`train-ego --reward`).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EgoReward {
-    /// `method.md` §2 (the values of [K]).
+    /// `method.md` §2 (the values of `[K]`).
     Paper,
     /// Liu et al. 2022 (`scenario.md` §7.1), with its time cost.
     Liu2022,
@@ -68,13 +68,13 @@ pub struct TrainEgoArgs {
     /// With `--traits labels`: supervised classifier steps per PPO update.
     #[arg(long, default_value_t = 2)]
     pub sup_steps: usize,
-    /// With `--traits labels`: the classifier's Adam learning rate ([M]: 1e-3).
+    /// With `--traits labels`: the classifier's Adam learning rate (`[M]`: 1e-3).
     #[arg(long, default_value_t = 1e-3)]
     pub sup_lr: f64,
-    /// With `--traits labels`: the classifier's hidden units ([M]: 18).
+    /// With `--traits labels`: the classifier's hidden units (`[M]`: 18).
     #[arg(long, default_value_t = 18)]
     pub stg_hidden: usize,
-    /// With `--traits labels`: the classifier's graph layers ([M]: 3).
+    /// With `--traits labels`: the classifier's graph layers (`[M]`: 3).
     #[arg(long, default_value_t = 3)]
     pub stg_layers: usize,
     /// Environment samples (ego steps) to train for.
@@ -97,13 +97,13 @@ pub struct TrainEgoArgs {
     pub con_prob: f64,
     /// End a training episode as an ego failure once the ego has been held
     /// at rest by its emergency brake beside a car at rest for this many
-    /// steps (a trap that never resolves; [K] counts it as a collision).
-    /// 0 keeps [L]'s rule: such episodes run to the time limit. Evaluations
+    /// steps (a trap that never resolves; `[K]` counts it as a collision).
+    /// 0 keeps `[L]`'s rule: such episodes run to the time limit. Evaluations
     /// never use it.
     #[arg(long, default_value_t = 0)]
     pub deadlock_steps: u32,
     /// The ego's training reward: `paper` (`method.md` §2: goal +3, failure
-    /// −3, 0.05·|v|/3 per step) or `liu2022` ([L]: goal +2.5, failure −2,
+    /// −3, 0.05·|v|/3 per step) or `liu2022` (`[L]`: goal +2.5, failure −2,
     /// 0.05·|v|/3 − 0.013 per step, a time cost). Evaluations only count
     /// outcomes, so they do not depend on it.
     #[arg(long, value_enum, default_value_t = EgoReward::Paper)]

@@ -100,7 +100,7 @@ pub struct SocialCommon {
     /// to fail, but every car then carries the noise of an outcome it
     /// rarely decides: guides trained with it for 5 M agent-samples let
     /// the baseline ego succeed at most 0.19 at any β, against 0.67 with
-    /// `present` (README, "the β dial").
+    /// `present` (the book, *Drivers → Learned social drivers*).
     #[arg(long, value_enum, default_value_t = EgoReward::Present)]
     pub ego_reward: EgoReward,
     /// Hide the progress bar.

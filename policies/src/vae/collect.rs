@@ -1,5 +1,5 @@
 //! `collect`: records labelled 20-step history windows for VAE pretraining
-//! ([L]'s data collection, `scenario.md` §9.4). A batch of default-scenario
+//! (\[L\]'s data collection, `scenario.md` §9.4). A batch of default-scenario
 //! worlds runs with the ego held at action 0 (waiting at the stop line) and
 //! IDM social cars; every `every`-th step, every social car that the ego
 //! would infer now (`infer_mask`) and that has at least `min_steps` valid
@@ -42,7 +42,7 @@ pub struct CollectArgs {
     /// Number of worlds stepped together.
     #[arg(long, default_value_t = 64)]
     pub envs: usize,
-    /// P(conservative) of each spawn draw ([L] `con_prob`; default 0.75,
+    /// P(conservative) of each spawn draw (`[L]` `con_prob`; default 0.75,
     /// which gives about 0.38 conservative cars).
     #[arg(long, default_value_t = 0.75)]
     pub con_prob: f64,

@@ -1,12 +1,12 @@
 //! `pretrain-vae`: trains the trait-inference VAE on the training windows
 //! of a `collect` file (loss 10·MSE + 5e−7·KL and AdamW with weight decay
-//! 1e−6 and a linear learning-rate decay to 0, as [L] §9.3), logs the loss per
+//! 1e−6 and a linear learning-rate decay to 0, as \[L\] §9.3), logs the loss per
 //! epoch to CSV, saves the `vae` checkpoint after every epoch (atomically,
 //! with its manifest) and finally evaluates the trait separation of μ on
 //! the held-out windows (see [`super::report`]).
 //!
-//! The default learning rate and batch differ from [L]'s 5e−4 and 1024
-//! because [L] trains for 1000 epochs (~450k updates) and we have minutes:
+//! The default learning rate and batch differ from \[L\]'s 5e−4 and 1024
+//! because \[L\] trains for 1000 epochs (~450k updates) and we have minutes:
 //! on 102k windows with GRU 64, 1 epoch at lr 2e−3 and batch 256 (400
 //! updates) reached a held-out MSE of 0.0013 and trait accuracy 0.85,
 //! while 3 epochs at 5e−4 and 1024 (300 updates, GRU 32) stalled at MSE
@@ -36,10 +36,10 @@ pub struct PretrainVaeArgs {
     /// Number of passes over the training windows.
     #[arg(long, default_value_t = 3)]
     pub epochs: usize,
-    /// Minibatch size ([L]: 1024).
+    /// Minibatch size (`[L]`: 1024).
     #[arg(long, default_value_t = 256)]
     pub batch: usize,
-    /// Initial learning rate, decaying linearly to 0 over all epochs ([L]: 5e−4).
+    /// Initial learning rate, decaying linearly to 0 over all epochs (`[L]`: 5e−4).
     #[arg(long, default_value_t = 2e-3)]
     pub lr: f64,
     /// AdamW weight decay.

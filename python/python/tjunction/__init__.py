@@ -14,7 +14,7 @@ import os as _os
 
 # The networks run on candle, whose CPU ops would otherwise start a thread
 # pool per process sized to the machine; the environments batch their own
-# work, so one intra-op thread is the fast layout (see the README). A value
+# work, so one intra-op thread is the fast layout (the book, *Performance*). A value
 # the user set is kept.
 _os.environ.setdefault("RAYON_NUM_THREADS", "1")
 
