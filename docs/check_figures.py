@@ -381,39 +381,40 @@ def check_vae() -> None:
                 expect(f"{where}:{line}: {r[0]}", "accuracy", q, rounded(v, 3), "vae_separation.csv")
 
 
+def bench_rows(path: Path, header: list[str]):
+    """The rows of `path`'s benchmark table headed `header`, each with its
+    `where` prefix and the log's rounds of that row (unknown rows are errors)."""
+    where = rel(path)
+    for line, _, rows in find_table(path, header):
+        for r in rows[1:]:
+            b = BENCH.get(r[0])
+            if b is None:
+                errors.append(f"{where}:{line}: unknown benchmark row `{r[0]}`")
+                continue
+            yield f"{where}:{line}: `{r[0]}`", r, b
+
+
 def check_performance() -> None:
     path = BOOK / "performance.md"
-    where = rel(path)
-    for line, _, rows in find_table(path, ["ego trainer (`bench-train`)"]):
-        for r in rows[1:]:
-            b = BENCH.get(r[0])
-            if b is None:
-                errors.append(f"{where}:{line}: unknown benchmark row `{r[0]}`")
-                continue
-            w = f"{where}:{line}: `{r[0]}`"
-            end = NUM.findall(r[1])
-            if len(end) != 3:
-                errors.append(f"{w}: the end-to-end cell needs median (low–high): `{r[1]}`")
-            else:
-                for q, v, what in zip(end, (statistics.median(b["end"]), min(b["end"]), max(b["end"])), ("median", "low", "high")):
-                    expect_rounding(w, f"end to end, {what} (k samples/s)", q, k(v), rel(BENCH_LOG))
-            for col, cell in (("rollout", r[2]), ("update", r[3])):
-                q = re.match(r"^\*?\*?(\d+(?:\.\d+)?)k", cell).group(1)
-                expect_rounding(w, f"{col} (k samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
-            q = re.match(r"^\*?\*?(\d+\.\d+) GFLOP/s", r[4]).group(1)
-            expect_rounding(w, "achieved GFLOP/s", q, statistics.median(b["achieved"]), rel(BENCH_LOG))
-            sg = re.search(r"its (\d+) GFLOP/s sgemm", r[4])
-            if sg:
-                expect_rounding(w, "sgemm GFLOP/s", sg.group(1), statistics.median(b["sgemm"]), rel(BENCH_LOG))
-    for line, _, rows in find_table(path, ["social trainers (60k agent-samples each, `ego_liu2022` driving)"]):
-        for r in rows[1:]:
-            b = BENCH.get(r[0])
-            if b is None:
-                errors.append(f"{where}:{line}: unknown benchmark row `{r[0]}`")
-                continue
-            for col, cell in zip(("guides", "meta", "a2c", "all"), r[1:]):
-                q = re.match(r"^\*?\*?(\d+\.\d+)k", cell).group(1)
-                expect_rounding(f"{where}:{line}: `{r[0]}`", f"{col} (k agent-samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
+    for w, r, b in bench_rows(path, ["ego trainer (`bench-train`)"]):
+        end = NUM.findall(r[1])
+        if len(end) != 3:
+            errors.append(f"{w}: the end-to-end cell needs median (low–high): `{r[1]}`")
+        else:
+            for q, v, what in zip(end, (statistics.median(b["end"]), min(b["end"]), max(b["end"])), ("median", "low", "high")):
+                expect_rounding(w, f"end to end, {what} (k samples/s)", q, k(v), rel(BENCH_LOG))
+        for col, cell in (("rollout", r[2]), ("update", r[3])):
+            q = re.match(r"^\*?\*?(\d+(?:\.\d+)?)k", cell).group(1)
+            expect_rounding(w, f"{col} (k samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
+        q = re.match(r"^\*?\*?(\d+\.\d+) GFLOP/s", r[4]).group(1)
+        expect_rounding(w, "achieved GFLOP/s", q, statistics.median(b["achieved"]), rel(BENCH_LOG))
+        sg = re.search(r"its (\d+) GFLOP/s sgemm", r[4])
+        if sg:
+            expect_rounding(w, "sgemm GFLOP/s", sg.group(1), statistics.median(b["sgemm"]), rel(BENCH_LOG))
+    for w, r, b in bench_rows(path, ["social trainers (60k agent-samples each, `ego_liu2022` driving)"]):
+        for col, cell in zip(("guides", "meta", "a2c", "all"), r[1:]):
+            q = re.match(r"^\*?\*?(\d+\.\d+)k", cell).group(1)
+            expect_rounding(w, f"{col} (k agent-samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
 
 
 def main() -> int:

@@ -215,21 +215,12 @@ def generate() -> str:
         if links:
             out.append(f"| training curves | {links} |")
         out.append("")
-        evaluation = m.get("evaluation")
-        if isinstance(evaluation, dict) and evaluation:
-            out += ["**Evaluation** (the manifest's `evaluation`):", ""]
-            out += fields_table(flatten(evaluation))
-            out.append("")
-        notes = m.get("notes")
-        if isinstance(notes, dict) and notes:
-            out += ["**Training notes** (the manifest's `notes`):", ""]
-            out += fields_table(flatten(notes))
-            out.append("")
-        model = m.get("model")
-        if isinstance(model, dict) and model:
-            out += ["**Model** (the manifest's `model`):", ""]
-            out += fields_table(flatten(model))
-            out.append("")
+        for key, title in (("evaluation", "Evaluation"), ("notes", "Training notes"), ("model", "Model")):
+            section = m.get(key)
+            if isinstance(section, dict) and section:
+                out += [f"**{title}** (the manifest's `{key}`):", ""]
+                out += fields_table(flatten(section))
+                out.append("")
     return "\n".join(out).rstrip() + "\n"
 
 
