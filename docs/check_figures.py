@@ -169,11 +169,31 @@ def k(x: float) -> float:
 
 # --- README ---------------------------------------------------------------------------------------
 
+SIM_LOG = ROOT / "docs/record/bench-sim-2026-12-16b.log"
+
+
+def sim_speed_from_log() -> str:
+    """Median `env_steps_per_s` of the simulator benchmark's log, in M steps/s, 2 decimals."""
+    runs = [float(m) for m in re.findall(r"env_steps_per_s: (\d+)", SIM_LOG.read_text(encoding="utf-8"))]
+    if not runs:
+        errors.append(f"{rel(SIM_LOG)}: no `env_steps_per_s` line")
+        return "?"
+    return rounded(statistics.median(runs) / 1e6, 2)
+
+
 def sim_speed_in_performance() -> str:
+    global checked
     for line_no, _, rows in find_table(BOOK / "performance.md", ["what", "figure"]):
         for r in rows:
             if r[0] == "env steps/s, one core":
-                return NUM.findall(r[1])[0]
+                quoted = NUM.findall(r[1])[0]
+                want = sim_speed_from_log()
+                checked += 1
+                if quoted != want:
+                    errors.append(
+                        f"docs/src/performance.md: `env steps/s, one core` is {quoted} M, the median of {rel(SIM_LOG)} is {want} M"
+                    )
+                return quoted
     errors.append("docs/src/performance.md: no row `env steps/s, one core` in the simulator's table")
     return "?"
 
