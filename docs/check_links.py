@@ -2,11 +2,14 @@
 """Fails on broken internal links of the book: every relative Markdown link or
 image in docs/src must name a file that exists, and a `#fragment` must match a heading
 of that file (mdBook's anchor rule: lower case, spaces to hyphens, other
-punctuation dropped). Links to the web and to `mailto:` are not checked.
+punctuation dropped). Links to the web and to `mailto:` are not checked. A link of a book page must
+also stay inside docs/src (the repository's folders it needs are linked in:
+`reports`, `checkpoints`, `record`, `screenshots`), or `mdbook serve` cannot show it.
 
 Usage: python3 docs/check_links.py [docs/src] [MORE.md ...]   (e.g. README.md too)
 """
 
+import os
 import re
 import sys
 from pathlib import Path
@@ -51,7 +54,9 @@ def links(path: Path):
 
 def main() -> int:
     root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "src")
-    pages = sorted(root.rglob("*.md")) + [Path(f) for f in sys.argv[2:]]
+    # rglob does not enter linked folders; the record's pages are chapters too.
+    book = sorted(root.rglob("*.md")) + sorted((root / "record").rglob("*.md"))
+    pages = book + [Path(f) for f in sys.argv[2:]]
     if not pages:
         print(f"no pages under {root}", file=sys.stderr)
         return 1
@@ -62,7 +67,10 @@ def main() -> int:
                 continue
             file, _, frag = target.partition("#")
             dest = (page.parent / file).resolve() if file else page
-            if not dest.is_file():
+            inside = os.path.normpath(page.parent / file) if file else str(page)
+            if page in book and os.path.relpath(inside, root).startswith(".."):
+                broken.append(f"{page}:{line}: {target}: leaves {root}, which `mdbook serve` cannot show")
+            elif not dest.is_file():
                 broken.append(f"{page}:{line}: {target}: no file {dest}")
             elif frag and dest.suffix == ".md" and frag not in anchors(dest):
                 broken.append(f"{page}:{line}: {target}: no heading #{frag} in {dest.name}")

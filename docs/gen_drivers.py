@@ -16,8 +16,14 @@ ROOT = Path(__file__).resolve().parent.parent
 CHECKPOINTS = ROOT / "policies" / "checkpoints"
 REPORTS = ROOT / "policies" / "reports"
 PAGE = ROOT / "docs" / "src" / "drivers" / "checkpoints.md"
-# From the page's folder to the repository root.
-UP = "../../../"
+# The book's links stay inside docs/src (so `mdbook serve` shows them): these folders of the
+# repository are linked into it as `docs/src/checkpoints` and `docs/src/reports`.
+IN_BOOK = {CHECKPOINTS: "../checkpoints", REPORTS: "../reports"}
+
+
+def book_link(p: Path) -> str:
+    """`p`'s link from the page, through the folder linked into the book."""
+    return f"{IN_BOOK[p.parent]}/{p.name}"
 
 ROLE = {
     "ego": "ego driver",
@@ -150,7 +156,7 @@ def what_it_is(m: dict, by_name: dict) -> str:
 
 def report_links(name: str) -> str:
     found = [p for p in (REPORTS / f"{name}_train.png", REPORTS / f"{name}_train.csv") if p.is_file()]
-    return ", ".join(f"[`{p.relative_to(ROOT)}`]({UP}{p.relative_to(ROOT)})" for p in found)
+    return ", ".join(f"[`{p.relative_to(ROOT)}`]({book_link(p)})" for p in found)
 
 
 def generate() -> str:
@@ -207,7 +213,7 @@ def generate() -> str:
             f"| seed | {m['seed']} |",
             f"| samples | {m['samples']} |",
             f"| wall time | {m['wall_time_s']} s |",
-            f"| files | [`{path.relative_to(ROOT)}`]({UP}{path.relative_to(ROOT)})"
+            f"| files | [`{path.relative_to(ROOT)}`]({book_link(path)})"
             + (f", `{weights.relative_to(ROOT)}` ({size} bytes)" if size is not None else "")
             + " |",
         ]
