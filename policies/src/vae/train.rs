@@ -390,14 +390,27 @@ fn make_manifest(
             "train_windows": train.len(),
             "epochs_done": epochs_done,
             "data": path_str(&args.data),
-            "data_source": "IDM social cars only (default scenario, ego waiting at action 0); the paper also \
-                uses learned (meta-policy) social cars, to be added once that policy exists",
+            "data_source": data_source(train),
             "optimizer": format!(
                 "AdamW lr {} linear decay to 0 over {} epochs, weight decay {}, batch {}",
                 args.lr, args.epochs, args.weight_decay, args.batch
             ),
             "use": "the ego uses mu (encode_rows), never a sample",
         }),
+    }
+}
+
+/// What the training windows came from, in words, read from the set itself
+/// (`collect --social` mixes learned cars in; the ego waits at action 0 either way).
+fn data_source(train: &WindowSet) -> String {
+    let learned = train.learned_fraction();
+    if learned > 0.0 {
+        format!(
+            "IDM and learned social cars: {learned:.3} of the training windows from learned cars \
+             (default scenario, ego waiting at action 0)"
+        )
+    } else {
+        "IDM social cars only (default scenario, ego waiting at action 0)".into()
     }
 }
 
@@ -553,5 +566,21 @@ mod tests {
         })
         .unwrap_err();
         assert!(err.to_string().contains("another VAE config"), "{err}");
+    }
+
+    #[test]
+    fn the_data_source_says_where_the_windows_came_from() {
+        let row = vec![0.0f32; tjunction_core::obs::HIST_OBS_DIM];
+        let mut set = WindowSet::default();
+        for _ in 0..3 {
+            set.push(&row, 1, 0, 0, 0);
+        }
+        assert_eq!(
+            data_source(&set),
+            "IDM social cars only (default scenario, ego waiting at action 0)"
+        );
+        set.push_learned(&row, 0, 0, 1);
+        let mixed = data_source(&set);
+        assert!(mixed.starts_with("IDM and learned social cars: 0.250 of"), "{mixed}");
     }
 }
