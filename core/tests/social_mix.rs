@@ -76,3 +76,85 @@ fn a_share_outside_zero_one_is_refused() {
         assert!(err.to_string().contains("social_episode_prob"), "{err}");
     }
 }
+
+fn guide_betas(shared: f64) -> ScenarioConfig {
+    ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 1.0,
+            beta: BetaDist::guide_set(),
+        },
+        shared_beta_prob: shared,
+        ..ScenarioConfig::default()
+    }
+}
+
+/// The distinct β of the learned cars seen over `steps` steps, and how many car-steps had each.
+fn betas(w: &mut World, steps: u32) -> Vec<(f64, usize)> {
+    let mut seen: Vec<(f64, usize)> = Vec::new();
+    let acts = [0u8; MAX_SOCIAL];
+    for _ in 0..steps {
+        for slot in 1..=MAX_SOCIAL {
+            if w.is_present(slot) && w.driver(slot) == Driver::External {
+                let b = w.beta(slot);
+                match seen.iter_mut().find(|(x, _)| *x == b) {
+                    Some((_, n)) => *n += 1,
+                    None => seen.push((b, 1)),
+                }
+            }
+        }
+        if w.is_done() {
+            break;
+        }
+        w.step(0, &acts).unwrap();
+    }
+    seen
+}
+
+#[test]
+fn a_shared_beta_episode_gives_every_learned_car_one_beta_in_the_given_share() {
+    let n = 400;
+    let mut w = World::new(guide_betas(0.5), 0).unwrap();
+    let (mut shared, mut counts, mut mixed) = (0, [0usize; 5], 0);
+    for k in 0..n {
+        w.reset(derive_seed(11, k));
+        let seen = betas(&mut w, 60);
+        assert!(!seen.is_empty(), "episode {k} has no learned cars");
+        match w.episode_beta() {
+            Some(b) => {
+                shared += 1;
+                assert_eq!(seen.len(), 1, "episode {k} shares β {b} but its cars have {seen:?}");
+                assert_eq!(seen[0].0, b, "episode {k}");
+                counts[(b + 1.0) as usize] += 1;
+            }
+            None => mixed += usize::from(seen.len() > 1),
+        }
+    }
+    let share = shared as f64 / n as f64;
+    assert!((share - 0.5).abs() < 0.11, "shared share {share}");
+    // Every car draws its own β in the other episodes: with several cars and five values, most mix.
+    assert!(
+        mixed as f64 > 0.8 * (n - shared) as f64,
+        "{mixed} of {} own-β episodes mix",
+        n - shared
+    );
+    // Each of the five guide values is drawn for some shared episode (≈ 40 each).
+    assert!(counts.iter().all(|&c| c >= 15), "shared β counts {counts:?}");
+}
+
+#[test]
+fn no_shared_beta_is_drawn_at_zero_and_every_episode_shares_one_at_one() {
+    let mut none = World::new(guide_betas(0.0), 0).unwrap();
+    let mut all = World::new(guide_betas(1.0), 0).unwrap();
+    for k in 0..50 {
+        none.reset(derive_seed(13, k));
+        assert_eq!(none.episode_beta(), None, "episode {k}");
+        all.reset(derive_seed(13, k));
+        let b = all.episode_beta();
+        assert!(b.is_some(), "episode {k}");
+        assert!(betas(&mut all, 60).iter().all(|(x, _)| Some(*x) == b), "episode {k}");
+    }
+    let mut bad = guide_betas(1.5);
+    assert!(World::new(bad.clone(), 0).is_err(), "a share above 1 is refused");
+    bad.shared_beta_prob = f64::NAN;
+    assert!(World::new(bad, 0).is_err(), "NaN is refused");
+}

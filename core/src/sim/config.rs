@@ -166,6 +166,15 @@ pub struct ScenarioConfig {
     /// (`method.md` §6 step 6: each episode's cars are IDM or meta-policy).
     /// At 1 (the default) no draw is made, so existing seeds are unchanged.
     pub social_episode_prob: f64,
+    /// Probability that an episode's learned cars all share one β, drawn from
+    /// `social.beta` at reset; otherwise each learned car draws its own. Each
+    /// car's β keeps the distribution `social.beta` either way. A trainer may
+    /// raise it so that a cooperative driver also meets episodes in which its
+    /// yielding decides the ego's outcome, as in the dial check (every car at
+    /// one β), instead of only mixes in which an aggressive car usually
+    /// decides it. At 0 (the default) no draw is made, so existing seeds are
+    /// unchanged.
+    pub shared_beta_prob: f64,
     /// Reward constants.
     pub reward: RewardConfig,
     /// End the episode as an ego failure ([`crate::sim::Outcome::Deadlock`],
@@ -194,6 +203,7 @@ impl Default for ScenarioConfig {
             brake_enabled: true,
             social: SocialMix::default(),
             social_episode_prob: 1.0,
+            shared_beta_prob: 0.0,
             reward: RewardConfig::default(),
             deadlock_steps: 0,
         }
@@ -235,6 +245,7 @@ impl ScenarioConfig {
         prob("reset_con_prob", self.reset_con_prob)?;
         prob("social.learned_prob", self.social.learned_prob)?;
         prob("social_episode_prob", self.social_episode_prob)?;
+        prob("shared_beta_prob", self.shared_beta_prob)?;
         check(
             self.idm_noise.is_finite() && self.idm_noise >= 0.0,
             "idm_noise",

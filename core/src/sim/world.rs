@@ -172,6 +172,8 @@ pub struct World {
     pub(crate) done: bool,
     // Whether this episode's spawns follow `cfg.social` (see `social_episode_prob`).
     pub(crate) episode_social: bool,
+    // The β every learned car of this episode gets, when drawn (see `shared_beta_prob`).
+    pub(crate) episode_beta: Option<f64>,
     // Consecutive steps the ego has been brake-locked at rest beside a car at rest.
     pub(crate) locked_steps: u32,
 }
@@ -230,6 +232,7 @@ impl World {
             history: History::default(),
             done: false,
             episode_social: true,
+            episode_beta: None,
             locked_steps: 0,
         };
         w.reset(seed);
@@ -252,6 +255,10 @@ impl World {
         let p = self.cfg.social_episode_prob;
         // No draw at 1, so the streams of every other configuration are unchanged.
         self.episode_social = p >= 1.0 || self.rng.bernoulli(p);
+        // No draw at 0, so the streams of every other configuration are unchanged.
+        let q = self.cfg.shared_beta_prob;
+        self.episode_beta =
+            (q > 0.0 && (q >= 1.0 || self.rng.bernoulli(q))).then(|| self.cfg.social.beta.sample(&mut self.rng));
         self.set_ego_state(EgoPathState {
             s: START_S,
             t: 0.0,
@@ -285,6 +292,12 @@ impl World {
     /// at reset with `social_episode_prob`); otherwise all its cars are IDM.
     pub fn episode_uses_social_mix(&self) -> bool {
         self.episode_social
+    }
+
+    /// The β shared by every learned car of this episode, if it was drawn
+    /// (`shared_beta_prob`); `None` when each car draws its own.
+    pub fn episode_beta(&self) -> Option<f64> {
+        self.episode_beta
     }
 
     /// Whether the episode has ended (further steps are refused).
@@ -880,7 +893,10 @@ impl World {
     fn draw_driver(&mut self) -> (Driver, f64) {
         let mix = &self.cfg.social;
         if self.episode_social && mix.learned_prob > 0.0 && self.rng.bernoulli(mix.learned_prob) {
-            let b = mix.beta.sample(&mut self.rng);
+            let b = match self.episode_beta {
+                Some(b) => b,
+                None => mix.beta.sample(&mut self.rng),
+            };
             (Driver::External, b)
         } else {
             (Driver::Idm, 0.0)
