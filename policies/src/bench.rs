@@ -207,6 +207,8 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             rollout_threads: args.rollout_threads,
             rollout_shards: args.rollout_shards,
             ego_reward: st::EgoReward::Present,
+            shared_beta_prob: 0.0,
+            fresh: false,
             quiet: true,
         };
         save_bench_ego(&common.checkpoints, "ego_bench", args.hidden)?;

@@ -17,6 +17,7 @@ pub mod ppo;
 pub mod ppo_args;
 pub mod progress;
 pub mod qualitative;
+pub mod resume;
 pub mod rollout;
 pub mod selection;
 pub mod social;

@@ -582,38 +582,18 @@ pub fn load_vae(dir: &Path, name: &str) -> Result<Option<(VaeConfig, Vec<u8>)>> 
     Ok(Some((cfg, bytes)))
 }
 
-fn resume_paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
-    (
-        dir.join(format!("{name}.resume.safetensors")),
-        dir.join(format!("{name}.resume.json")),
-    )
-}
-
 fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta) -> Result<()> {
-    let (w, m) = resume_paths(dir, name);
     let mut tensors = tr.opt.state();
-    for (i, v) in tr.vars.iter().enumerate() {
-        tensors.insert(format!("var.{i}"), v.as_tensor().clone());
-    }
     if let Some(l) = &tr.labels {
         l.save_state(&mut tensors);
     }
-    let mut named: Vec<(String, Tensor)> = tensors.into_iter().collect();
-    named.sort_by(|a, b| a.0.cmp(&b.0));
-    let views: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
-    let bytes = safetensors::serialize(views, None).map_err(|e| anyhow::anyhow!("{e}"))?;
-    checkpoint::write_atomic(&w, &bytes)?;
-    checkpoint::write_atomic(&m, serde_json::to_string_pretty(meta)?.as_bytes())?;
-    Ok(())
+    crate::resume::save(dir, name, &tr.vars, tensors, meta)
 }
 
 fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<ResumeMeta>> {
-    let (w, m) = resume_paths(dir, name);
-    if !(w.is_file() && m.is_file()) {
+    let Some((tensors, meta)) = crate::resume::load::<ResumeMeta>(dir, name)? else {
         return Ok(None);
-    }
-    let meta: ResumeMeta = serde_json::from_str(&std::fs::read_to_string(&m)?).context("resume metadata")?;
-    let tensors = ckpt::read_tensors(&std::fs::read(&w)?, &Device::Cpu).context("resume state")?;
+    };
     selection::set_vars(&tensors, &tr.vars, "resume state")?;
     tr.opt.restore(&tensors, meta.adam_t)?;
     if let Some(l) = tr.labels.as_mut() {

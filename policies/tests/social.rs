@@ -177,6 +177,8 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
         rollout_threads: 2,
         rollout_shards: 2,
         ego_reward: train::EgoReward::Present,
+        shared_beta_prob: 0.0,
+        fresh: false,
         quiet: true,
     }
 }
@@ -381,4 +383,78 @@ fn departed_cars_get_the_rest_of_their_episodes_ego_reward() {
     let (s0, _) = run(true, 0.0);
     assert_eq!(p0.rewards, s0.rewards);
     assert_eq!(p0.adv, s0.adv);
+}
+
+#[test]
+fn a_social_stage_resumes_from_its_last_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    tiny_ego(dir);
+    let c = tiny_common(dir);
+    let run = |samples: u64, common: &train::SocialCommon| {
+        train::train_guides(&train::TrainGuidesArgs {
+            common: common.clone(),
+            name: "g".into(),
+            samples,
+            ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
+        })
+        .unwrap()
+    };
+    let ck = dir.join("ckpt");
+    let csv = dir.join("reports").join("g_train.csv");
+    // A run that stops after its first updates leaves its checkpoint and resume state ("killed").
+    let first = run(150, &c);
+    let (m1, _) = checkpoint::read(&ck, "g").unwrap();
+    let rows1 = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
+    assert!(ck.join("g.resume.json").is_file() && ck.join("g.resume.safetensors").is_file());
+    assert_eq!(m1.notes["updates"].as_u64(), Some(rows1 as u64));
+    // The next run goes on from there: its counters, log and history continue the first run's.
+    let second = run(450, &c);
+    let (m2, _) = checkpoint::read(&ck, "g").unwrap();
+    assert!(second.samples >= 450 && second.samples > first.samples);
+    assert!(m2.wall_time_s > m1.wall_time_s, "the wall time adds up");
+    let rows2 = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
+    assert_eq!(
+        m2.notes["updates"].as_u64(),
+        Some(rows2 as u64),
+        "one log row per update, across both runs"
+    );
+    assert!(rows2 > rows1);
+    let history = m2.notes["history"].as_array().unwrap();
+    assert_eq!(history.len(), 2, "{history:?}");
+    assert_eq!(
+        history[1][0].as_u64(),
+        Some(rows1 as u64),
+        "the second run started where the first stopped"
+    );
+    // A fresh run ignores the state; a state of another model is refused, not silently dropped.
+    let fresh = run(
+        150,
+        &train::SocialCommon {
+            fresh: true,
+            ..c.clone()
+        },
+    );
+    assert_eq!(
+        fresh.samples, first.samples,
+        "a fresh run repeats the first, seed for seed"
+    );
+    let (m3, w3) = checkpoint::read(&ck, "g").unwrap();
+    let (_, w1) = {
+        let again = tempfile::tempdir().unwrap();
+        tiny_ego(again.path());
+        let c1 = tiny_common(again.path());
+        run(150, &c1);
+        checkpoint::read(&again.path().join("ckpt"), "g").unwrap()
+    };
+    assert_eq!(w3, w1, "a fresh run gives the first run's weights bit for bit");
+    assert_eq!(m3.notes["history"].as_array().unwrap().len(), 1);
+    let other = train::train_guides(&train::TrainGuidesArgs {
+        common: train::SocialCommon { hidden: 8, ..c.clone() },
+        name: "g".into(),
+        samples: 300,
+        ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
+    })
+    .unwrap_err();
+    assert!(format!("{other:#}").contains("--fresh"), "{other:#}");
 }

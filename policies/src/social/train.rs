@@ -103,9 +103,86 @@ pub struct SocialCommon {
     /// `present` (the book, *Drivers → Learned social drivers*).
     #[arg(long, value_enum, default_value_t = EgoReward::Present)]
     pub ego_reward: EgoReward,
+    /// Share of training episodes whose learned cars all get one β (drawn
+    /// from the stage's β distribution, so each car's β keeps that
+    /// distribution); in the others every car draws its own. The dial check
+    /// drives every car at one β; among cars of mixed β an aggressive one
+    /// usually decides the ego's outcome, whatever a cooperative one does.
+    #[arg(long, default_value_t = 0.0)]
+    pub shared_beta_prob: f64,
+    /// Start every stage from scratch even if a resume state exists (by
+    /// default a stage goes on from its last checkpoint: a killed one where
+    /// it stopped, a finished one to a larger `--samples`).
+    #[arg(long)]
+    pub fresh: bool,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Counters of a stage's resume state (`NAME.resume.json`, beside the
+/// variables and Adam's moments in `NAME.resume.safetensors`).
+#[derive(serde::Serialize, serde::Deserialize, Debug, Clone, Default)]
+struct SocialResume {
+    updates: u64,
+    samples: u64,
+    wall_time_s: f64,
+    rollout_s: f64,
+    update_s: f64,
+    adam_t: u64,
+    /// Every invocation that trained this stage: (update it started at, command line).
+    history: Vec<(u64, String)>,
+    /// The training window so far (β, return) per car life, for the final evaluation.
+    lives: Vec<(f64, f64)>,
+    /// The ego's outcomes in the window ([`outcome_code`]).
+    outcomes: Vec<u8>,
+}
+
+/// Writes a stage's resume state beside its checkpoint.
+fn save_resume(
+    c: &SocialCommon,
+    name: &str,
+    vars: &[candle_core::Var],
+    opt: &Adam,
+    p: &Progress,
+    lives: &[(f64, f64)],
+    outcomes: &[Outcome],
+) -> Result<()> {
+    let st = SocialResume {
+        updates: p.updates,
+        samples: p.samples,
+        wall_time_s: p.wall,
+        rollout_s: p.rollout_s,
+        update_s: p.update_s,
+        adam_t: opt.t,
+        history: p.history.to_vec(),
+        lives: lives.to_vec(),
+        outcomes: outcomes.iter().map(|&o| outcome_code(o)).collect(),
+    };
+    crate::resume::save(&c.checkpoints, name, vars, opt.state(), &st)
+}
+
+/// An outcome as a small integer (resume state).
+fn outcome_code(o: Outcome) -> u8 {
+    match o {
+        Outcome::Success => 0,
+        Outcome::Collision => 1,
+        Outcome::OffRoad => 2,
+        Outcome::Timeout => 3,
+        Outcome::Deadlock => 4,
+    }
+}
+
+/// The outcome of [`outcome_code`]'s integer.
+fn outcome_of(code: u8) -> Result<Outcome> {
+    Ok(match code {
+        0 => Outcome::Success,
+        1 => Outcome::Collision,
+        2 => Outcome::OffRoad,
+        3 => Outcome::Timeout,
+        4 => Outcome::Deadlock,
+        _ => anyhow::bail!("resume state: unknown outcome code {code}"),
+    })
 }
 
 /// Which cars the ego's reward reaches (see [`SocialCommon::ego_reward`]).
@@ -450,9 +527,10 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             learned_prob: 1.0,
             beta: job.beta.clone(),
         },
+        shared_beta_prob: c.shared_beta_prob,
         ..ScenarioConfig::default()
     };
-    cfg.validate().context("scenario")?;
+    cfg.validate().context("scenario (--shared-beta-prob)")?;
     let model = SocialModelConfig {
         policy: social_config(c.hidden, job.heads.clone()),
         beta: job.a2c_beta,
@@ -464,6 +542,26 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     tjunction_core::nets::init::seeded_init(&varmap, "policy.", derive_seed(job.seed, 0x1417))?;
     let vars = trainable(&varmap, "policy.")?;
     let mut opt = Adam::new(&vars, job.lr, 1e-5)?;
+    let mut state = SocialResume::default();
+    if !c.fresh
+        && let Some((tensors, st)) = crate::resume::load::<SocialResume>(&c.checkpoints, &job.name)?
+    {
+        crate::selection::set_vars(&tensors, &vars, "resume state")
+            .with_context(|| format!("`{}`: a resume state of another model (pass --fresh)", job.name))?;
+        opt.restore(&tensors, st.adam_t)?;
+        eprintln!(
+            "resuming `{}` from update {} ({} agent-samples)",
+            job.name, st.updates, st.samples
+        );
+        state = st;
+    }
+    state.history.push((state.updates, checkpoint::command_line()));
+    // A resumed run draws new episodes and minibatches: the same seeds would
+    // replay the first run's.
+    let stream = |salt: u64| match state.updates {
+        0 => salt,
+        u => derive_seed(salt, u),
+    };
     let teacher = job
         .teacher
         .as_ref()
@@ -473,7 +571,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         cfg,
         c.envs,
         c.hidden,
-        derive_seed(job.seed, 0),
+        stream(derive_seed(job.seed, 0)),
         c.rollout_shards,
         c.rollout_threads,
         |_| load_ego(&c.checkpoints, &c.ego),
@@ -483,7 +581,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     let cw = cond_width(&job.heads);
     let xd = col.extra_dim(&job.heads);
     let mut rollout = Rollout::new(job.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
-    let mut rng = Rng::new(derive_seed(job.seed ^ 0x9090, 0));
+    let mut rng = Rng::new(stream(derive_seed(job.seed ^ 0x9090, 0)));
     let csv_path = c.reports.join(format!("{}_train.csv", job.name));
     let header = [
         "update",
@@ -502,7 +600,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         "lr",
         "departed_credited",
     ];
-    let mut log = CsvLog::open(&csv_path, &header, false)?;
+    let mut log = CsvLog::open(&csv_path, &header, state.updates > 0)?;
     let bar = progress::bar_unless(c.quiet, job.samples);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} agent-samples  {per_sec}  eta {eta}  {msg}")
@@ -526,10 +624,15 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     };
     let mut ppo_cfg = job.ppo.clone();
     let start = Instant::now();
-    let (mut samples, mut updates) = (0u64, 0u64);
-    let mut lives: Vec<(f64, f64)> = Vec::new();
-    let mut outcomes: Vec<Outcome> = Vec::new();
-    let (mut rollout_s, mut update_s) = (0.0, 0.0);
+    let (mut samples, mut updates) = (state.samples, state.updates);
+    let mut lives = std::mem::take(&mut state.lives);
+    let mut outcomes = state
+        .outcomes
+        .iter()
+        .map(|&o| outcome_of(o))
+        .collect::<Result<Vec<Outcome>>>()?;
+    let (mut rollout_s, mut update_s) = (state.rollout_s, state.update_s);
+    let wall_before = state.wall_time_s;
     while samples < job.samples {
         let t0 = Instant::now();
         let rnet = detached_net(&varmap, &model.policy, "policy")?;
@@ -565,7 +668,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         let on = outcomes.len().max(1) as f64;
         let succ = outcomes.iter().filter(|o| **o == Outcome::Success).count() as f64 / on;
         let coll = outcomes.iter().filter(|o| o.is_failure()).count() as f64 / on;
-        let wall = start.elapsed().as_secs_f64();
+        let wall = wall_before + start.elapsed().as_secs_f64();
         log.row(&[
             updates as f64,
             samples as f64,
@@ -589,15 +692,33 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             stats.entropy
         ));
         if updates.is_multiple_of(c.checkpoint_every as u64) {
-            let m = manifest(&job, &model, samples, wall, serde_json::Value::Null, updates, c)?;
+            let p = Progress {
+                samples,
+                wall,
+                updates,
+                history: &state.history,
+                rollout_s,
+                update_s,
+            };
+            let m = manifest(&job, &model, &p, serde_json::Value::Null, c)?;
             checkpoint::save(&c.checkpoints, &varmap, &m)?;
+            save_resume(c, &job.name, &vars, &opt, &p, &lives, &outcomes)?;
         }
     }
     bar.finish_and_clear();
-    let wall = start.elapsed().as_secs_f64();
+    let wall = wall_before + start.elapsed().as_secs_f64();
     let evaluation = window_evaluation(&job, &lives, &outcomes);
-    let m = manifest(&job, &model, samples, wall, evaluation.clone(), updates, c)?;
+    let p = Progress {
+        samples,
+        wall,
+        updates,
+        history: &state.history,
+        rollout_s,
+        update_s,
+    };
+    let m = manifest(&job, &model, &p, evaluation.clone(), c)?;
     checkpoint::save(&c.checkpoints, &varmap, &m)?;
+    save_resume(c, &job.name, &vars, &opt, &p, &lives, &outcomes)?;
     eprintln!(
         "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s; rollout {rollout_s:.1} s, update {update_s:.1} s); {}",
         job.name,
@@ -648,38 +769,50 @@ fn window_evaluation(job: &Job, lives: &[(f64, f64)], outcomes: &[Outcome]) -> s
     })
 }
 
+/// How far a stage has come, for its manifest and resume state.
+struct Progress<'a> {
+    samples: u64,
+    wall: f64,
+    updates: u64,
+    history: &'a [(u64, String)],
+    /// Seconds in the rollout and in the update so far.
+    rollout_s: f64,
+    update_s: f64,
+}
+
 fn manifest(
     job: &Job,
     model: &SocialModelConfig,
-    samples: u64,
-    wall: f64,
+    p: &Progress,
     evaluation: serde_json::Value,
-    updates: u64,
     c: &SocialCommon,
 ) -> Result<Manifest> {
     Ok(Manifest {
         name: job.name.clone(),
         kind: job.kind.into(),
         model: serde_json::to_value(model)?,
-        command: checkpoint::command_line(),
+        command: p.history.first().map_or_else(checkpoint::command_line, |h| h.1.clone()),
         git_rev: checkpoint::git_rev(),
         seed: job.seed,
-        samples,
-        wall_time_s: wall,
+        samples: p.samples,
+        wall_time_s: p.wall,
         evaluation,
         notes: serde_json::json!({
             "ego": c.ego,
-            "updates": updates,
+            "updates": p.updates,
             "envs": c.envs,
             "rollout_steps": job.steps,
             "rollout_shards": crate::train_ego::effective_shards(c.rollout_shards, c.envs),
             "rollout_threads": c.rollout_threads,
             "ego_reward": c.ego_reward,
+            "shared_beta_prob": c.shared_beta_prob,
             "lr": job.lr,
             "ppo": job.ppo,
             "entropy_final": job.entropy_final,
             "stage": job.notes,
             "samples_are": "agent-samples (valid car steps)",
+            "history": p.history,
+            "history_note": "each entry: the update a run started at, and its command; a resumed run draws new episode and minibatch seeds from the update it starts at",
         }),
     })
 }
