@@ -24,8 +24,16 @@ pub enum Command {
     SetAutoRestart(bool),
     /// Mirror the view in x.
     SetMirror(bool),
-    /// Switch the ego's driver.
+    /// Switch the (first) ego's driver.
     SetEgo(EgoChoice),
+    /// Switch the driver of ego `.0` (compare mode: every world restarts).
+    SetEgoAt(usize, EgoChoice),
+    /// Compare mode on (a second ego beside the first, in a world of its
+    /// own with the same seed and social drivers) or off (the first only).
+    SetCompare(bool),
+    /// Drive the social cars with the cross-evaluation's learned set of
+    /// this name ([`crate::social_sets`]; restarts the episode).
+    SetSocialSet(String),
     /// Set the manual ego's action.
     SetManualAction(u8),
     /// Raise (+1) or lower (−1) the manual ego's desired speed.
@@ -38,8 +46,14 @@ pub enum Command {
     SetBeta(usize, f64),
     /// Lock or unlock one car's β.
     SetLock(usize, bool),
-    /// Select a vehicle for the inspector (None closes it).
+    /// Select a vehicle of the first world for the inspector (None closes it).
     Select(Option<usize>),
+    /// Select the vehicle in slot `.1` of world `.0` (None closes the inspector).
+    SelectIn(usize, Option<usize>),
+    /// Open or close the help panel.
+    ToggleHelp,
+    /// Hide the caption above the scene.
+    HideCaption,
     /// Read the checkpoint catalogue again (the directory, or the embedded
     /// checkpoints).
     Rescan,

@@ -1,9 +1,12 @@
 //! The control bar (play/pause, single step, speed, seed, reset, a new
-//! random seed, automatic restarts, mirroring) and the keyboard shortcuts:
-//! space plays or pauses, → steps, R resets, +/− change the speed, and for
-//! the manual ego 1/2/3 pick the desired speed and ↑/↓ change it.
+//! random seed, automatic restarts, mirroring, the help button and the
+//! measured frames/s and steps/s) and the keyboard shortcuts: space plays
+//! or pauses, → steps, R resets, +/− change the speed, ? or F1 opens or
+//! closes the help, and for a manual ego 1/2/3 pick the desired speed and
+//! ↑/↓ change it.
 
 use crate::command::Command;
+use crate::rate::RateMeter;
 use crate::runner::{Runner, SPEEDS};
 use egui::{Key, Modifiers, Ui};
 
@@ -12,9 +15,36 @@ pub fn speed_label(speed: f64) -> String {
     format!("{speed}×")
 }
 
+/// The accessible label of the help button.
+pub const HELP_BUTTON: &str = "? help";
+
+/// "60 fps · 1000 steps/s (100× real time)", once measured.
+pub fn rate_label(rate: &RateMeter, dt: f64) -> Option<String> {
+    let fps = rate.frames_per_s()?;
+    let steps = rate.steps_per_s()?;
+    Some(format!(
+        "{fps:.0} fps · {steps:.0} steps/s ({:.0}× real time)",
+        steps * dt
+    ))
+}
+
 /// The control bar; `seed_text` is the seed field's text.
-pub fn bar(ui: &mut Ui, runner: &Runner, seed_text: &mut String, mirror: bool, out: &mut Vec<Command>) {
+pub fn bar(
+    ui: &mut Ui,
+    runner: &Runner,
+    seed_text: &mut String,
+    mirror: bool,
+    rate: &RateMeter,
+    out: &mut Vec<Command>,
+) {
     ui.horizontal_wrapped(|ui| {
+        if ui
+            .button(HELP_BUTTON)
+            .on_hover_text("? or F1: what the screen shows, β, colours, drivers, keys")
+            .clicked()
+        {
+            out.push(Command::ToggleHelp);
+        }
         let play = if runner.playing { "Pause" } else { "Play" };
         if ui.button(play).on_hover_text("space").clicked() {
             out.push(Command::TogglePlay);
@@ -64,6 +94,12 @@ pub fn bar(ui: &mut Ui, runner: &Runner, seed_text: &mut String, mirror: bool, o
         {
             out.push(Command::SetMirror(m));
         }
+        if let Some(text) = rate_label(rate, runner.world().config().dt) {
+            ui.separator();
+            ui.weak(text).on_hover_text(
+                "measured over the last second: frames drawn, simulation steps taken (every world together)",
+            );
+        }
     });
 }
 
@@ -89,6 +125,9 @@ pub fn keyboard(ctx: &egui::Context, manual_ego: bool, out: &mut Vec<Command>) {
         }
         if take(Key::Minus) {
             out.push(Command::NudgeSpeed(-1));
+        }
+        if take(Key::Questionmark) || take(Key::F1) {
+            out.push(Command::ToggleHelp);
         }
         if manual_ego {
             for (key, action) in [(Key::Num1, 0), (Key::Num2, 1), (Key::Num3, 2)] {

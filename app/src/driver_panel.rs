@@ -1,12 +1,14 @@
-//! The drivers panel: the ego's driver (manual with its desired speed, a
-//! constant or random policy, ego checkpoints), the social cars' external
-//! driver and its share (the rest IDM), the β distribution for newly
-//! spawned cars, every driver error, and the checkpoint directory listing.
+//! The drivers panel: compare mode on or off, each ego's driver (manual
+//! with its desired speed, a constant or random policy, ego checkpoints),
+//! the cross-evaluation's social sets, the social cars' external driver and
+//! its share (the rest IDM), the β distribution for newly spawned cars,
+//! every driver error, and the checkpoint directory listing.
 
 use crate::checkpoints::Catalogue;
 use crate::command::Command;
-use crate::drivers::{self, EgoChoice, EgoDriver, ExternalChoice, SocialChoice};
+use crate::drivers::{self, EgoChoice, ExternalChoice, SocialChoice};
 use crate::runner::Runner;
+use crate::social_sets;
 use egui::{Color32, Ui};
 use tjunction_core::agents::Role;
 use tjunction_core::sim::{ACTION_SPEEDS, BetaDist};
@@ -108,8 +110,22 @@ const ERROR: Color32 = Color32::from_rgb(230, 80, 60);
 /// Shows the panel.
 pub fn show(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, state: &mut DriverPanelState, out: &mut Vec<Command>) {
     ui.heading("Drivers");
-    ego_ui(ui, runner, catalogue, out);
+    let mut compare = runner.is_compare();
+    if ui
+        .checkbox(&mut compare, "compare egos")
+        .on_hover_text("a second ego beside the first, in the same traffic (same seed, same social drivers)")
+        .changed()
+    {
+        out.push(Command::SetCompare(compare));
+    }
+    for i in 0..runner.seats().len() {
+        ego_ui(ui, runner, i, catalogue, out);
+    }
+    if runner.has_manual_ego() {
+        manual_ui(ui, runner, out);
+    }
     ui.add_space(4.0);
+    social_set_ui(ui, runner, out);
     social_ui(ui, runner, catalogue, state, out);
     ui.add_space(4.0);
     beta_ui(ui, state, out);
@@ -122,10 +138,22 @@ pub fn show(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, state: &mut Dri
     }
 }
 
-fn ego_ui(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, out: &mut Vec<Command>) {
-    let current = runner.ego_choice().clone();
+/// The accessible label of the driver list of ego `index`: `ego`, then `ego 2`, ….
+pub fn ego_label(index: usize) -> String {
+    if index == 0 {
+        "ego".to_string()
+    } else {
+        format!("ego {}", index + 1)
+    }
+}
+
+fn ego_ui(ui: &mut Ui, runner: &Runner, index: usize, catalogue: &Catalogue, out: &mut Vec<Command>) {
+    let Some(seat) = runner.seats().get(index) else {
+        return;
+    };
+    let current = seat.choice().clone();
     let mut choice = current.clone();
-    egui::ComboBox::from_label("ego")
+    egui::ComboBox::from_label(ego_label(index))
         .selected_text(current.to_string())
         .width(140.0)
         .show_ui(ui, |ui| {
@@ -141,20 +169,52 @@ fn ego_ui(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, out: &mut Vec<Com
             }
         });
     if choice != current {
-        out.push(Command::SetEgo(choice));
-    }
-    if matches!(runner.ego_driver(), EgoDriver::Manual) {
-        ui.horizontal(|ui| {
-            ui.label("desired speed");
-            for a in 0..ACTION_SPEEDS.len() as u8 {
-                let r = ui
-                    .selectable_label(runner.manual_action() == a, drivers::speed_label(a))
-                    .on_hover_text(format!("key {}", a + 1));
-                if r.clicked() {
-                    out.push(Command::SetManualAction(a));
-                }
-            }
+        out.push(if index == 0 {
+            Command::SetEgo(choice)
+        } else {
+            Command::SetEgoAt(index, choice)
         });
+    }
+    if let Some(about) = crate::help::ego_about(&current) {
+        ui.weak(about);
+    }
+}
+
+fn manual_ui(ui: &mut Ui, runner: &Runner, out: &mut Vec<Command>) {
+    ui.horizontal(|ui| {
+        ui.label("desired speed");
+        for a in 0..ACTION_SPEEDS.len() as u8 {
+            let r = ui
+                .selectable_label(runner.manual_action() == a, drivers::speed_label(a))
+                .on_hover_text(format!("key {}", a + 1));
+            if r.clicked() {
+                out.push(Command::SetManualAction(a));
+            }
+        }
+    });
+}
+
+/// The accessible label of the social set list.
+pub const SOCIAL_SET_LABEL: &str = "social set";
+
+fn social_set_ui(ui: &mut Ui, runner: &Runner, out: &mut Vec<Command>) {
+    let current = social_sets::current(runner.social_choice(), runner.beta_dist());
+    let mut chosen = current.map(|s| s.name);
+    egui::ComboBox::from_label(SOCIAL_SET_LABEL)
+        .selected_text(current.map_or("(other)", |s| s.name))
+        .width(140.0)
+        .show_ui(ui, |ui| {
+            for set in &social_sets::SOCIAL_SETS {
+                ui.selectable_value(&mut chosen, Some(set.name), set.name)
+                    .on_hover_text(set.about);
+            }
+        })
+        .response
+        .on_hover_text("the cross-evaluation's learned sets: a checkpoint for every car and a β range");
+    if let Some(name) = chosen
+        && chosen != current.map(|s| s.name)
+    {
+        out.push(Command::SetSocialSet(name.to_string()));
     }
 }
 

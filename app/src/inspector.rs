@@ -2,7 +2,7 @@
 //! driver, β or trait, desired speed, last reward and the action
 //! probabilities of its policy this step; for the ego its own action
 //! probabilities, the emergency brake and a section for inferred latent
-//! traits.
+//! traits. In compare mode it shows the car in the world it was clicked in.
 
 use crate::command::Command;
 use crate::drivers::speed_label;
@@ -42,9 +42,11 @@ fn probs_ui(ui: &mut Ui, probs: Option<[f32; 3]>, none: &str) {
     }
 }
 
-/// Shows the inspector for `slot` in `ui`, with a button that closes it.
-pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
-    let world = runner.world();
+/// Shows the inspector for `slot` of world `env` in `ui`, with a button that closes it.
+pub fn show(ui: &mut Ui, runner: &Runner, env: usize, slot: usize, out: &mut Vec<Command>) {
+    let (Some(world), Some(seat)) = (runner.worlds().get(env), runner.seats().get(env)) else {
+        return;
+    };
     egui::Frame::group(ui.style()).show(ui, |ui| {
         ui.horizontal(|ui| {
             ui.heading(title(slot));
@@ -52,6 +54,9 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
                 out.push(Command::Select(None));
             }
         });
+        if runner.is_compare() {
+            ui.weak(format!("in world {} (ego {})", env + 1, seat.label()));
+        }
         if !world.is_present(slot) {
             ui.label("this car has left the road");
             return;
@@ -74,10 +79,10 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
                     ui.label(format!("{:.2} m / {:+.2} m", e.s, e.t));
                     ui.end_row();
                     ui.label("driver");
-                    ui.label(runner.ego_driver().name());
+                    ui.label(seat.driver().name());
                     ui.end_row();
                     ui.label("last action");
-                    ui.label(speed_label(runner.last_ego_action()));
+                    ui.label(speed_label(seat.last_action()));
                     ui.end_row();
                     ui.label("emergency brake");
                     ui.label(if world.last_step().ego_braked { "fired" } else { "off" });
@@ -117,16 +122,16 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
         ui.separator();
         ui.strong("action probabilities this step");
         if slot == EGO {
-            let none = match runner.ego_driver() {
+            let none = match seat.driver() {
                 crate::drivers::EgoDriver::Manual => {
                     format!("manual: desired speed {}", speed_label(runner.manual_action()))
                 }
                 crate::drivers::EgoDriver::Policy(_) => "this policy reports none".into(),
             };
-            probs_ui(ui, runner.ego_probs(), &none);
+            probs_ui(ui, seat.probs(), &none);
             ui.separator();
             ui.strong("inferred latent traits");
-            match runner.ego_latents() {
+            match seat.latents() {
                 Some(z) => {
                     egui::Grid::new("latents").num_columns(3).show(ui, |ui| {
                         ui.weak("car");
@@ -150,7 +155,7 @@ pub fn show(ui: &mut Ui, runner: &Runner, slot: usize, out: &mut Vec<Command>) {
         } else if world.driver(slot) == Driver::Idm {
             ui.weak("IDM driver: no action distribution");
         } else {
-            probs_ui(ui, runner.social_probs(slot), "this policy reports none");
+            probs_ui(ui, runner.social_probs_at(env, slot), "this policy reports none");
         }
     });
 }

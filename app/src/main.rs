@@ -1,12 +1,15 @@
 //! `tjunction-app`: the interactive sandbox viewer. Without `--screenshot`
 //! it opens a window; with it, it renders the scene after `--steps` steps
-//! headless to a PNG and exits.
+//! headless to a PNG and exits. Without `--ego` or `--compare` it opens on
+//! the first screen: compare mode, `ego_liu2022` beside `ego_ours`, among the
+//! learned social set `meta`, playing.
 
 use anyhow::{Result, anyhow};
 use clap::Parser;
 use std::path::PathBuf;
 use tjunction_app::drivers::{EgoChoice, SocialChoice, parse_beta_dist};
 use tjunction_app::options::default_checkpoint_dir;
+use tjunction_app::runner::{MAX_SPEED, SPEEDS};
 use tjunction_app::{AppOptions, SandboxApp, screenshot};
 use tjunction_core::sim::BetaDist;
 
@@ -21,17 +24,25 @@ struct Cli {
     /// [default: policies/checkpoints of the workspace].
     #[arg(long, value_name = "DIR")]
     checkpoints: Option<PathBuf>,
-    /// The ego's driver: manual, constant:0|1|2 (0, 0.5, 3 m/s), random or checkpoint:NAME.
-    #[arg(long, default_value = "manual", value_parser = parse_ego)]
-    ego: EgoChoice,
+    /// One ego, in one world: manual, constant:0|1|2 (0, 0.5, 3 m/s), random
+    /// or checkpoint:NAME [default: compare mode, see --compare].
+    #[arg(long, value_parser = parse_ego, conflicts_with = "compare")]
+    ego: Option<EgoChoice>,
+    /// Compare mode: two or more egos (as --ego), comma-separated, each in a
+    /// world of its own with the same seed and social drivers, stepped
+    /// together [default: checkpoint:ego_liu2022,checkpoint:ego_ours].
+    #[arg(long, value_delimiter = ',', num_args = 1.., value_parser = parse_ego, value_name = "EGO,EGO")]
+    compare: Option<Vec<EgoChoice>>,
     /// The social cars' external driver: idm, random, constant:0|1|2 or
-    /// checkpoint:NAME, with @SHARE for a mix with IDM (e.g. random@0.5).
-    #[arg(long, default_value = "idm", value_parser = parse_social)]
-    social: SocialChoice,
-    /// β of newly spawned externally driven cars: fixed:B, set:B1,B2,..., uniform:LO,HI or guide.
-    #[arg(long, default_value = "guide", value_parser = parse_beta_dist)]
-    beta: BetaDist,
-    /// Playback speed, a multiple of real time (0.25 to 64).
+    /// checkpoint:NAME, with @SHARE for a mix with IDM (e.g. random@0.5)
+    /// [default: checkpoint:social_meta, the learned set `meta`].
+    #[arg(long, value_parser = parse_social)]
+    social: Option<SocialChoice>,
+    /// β of newly spawned externally driven cars: fixed:B, set:B1,B2,...,
+    /// uniform:LO,HI or guide [default: uniform:-1,3].
+    #[arg(long, value_parser = parse_beta_dist)]
+    beta: Option<BetaDist>,
+    /// Playback speed, a multiple of real time (0.25 to 256).
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
     /// Start paused.
@@ -61,6 +72,9 @@ struct Cli {
     /// Only the intersection view in the screenshot, no panels.
     #[arg(long, requires = "screenshot")]
     scene_only: bool,
+    /// Open the help panel.
+    #[arg(long)]
+    help_panel: bool,
 }
 
 fn parse_ego(s: &str) -> Result<EgoChoice, String> {
@@ -73,21 +87,36 @@ fn parse_social(s: &str) -> Result<SocialChoice, String> {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    if !(0.25..=64.0).contains(&cli.speed) {
-        return Err(anyhow!("--speed {} must be between 0.25 and 64", cli.speed));
+    if !(SPEEDS[0]..=MAX_SPEED).contains(&cli.speed) {
+        return Err(anyhow!(
+            "--speed {} must be between {} and {MAX_SPEED}",
+            cli.speed,
+            SPEEDS[0]
+        ));
     }
+    let first = AppOptions::first_screen();
+    let (ego, compare) = match (&cli.ego, &cli.compare) {
+        (Some(ego), _) => (ego.clone(), Vec::new()),
+        (None, Some(egos)) => match egos.split_first() {
+            Some((ego, rest)) if !rest.is_empty() => (ego.clone(), rest.to_vec()),
+            _ => return Err(anyhow!("--compare needs two or more egos, comma-separated")),
+        },
+        (None, None) => (first.ego.clone(), first.compare.clone()),
+    };
     let options = AppOptions {
         seed: cli.seed,
         checkpoint_dir: cli.checkpoints.clone().unwrap_or_else(default_checkpoint_dir),
-        ego: cli.ego.clone(),
-        social: cli.social.clone(),
-        beta: cli.beta.clone(),
+        ego,
+        compare,
+        social: cli.social.clone().unwrap_or(first.social),
+        beta: cli.beta.clone().unwrap_or(first.beta),
         speed: cli.speed,
         playing: !cli.paused && cli.screenshot.is_none(),
         auto_restart: !cli.no_auto_restart,
         mirror: !cli.no_mirror,
         scene_only: cli.scene_only,
         inspect: None,
+        help: cli.help_panel,
     };
     let mut app = SandboxApp::new(options);
     for e in app.runner().errors() {
@@ -110,6 +139,8 @@ fn main() -> Result<()> {
         }
         None => {
             app.select(cli.inspect);
+            let start = std::time::Instant::now();
+            app.set_clock(Box::new(move || start.elapsed().as_secs_f64()));
             run_window(app)
         }
     }

@@ -1,8 +1,11 @@
-//! How the app starts: seed, drivers, β distribution, playback and view
-//! settings, and where the checkpoints are. The command line (and later the
-//! web page) fills these in.
+//! How the app starts: seed, drivers (one ego, or two or more side by side
+//! in compare mode), β distribution, playback and view settings, whether
+//! the help panel is open, and where the checkpoints are; and the first
+//! screen that the desktop viewer and the browser page open on. The command
+//! line and the web page's URL query fill these in.
 
 use crate::drivers::{EgoChoice, SocialChoice};
+use crate::social_sets::SOCIAL_SETS;
 use std::path::{Path, PathBuf};
 use tjunction_core::sim::BetaDist;
 
@@ -26,8 +29,11 @@ pub struct AppOptions {
     pub seed: u64,
     /// Where the checkpoint manifests are.
     pub checkpoint_dir: PathBuf,
-    /// The ego's driver.
+    /// The (first) ego's driver.
     pub ego: EgoChoice,
+    /// The egos beside the first, each in a world of its own with the same
+    /// seed and social drivers (compare mode); empty: one world.
+    pub compare: Vec<EgoChoice>,
     /// The social cars' drivers.
     pub social: SocialChoice,
     /// β distribution for newly spawned externally driven cars.
@@ -44,7 +50,40 @@ pub struct AppOptions {
     pub scene_only: bool,
     /// The vehicle slot to open the inspector on (0 the ego), if present.
     pub inspect: Option<usize>,
+    /// Whether the help panel is open.
+    pub help: bool,
 }
+
+impl AppOptions {
+    /// Every ego: the first, then those beside it.
+    pub fn egos(&self) -> Vec<EgoChoice> {
+        std::iter::once(self.ego.clone())
+            .chain(self.compare.iter().cloned())
+            .collect()
+    }
+
+    /// The first screen of the desktop viewer and the browser page: compare
+    /// mode, the baseline ego beside ours, among the cross-evaluation's
+    /// learned set `meta` (see [`crate::social_sets`]), playing.
+    pub fn first_screen() -> Self {
+        let set = &SOCIAL_SETS[0];
+        Self {
+            ego: EgoChoice::Checkpoint(FIRST_SCREEN_EGOS[0].into()),
+            compare: vec![EgoChoice::Checkpoint(FIRST_SCREEN_EGOS[1].into())],
+            social: set.social(),
+            beta: set.beta_dist(),
+            playing: true,
+            ..Self::default()
+        }
+    }
+}
+
+/// The egos of the first screen: the baseline (trained among IDM cars)
+/// and ours (trained among learned social drivers).
+pub const FIRST_SCREEN_EGOS: [&str; 2] = ["ego_liu2022", "ego_ours"];
+
+/// The ego put beside the first when compare mode is switched on.
+pub const DEFAULT_COMPARE_EGO: &str = "ego_ours";
 
 impl Default for AppOptions {
     fn default() -> Self {
@@ -52,6 +91,7 @@ impl Default for AppOptions {
             seed: 0,
             checkpoint_dir: default_checkpoint_dir(),
             ego: EgoChoice::Manual,
+            compare: Vec::new(),
             social: SocialChoice::idm(),
             beta: BetaDist::guide_set(),
             speed: 1.0,
@@ -60,6 +100,7 @@ impl Default for AppOptions {
             mirror: true,
             scene_only: false,
             inspect: None,
+            help: false,
         }
     }
 }

@@ -1,30 +1,58 @@
-//! Live plots of the ego's speed and per-step reward in the current
-//! episode (egui_plot).
+//! Live plots of each ego's speed and per-step reward in the current
+//! episode (egui_plot), a line per ego in compare mode.
 
-use crate::stats::EpisodeSeries;
-use egui::Ui;
-use egui_plot::{Line, Plot, PlotPoints};
+use crate::seat::Seat;
+use egui::{Color32, Ui};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+/// The line colour of ego `i` (the first the ego's blue).
+pub fn line_color(i: usize) -> Color32 {
+    const COLORS: [Color32; 4] = [
+        crate::palette::EGO_BLUE,
+        Color32::from_rgb(230, 150, 40),
+        Color32::from_rgb(190, 90, 220),
+        Color32::from_rgb(60, 190, 200),
+    ];
+    COLORS[i % COLORS.len()]
+}
 
 /// The two plots side by side, each `height` points tall.
-pub fn show(ui: &mut Ui, series: &EpisodeSeries, height: f32) {
+pub fn show(ui: &mut Ui, seats: &[Seat], height: f32) {
+    let compare = seats.len() > 1;
+    let name = |i: usize, s: &Seat| {
+        if compare {
+            format!("{} {}", i + 1, s.label())
+        } else {
+            "ego".to_string()
+        }
+    };
     ui.columns(2, |cols| {
         cols[0].label("ego speed (m/s)");
-        Plot::new("ego_speed")
+        let mut plot = Plot::new("ego_speed")
             .height(height)
             .allow_drag(false)
             .allow_zoom(false)
             .allow_scroll(false)
             .include_y(0.0)
             .include_y(3.0)
-            .include_x(0.0)
-            .show(&mut cols[0], |p| {
+            .include_x(0.0);
+        if compare {
+            plot = plot.legend(Legend::default());
+        }
+        plot.show(&mut cols[0], |p| {
+            for (i, s) in seats.iter().enumerate() {
                 p.line(
-                    Line::new("speed", PlotPoints::from(series.speed.clone()))
-                        .color(crate::palette::EGO_BLUE)
+                    Line::new(name(i, s), PlotPoints::from(s.series().speed.clone()))
+                        .color(line_color(i))
                         .width(1.5),
                 );
-            });
-        cols[1].label(format!("ego reward, return {:+.3}", series.episode_return));
+            }
+        });
+        let returns: Vec<String> = seats
+            .iter()
+            .map(|s| format!("{:+.3}", s.series().episode_return))
+            .collect();
+        cols[1].label(format!("ego reward, return {}", returns.join(" / ")));
         Plot::new("ego_reward")
             .height(height)
             .allow_drag(false)
@@ -34,11 +62,18 @@ pub fn show(ui: &mut Ui, series: &EpisodeSeries, height: f32) {
             .include_y(0.06)
             .include_x(0.0)
             .show(&mut cols[1], |p| {
-                p.line(
-                    Line::new("reward", PlotPoints::from(series.reward.clone()))
-                        .color(egui::Color32::from_rgb(230, 150, 40))
-                        .width(1.5),
-                );
+                for (i, s) in seats.iter().enumerate() {
+                    let col = if compare {
+                        line_color(i)
+                    } else {
+                        Color32::from_rgb(230, 150, 40)
+                    };
+                    p.line(
+                        Line::new(name(i, s), PlotPoints::from(s.series().reward.clone()))
+                            .color(col)
+                            .width(1.5),
+                    );
+                }
             });
     });
 }

@@ -1,7 +1,8 @@
 //! The top-down view of the intersection, drawn to scale: road and lane
 //! markings, the ego's reference path and goal, fading trails, cars as
 //! oriented rectangles, the selected car and the collision or goal when an
-//! episode ends. Clicking a car selects it.
+//! episode ends; in compare mode each world's view is headed by its ego's
+//! name and outcome counters. Clicking a car selects it.
 //!
 //! The simulator drives on the left (lower lane westbound, upper lane
 //! eastbound, the ego turns right across the lower lane). The view may be
@@ -9,6 +10,7 @@
 //! paper's figures; the view says which one it shows.
 
 use crate::palette;
+use crate::stats::OutcomeStats;
 use crate::trails::Trails;
 use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Shape, Stroke, StrokeKind, Ui, Vec2, pos2, vec2};
 use glam::DVec2;
@@ -105,6 +107,43 @@ pub struct SceneInput<'a> {
     pub selected: Option<usize>,
     /// Whether x is mirrored.
     pub mirror: bool,
+    /// The heading of this view in compare mode (None: no heading).
+    pub title: Option<SceneTitle<'a>>,
+    /// Whether to draw the colour legend.
+    pub legend: bool,
+}
+
+/// The heading of one world's view in compare mode: its ego and counters.
+pub struct SceneTitle<'a> {
+    /// The ego's name ("1 ego_liu2022").
+    pub name: String,
+    /// What the ego is, if known.
+    pub about: Option<&'a str>,
+    /// Its outcome counters across episodes.
+    pub stats: &'a OutcomeStats,
+}
+
+/// The counters as one line: "success 3 (60%) · collision 2 · timeout 0, of 5".
+pub fn counters_line(stats: &OutcomeStats) -> String {
+    let n = stats.total();
+    let pct = |k: u32| {
+        if n == 0 {
+            String::new()
+        } else {
+            format!(" ({:.0}%)", 100.0 * k as f64 / n as f64)
+        }
+    };
+    let mut line = format!(
+        "success {}{} · collision {}{} · timeout {}{}",
+        stats.success,
+        pct(stats.success),
+        stats.failures(),
+        pct(stats.failures()),
+        stats.timeout,
+        pct(stats.timeout)
+    );
+    line.push_str(&format!(" · {n} episode{}", if n == 1 { "" } else { "s" }));
+    line
 }
 
 /// What happened in the scene this frame.
@@ -130,8 +169,9 @@ pub fn show(ui: &mut Ui, input: &SceneInput<'_>) -> SceneOutput {
     paint_path_and_goal(&painter, &t, input.world);
     paint_trails(&painter, &t, input.trails, input.world);
     paint_cars(&painter, &t, input);
-    paint_outcome(&painter, &t, input.world);
-    paint_labels(&painter, &t, input.world);
+    let top = paint_title(&painter, &t, input.title.as_ref());
+    paint_outcome(&painter, &t, input.world, top);
+    paint_labels(&painter, &t, input.world, top, input.legend);
     SceneOutput { transform: t, clicked }
 }
 
@@ -273,7 +313,7 @@ fn paint_cars(painter: &egui::Painter, t: &ViewTransform, input: &SceneInput<'_>
     }
 }
 
-fn paint_outcome(painter: &egui::Painter, t: &ViewTransform, world: &World) {
+fn paint_outcome(painter: &egui::Painter, t: &ViewTransform, world: &World, top: f32) {
     let Some(outcome) = world.last_step().outcome else {
         return;
     };
@@ -303,14 +343,43 @@ fn paint_outcome(painter: &egui::Painter, t: &ViewTransform, world: &World) {
         Outcome::Timeout => ("TIME LIMIT", Color32::from_gray(110)),
         Outcome::Deadlock => ("DEADLOCK", palette::COLLISION),
     };
-    let pos = pos2(t.rect.center().x, t.rect.top() + 48.0);
+    let pos = pos2(t.rect.center().x, t.rect.top() + top + 48.0);
     let galley = painter.layout_no_wrap(text.into(), FontId::proportional(18.0), Color32::WHITE);
     let bg = Rect::from_center_size(pos, galley.size() + vec2(16.0, 6.0));
     painter.rect_filled(bg, 4.0, col);
     painter.galley(bg.center() - galley.size() / 2.0, galley, Color32::WHITE);
 }
 
-fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World) {
+/// Paints the heading, if any, and returns the height it took.
+fn paint_title(painter: &egui::Painter, t: &ViewTransform, title: Option<&SceneTitle<'_>>) -> f32 {
+    let Some(title) = title else {
+        return 0.0;
+    };
+    let tl = t.rect.left_top() + vec2(6.0, 4.0);
+    let name = painter.layout_no_wrap(title.name.clone(), FontId::proportional(15.0), Color32::WHITE);
+    let about = title
+        .about
+        .map(|a| painter.layout_no_wrap(format!("  {a}"), FontId::proportional(12.0), Color32::from_gray(215)));
+    let counters = painter.layout_no_wrap(counters_line(title.stats), FontId::proportional(12.0), Color32::WHITE);
+    let h = name.size().y + counters.size().y + 6.0;
+    let w = (name.size().x + about.as_ref().map_or(0.0, |a| a.size().x)).max(counters.size().x) + 12.0;
+    painter.rect_filled(
+        Rect::from_min_size(t.rect.left_top(), vec2(w.min(t.rect.width()), h + 4.0)),
+        0.0,
+        Color32::from_black_alpha(150),
+    );
+    let name_w = name.size().x;
+    let name_h = name.size().y;
+    painter.galley(tl, name, Color32::WHITE);
+    if let Some(about) = about {
+        let y = tl.y + name_h - about.size().y - 1.0;
+        painter.galley(pos2(tl.x + name_w, y), about, Color32::WHITE);
+    }
+    painter.galley(tl + vec2(0.0, name_h + 2.0), counters, Color32::WHITE);
+    h + 4.0
+}
+
+fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World, top: f32, legend: bool) {
     let small = FontId::proportional(11.0);
     let text_col = Color32::from_gray(235);
     let view = if t.mirror {
@@ -318,7 +387,7 @@ fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World) {
     } else {
         "as simulated: left-hand traffic, ego turns right"
     };
-    let tl = t.rect.left_top() + vec2(6.0, 5.0);
+    let tl = t.rect.left_top() + vec2(6.0, 5.0 + top);
     painter.text(tl, Align2::LEFT_TOP, view, small.clone(), text_col);
     let dt = world.config().dt;
     let time = format!(
@@ -344,7 +413,9 @@ fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World) {
         small.clone(),
         text_col,
     );
-    paint_legend(painter, t, &small);
+    if legend {
+        paint_legend(painter, t, &small);
+    }
 }
 
 fn paint_legend(painter: &egui::Painter, t: &ViewTransform, font: &FontId) {

@@ -1,7 +1,9 @@
 //! One row per social car on the road: its colour and number (click to
 //! inspect), a β slider over −3..3 with the training range −1..3 shaded,
 //! the value, and a lock that keeps the car's β when the β distribution
-//! changes. Moving a slider changes that car's preference at once.
+//! changes. Moving a slider changes that car's preference at once, in every
+//! world (compare mode: the same car in each world; a car that is on the
+//! road in one world only is listed with that world's values).
 
 use crate::command::Command;
 use crate::palette;
@@ -107,9 +109,10 @@ pub fn show(ui: &mut Ui, runner: &Runner, selected: Option<usize>, out: &mut Vec
     .on_hover_text(
         "β < 0 aggressive, β > 0 cooperative. For IDM cars β only changes their reward, not how they drive.",
     );
-    let world = runner.world();
-    let mut slots: Vec<usize> = (1..N_SLOTS).filter(|s| world.is_present(*s)).collect();
-    slots.sort_by_key(|s| (Lane::of_y(world.position(*s).y).index(), *s));
+    let mut slots: Vec<(usize, &tjunction_core::sim::World)> = (1..N_SLOTS)
+        .filter_map(|s| runner.world_with(s).map(|w| (s, w)))
+        .collect();
+    slots.sort_by_key(|(s, w)| (Lane::of_y(w.position(*s).y).index(), *s));
     if slots.is_empty() {
         ui.weak("no social cars on the road");
     }
@@ -117,7 +120,7 @@ pub fn show(ui: &mut Ui, runner: &Runner, selected: Option<usize>, out: &mut Vec
         .num_columns(4)
         .spacing(vec2(6.0, 4.0))
         .show(ui, |ui| {
-            for slot in slots {
+            for (slot, world) in slots {
                 let col = palette::car_color(world, slot);
                 ui.horizontal(|ui| {
                     let (sw, _) = ui.allocate_exact_size(Vec2::new(10.0, 10.0), Sense::hover());

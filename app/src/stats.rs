@@ -68,27 +68,42 @@ impl EpisodeSeries {
     }
 }
 
-/// The outcome counters as a small table.
-pub fn show(ui: &mut egui::Ui, stats: &OutcomeStats) {
-    let n = stats.total();
+/// The outcome counters of every ego as a small table: a column per ego
+/// (`#1`, `#2`, as the views are numbered; its name on hover), a row per
+/// outcome, counts and shares.
+pub fn show(ui: &mut egui::Ui, seats: &[crate::seat::Seat]) {
+    let Some(first) = seats.first() else {
+        return;
+    };
+    let n = first.stats().total();
     ui.strong(format!("Outcomes ({n} episode{})", if n == 1 { "" } else { "s" }));
-    let pct = |n: u32| {
+    let cell = |stats: &OutcomeStats, k: u32| {
         if stats.total() == 0 {
-            String::new()
+            k.to_string()
         } else {
-            format!("{:.0}%", 100.0 * n as f64 / stats.total() as f64)
+            format!("{k} ({:.0}%)", 100.0 * k as f64 / stats.total() as f64)
         }
     };
-    egui::Grid::new("outcomes").num_columns(3).show(ui, |ui| {
-        for (label, n) in [
-            ("success", stats.success),
-            ("collision", stats.collision),
-            ("off road", stats.off_road),
-            ("timeout", stats.timeout),
-        ] {
+    egui::Grid::new("outcomes").num_columns(1 + seats.len()).show(ui, |ui| {
+        if seats.len() > 1 {
+            ui.label("");
+            for (i, seat) in seats.iter().enumerate() {
+                ui.strong(format!("#{}", i + 1)).on_hover_text(seat.label());
+            }
+            ui.end_row();
+        }
+        type Count = fn(&OutcomeStats) -> u32;
+        let rows: [(&str, Count); 4] = [
+            ("success", |s| s.success),
+            ("collision", |s| s.collision),
+            ("off road", |s| s.off_road),
+            ("timeout", |s| s.timeout),
+        ];
+        for (label, count) in rows {
             ui.label(label);
-            ui.label(n.to_string());
-            ui.label(pct(n));
+            for seat in seats {
+                ui.label(cell(seat.stats(), count(seat.stats())));
+            }
             ui.end_row();
         }
     });

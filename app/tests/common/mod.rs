@@ -45,6 +45,34 @@ pub fn wgpu_harness(options: AppOptions) -> Harness<'static, SandboxApp> {
         .build_ui_state(|ui, app: &mut SandboxApp| app.ui(ui), SandboxApp::new(options))
 }
 
+/// A harness that renders with wgpu at `size` points (snapshot tests).
+pub fn wgpu_harness_sized(options: AppOptions, size: (f32, f32)) -> Harness<'static, SandboxApp> {
+    Harness::builder()
+        .with_size(egui::vec2(size.0, size.1))
+        .with_pixels_per_point(1.0)
+        .with_step_dt(0.1)
+        .with_render_cursor(false)
+        .wgpu()
+        .build_ui_state(|ui, app: &mut SandboxApp| app.ui(ui), SandboxApp::new(options))
+}
+
+/// The shipped checkpoints, as a path relative to the crate (tests run
+/// there), so that what the panel shows of it is the same on every machine.
+pub fn shipped_dir() -> PathBuf {
+    PathBuf::from("../policies/checkpoints")
+}
+
+/// The first screen (compare mode: `ego_liu2022` beside `ego_ours` among the
+/// set `meta`) with the shipped checkpoints and `seed`, paused.
+pub fn first_screen(seed: u64) -> AppOptions {
+    AppOptions {
+        seed,
+        checkpoint_dir: shipped_dir(),
+        playing: false,
+        ..AppOptions::first_screen()
+    }
+}
+
 /// A fresh, empty scratch directory for test `name`.
 pub fn scratch_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tjunction-app-{}-{name}", std::process::id()));
