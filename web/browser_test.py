@@ -3,11 +3,17 @@
 
 Serves web/dist/ on a free localhost port, drives headless Chromium through
 chromedriver (the W3C WebDriver protocol, standard library only), waits
-until the page has drawn frames, takes a screenshot and checks that the
-canvas is not one colour, sets one car's beta through the page's
-window.tjunction_set_beta, and checks in window.tjunction_status() that
-the simulation applied it and stepped on with it. Writes the screenshot to
-web/screenshot.png (or --screenshot PATH). Exits non-zero on any failure.
+until the page has drawn frames, checks that it opened in compare mode with
+both egos (ego_liu2022, ego_ours) loaded, takes a screenshot and checks that
+the canvas is not one colour, sets one car's beta through the page's
+window.tjunction_set_beta, and checks in window.tjunction_status() that the
+simulation applied it in both worlds and stepped on with it. Writes the
+screenshot to web/screenshot.png (or --screenshot PATH). Exits non-zero on
+any failure.
+
+With --measure it checks nothing but measures instead: the page's frames/s
+and simulation steps/s (every car learned, compare mode and one ego alone)
+at 1x and at the fastest speed, each over --seconds, and prints a table.
 
 Needs Debian's chromium and chromium-driver.
 """
@@ -76,8 +82,9 @@ class WebDriver:
         except urllib.error.HTTPError as e:
             raise RuntimeError(f"webdriver {method} {path}: {e.read().decode(errors='replace')}") from None
 
-    def start(self, binary):
-        opts = {"args": CHROME_FLAGS}
+    def start(self, binary, gpu=False):
+        flags = [f for f in CHROME_FLAGS if not (gpu and f == "--disable-gpu")]
+        opts = {"args": flags}
         if binary:
             opts["binary"] = binary
         caps = {"capabilities": {"alwaysMatch": {"browserName": "chrome", "goog:chromeOptions": opts}}}
@@ -175,6 +182,46 @@ STATUS = "try { return window.tjunction_status(); } catch (e) { return {unavaila
 PAGE_ERROR = "const e = document.getElementById('error'); return e && !e.hidden ? e.textContent : null;"
 
 
+MAX_SPEED = 256
+DT = 0.1
+
+
+def measure(wd, url, args):
+    """Prints the page's frames/s and simulation steps/s at 1x and at the fastest speed."""
+    rows = []
+    for label, query in [("compare mode, 2 egos, every car learned", ""),
+                         ("one ego, every car learned", "compare=none")]:
+        for speed in (1, MAX_SPEED):
+            page = f"{url}?speed={speed}" + (f"&{query}" if query else "")
+            wd.get(page)
+
+            def running():
+                err = wd.js(PAGE_ERROR)
+                if err:
+                    raise AssertionError(f"the page shows an error: {err}")
+                s = wd.js(STATUS)
+                return s if s.get("frames", 0) >= 10 else None
+
+            wait_for(f"{page} to draw", running, args.timeout)
+            time.sleep(2)  # warm-up: the first frames load the policies' code paths
+            s0, t0 = wd.js(STATUS), time.time()
+            time.sleep(args.seconds)
+            s1, t1 = wd.js(STATUS), time.time()
+            dt = t1 - t0
+            fps = (s1["frames"] - s0["frames"]) / dt
+            steps = (s1["total_steps"] - s0["total_steps"]) / dt
+            worlds = len(s1["worlds"])
+            rows.append((label, speed, fps, steps, steps * worlds, steps * DT, s1["fps"], s1["steps_per_s"]))
+            print(f"  {label}, {speed}x: {fps:.1f} frames/s, {steps:.0f} steps/s", flush=True)
+    print(f"\nbackend {s1['backend']}, {args.seconds:.0f} s per row (headless Chromium: "
+          "WebGL2 on SwiftShader unless --gpu)")
+    print("| scene | speed | frames/s | lockstep steps/s | world steps/s | x real time | page's own fps, steps/s |")
+    print("|---|---|---|---|---|---|---|")
+    for label, speed, fps, steps, wsteps, x, own_fps, own_steps in rows:
+        own = f"{own_fps:.0f}, {own_steps:.0f}" if own_fps is not None and own_steps is not None else "-"
+        print(f"| {label} | {speed}x | {fps:.1f} | {steps:.0f} | {wsteps:.0f} | {x:.0f}x | {own} |")
+
+
 def run(args):
     dist = os.path.join(HERE, "dist")
     if not os.path.isfile(os.path.join(dist, "tjunction_web_bg.wasm")):
@@ -186,8 +233,11 @@ def run(args):
     wd = WebDriver(port)
     try:
         wait_for("chromedriver", lambda: wd.call("GET", "/status", timeout=5).get("ready"), 30)
-        wd.start(args.chromium)
+        wd.start(args.chromium, args.gpu)
         url = f"http://127.0.0.1:{server.server_address[1]}/"
+        if args.measure:
+            measure(wd, url, args)
+            return
         print(f"opening {url}")
         wd.get(url)
 
@@ -206,9 +256,13 @@ def run(args):
         # checkpoint is in the catalogue, and the default scene drives with two.
         index = json.load(open(os.path.join(dist, "checkpoints", "index.json")))
         assert status["checkpoints"] == index, f"fetched {status['checkpoints']}, the index has {index}"
-        assert "ego_liu2022" in status["ego"], f"ego {status['ego']}"
         assert "social_meta" in status["social"], f"social {status['social']}"
-        print(f"fetched {len(index)} checkpoints; ego {status['ego']}, social {status['social']}")
+        # The first screen: compare mode, the baseline beside ours, both loaded.
+        assert status["compare"], "the page did not open in compare mode"
+        egos = [w["ego"] for w in status["worlds"]]
+        assert len(egos) == 2 and "ego_liu2022" in egos[0] and "ego_ours" in egos[1], f"egos {egos}"
+        assert all(w["loaded"] for w in status["worlds"]), f"an ego did not load: {status['worlds']}"
+        print(f"fetched {len(index)} checkpoints; compare mode, egos {egos}, social {status['social']}")
         loading_hidden = wd.js("return document.getElementById('loading').hidden;")
         assert loading_hidden, "the loading message is still shown"
 
@@ -229,15 +283,18 @@ def run(args):
             assert msg and why in msg, f"{bad} should throw ({why}); got {msg}"
             print(f"{bad} throws: {msg}")
 
-        # Set one car's beta through the page and see the simulation take it:
-        # applied at some step, and the car still on the road with it after
-        # the simulation stepped on. A car that leaves first is tried again.
-        for attempt in range(8):
-            cars = wd.js(STATUS)["cars"]
-            if not cars:
+        # Set one car's beta through the page and see the simulation take it
+        # in both worlds: applied at some step, and the car still on the road
+        # with it in each world after the simulation stepped on. A car that
+        # leaves first (or is on the road in one world only) is tried again.
+        for attempt in range(12):
+            worlds = wd.js(STATUS)["worlds"]
+            in_all = [c for c in worlds[0]["cars"]
+                      if all(any(d["slot"] == c["slot"] for d in w["cars"]) for w in worlds[1:])]
+            if not in_all:
                 time.sleep(1)
                 continue
-            car = cars[0]
+            car = in_all[-1]
             beta = -2.35 if abs(car["beta"] + 2.35) > 1e-9 else 2.35
             msg = wd.js("try { window.tjunction_set_beta(arguments[0], arguments[1]); return null; }"
                         " catch (e) { return String(e.message || e); }", car["slot"], beta)
@@ -253,17 +310,17 @@ def run(args):
                 return None
 
             s, a = wait_for("the beta to be applied", applied, 30)
-            now = [c for c in s["cars"] if c["slot"] == car["slot"]]
-            if not a["took"] or not now or s["step"] < a["step"]:
-                print(f"car {car['slot']} left (or the episode restarted) before it was seen with beta {beta}; "
-                      "trying again")
+            now = [[c for c in w["cars"] if c["slot"] == car["slot"]] for w in s["worlds"]]
+            if not a["took"] or a["worlds"] != len(s["worlds"]) or not all(now) or s["step"] < a["step"]:
+                print(f"car {car['slot']} left a world (or the episode restarted) before it was seen with "
+                      f"beta {beta}; trying again")
                 continue
-            assert now[0]["beta"] == beta, f"beta not kept: {now}"
-            print(f"car {car['slot']}: beta {car['beta']} -> {beta} applied at step {a['step']}; "
-                  f"at step {s['step']} the simulation has {now[0]}")
+            assert all(n[0]["beta"] == beta for n in now), f"beta not kept in every world: {now}"
+            print(f"car {car['slot']}: beta {car['beta']} -> {beta} applied at step {a['step']} in "
+                  f"{a['worlds']} worlds; at step {s['step']} the worlds have {[n[0] for n in now]}")
             break
         else:
-            raise AssertionError("could not set any car's beta")
+            raise AssertionError("could not set any car's beta in both worlds")
         err = wd.js(PAGE_ERROR)
         assert not err, f"the page shows an error: {err}"
         print("browser test passed")
@@ -284,6 +341,10 @@ def main():
     p.add_argument("--screenshot", default=os.path.join(HERE, "screenshot.png"))
     p.add_argument("--timeout", type=float, default=180, help="seconds to wait for the first frames")
     p.add_argument("--verbose", action="store_true", help="write web/chromedriver.log")
+    p.add_argument("--measure", action="store_true",
+                   help="measure frames/s and steps/s at 1x and the fastest speed instead of testing")
+    p.add_argument("--seconds", type=float, default=10, help="--measure: seconds per measurement")
+    p.add_argument("--gpu", action="store_true", help="let Chromium use the GPU (no --disable-gpu)")
     args = p.parse_args()
     try:
         run(args)

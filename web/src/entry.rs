@@ -92,6 +92,9 @@ async fn run(canvas_id: &str) -> Result<(), JsValue> {
     let options = query::parse(&search);
     let (fetched, fetch_errors) = fetch_checkpoints(&window).await?;
     let mut app = SandboxApp::with_catalogue(options.app, shipped::catalogue(fetched));
+    // The frame's simulation steps stop after the app's time budget, so
+    // fast-forward stays smooth (Date.now: whole milliseconds, enough for it).
+    app.set_clock(Box::new(|| js_sys::Date::now() / 1000.0));
     for e in options.errors.iter().chain(&fetch_errors) {
         app.show_message(e);
     }
@@ -216,16 +219,18 @@ fn with_page<T>(f: impl FnOnce(&mut Page) -> Result<T, String>) -> Result<T, JsE
 }
 
 /// The simulator's status as JSON: `frames` drawn, the `backend`, the
-/// simulation `step` and `seed`, `playing`, `episodes` by outcome, the
-/// `cars` on the road (`slot`, `beta`, `driver`, `locked`), `message`,
-/// `errors`, and `pending` and `last_set_beta` for [`tjunction_set_beta`].
+/// simulation `step` and `seed`, `playing`, `speed`, the measured `fps` and
+/// `steps_per_s`, `episodes` by outcome, the `cars` on the road (`slot`,
+/// `beta`, `driver`, `locked`), `message`, `errors`, `compare` and every
+/// world of compare mode (`worlds`: `ego`, `step`, `episodes`, `cars`, …),
+/// and `pending` and `last_set_beta` for [`tjunction_set_beta`].
 #[wasm_bindgen]
 pub fn tjunction_status() -> Result<String, JsError> {
     with_page(|p| Ok(status::status_json(&p.app, &p.info)))
 }
 
-/// Sets the β of the social car in `slot` (1 to 12) as its slider does,
-/// applied at the next frame (`last_set_beta` in the status then shows
+/// Sets the β of the social car in `slot` (1 to 12) as its slider does, in
+/// every world that has the car, applied at the next frame (`last_set_beta` in the status then shows
 /// it). Throws for a slot without a car or a β outside −3..3.
 #[wasm_bindgen]
 pub fn tjunction_set_beta(slot: f64, beta: f64) -> Result<(), JsError> {
