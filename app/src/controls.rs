@@ -1,6 +1,6 @@
 //! The control bar (play/pause, single step, speed, seed, reset, a new
 //! random seed, automatic restarts, mirroring, the help button and the
-//! measured frames/s and steps/s) and the keyboard shortcuts: space plays
+//! measured frames/s and steps/s while playing) and the keyboard shortcuts: space plays
 //! or pauses, → steps, R resets, +/− change the speed, ? or F1 opens or
 //! closes the help, and for a manual ego 1/2/3 pick the desired speed and
 //! ↑/↓ change it.
@@ -94,7 +94,7 @@ pub fn bar(
         {
             out.push(Command::SetMirror(m));
         }
-        if let Some(text) = rate_label(rate, runner.world().config().dt) {
+        if let Some(text) = rate_label(rate, runner.world().config().dt).filter(|_| runner.playing) {
             ui.separator();
             ui.weak(text).on_hover_text(
                 "measured over the last second: frames drawn, simulation steps taken (every world together)",
