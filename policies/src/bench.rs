@@ -86,7 +86,7 @@ const SGEMM_N: usize = 1024;
 
 /// GFLOP/s of the best of `reps` `SGEMM_N`³ f32 matrix products through
 /// candle (the `gemm` crate the trainer's layers use), on candle's thread
-/// count (1 with `RAYON_NUM_THREADS=1`). Machines differ between sessions;
+/// count (1 with `RAYON_NUM_THREADS=1`). Machines of one kind differ from day to day;
 /// this says how far this one is from the ~100 GFLOP/s-per-core reference.
 fn measure_sgemm(reps: usize) -> Result<f64> {
     use candle_core::{Device, Tensor};

@@ -581,7 +581,7 @@ mod tests {
         let idm = cell("idm", None, 184);
         // Rises, cooperative end near IDM's 0.92, adversarial end below it.
         let good = [(-3.0, 0), (-1.0, 40), (1.0, 120), (2.0, 170), (3.0, 180)];
-        // The measurement of the shipped meta-policy (×200 episodes).
+        // A measured dial of an earlier shipped meta-policy (×200 episodes).
         let flat = [(-3.0, 37), (-1.0, 29), (0.0, 27), (1.0, 38), (2.0, 56), (3.0, 53)];
         let mut cells = vec![idm];
         cells.extend(good.iter().map(|&(b, k)| cell("good", Some(b), k)));
