@@ -79,6 +79,7 @@ fn simulation(compare: bool, seconds: f64) -> f64 {
 }
 
 fn main() {
+    tjunction_app::process::own_the_threads();
     let seconds: f64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(5.0);
     println!("| scene | speed | frame cost (ms, no GPU draw) | frames/s | steps/s | × real time |");
     println!("|---|---|---|---|---|---|");

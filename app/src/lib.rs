@@ -30,6 +30,8 @@ pub mod inspector;
 pub mod options;
 pub mod palette;
 pub mod plots;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod process;
 pub mod rate;
 pub mod runner;
 pub mod scene;

@@ -86,6 +86,7 @@ fn parse_social(s: &str) -> Result<SocialChoice, String> {
 }
 
 fn main() -> Result<()> {
+    tjunction_app::process::own_the_threads();
     let cli = Cli::parse();
     if !(SPEEDS[0]..=MAX_SPEED).contains(&cli.speed) {
         return Err(anyhow!(

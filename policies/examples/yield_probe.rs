@@ -17,6 +17,7 @@ use tjunction_policies::dial::fixed_beta_driver;
 use tjunction_policies::eval::EpisodeSet;
 
 fn main() -> Result<()> {
+    tjunction_policies::threads::own_the_threads();
     let a: Vec<String> = std::env::args().collect();
     let policy = a.get(1).context("POLICY")?.clone();
     let beta: f64 = a.get(2).context("BETA")?.parse()?;
