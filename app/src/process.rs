@@ -4,9 +4,9 @@
 //! own thread pool only costs: with `RAYON_NUM_THREADS` unset, candle 0.11
 //! asks for its default thread count on every matrix product, and on Linux
 //! that reads `/proc/cpuinfo` each time. Measured with every car learned
-//! (`examples/fast_forward.rs`, compare mode, the simulation alone): 178–193
-//! lockstep steps/s with the variable unset against 1,252–1,280 with it set
-//! to 1. Setting a variable in a running process is `unsafe` (other threads
+//! (`examples/fast_forward.rs`, compare mode, the simulation alone, idle):
+//! 280–325 lockstep steps/s with the variable unset against 1,384–1,585 with
+//! it set to 1. Setting a variable in a running process is `unsafe` (other threads
 //! may read the environment), so [`own_the_threads`] re-executes the binary
 //! once, first thing, with the variable added; a value the user set wins.
 
