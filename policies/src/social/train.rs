@@ -120,8 +120,9 @@ pub struct SocialCommon {
     pub quiet: bool,
 }
 
-/// Counters of a stage's resume state (`NAME.resume.json`, beside the
-/// variables and Adam's moments in `NAME.resume.safetensors`).
+/// How far a stage has come: the run's counters and training window, kept
+/// as they go and written as its resume state (`NAME.resume.json`, beside
+/// the variables and Adam's moments in `NAME.resume.safetensors`).
 #[derive(serde::Serialize, serde::Deserialize, Debug, Clone, Default)]
 struct SocialResume {
     updates: u64,
@@ -134,32 +135,9 @@ struct SocialResume {
     history: Vec<(u64, String)>,
     /// The training window so far (β, return) per car life, for the final evaluation.
     lives: Vec<(f64, f64)>,
-    /// The ego's outcomes in the window ([`outcome_code`]).
-    outcomes: Vec<u8>,
-}
-
-/// Writes a stage's resume state beside its checkpoint.
-fn save_resume(
-    c: &SocialCommon,
-    name: &str,
-    vars: &[candle_core::Var],
-    opt: &Adam,
-    p: &Progress,
-    lives: &[(f64, f64)],
-    outcomes: &[Outcome],
-) -> Result<()> {
-    let st = SocialResume {
-        updates: p.updates,
-        samples: p.samples,
-        wall_time_s: p.wall,
-        rollout_s: p.rollout_s,
-        update_s: p.update_s,
-        adam_t: opt.t,
-        history: p.history.to_vec(),
-        lives: lives.to_vec(),
-        outcomes: outcomes.iter().map(|&o| outcome_code(o)).collect(),
-    };
-    crate::resume::save(&c.checkpoints, name, vars, opt.state(), &st)
+    /// The ego's outcomes in the window (as [`outcome_code`]s).
+    #[serde(with = "outcome_codes")]
+    outcomes: Vec<Outcome>,
 }
 
 /// An outcome as a small integer (resume state).
@@ -173,16 +151,32 @@ fn outcome_code(o: Outcome) -> u8 {
     }
 }
 
-/// The outcome of [`outcome_code`]'s integer.
-fn outcome_of(code: u8) -> Result<Outcome> {
-    Ok(match code {
-        0 => Outcome::Success,
-        1 => Outcome::Collision,
-        2 => Outcome::OffRoad,
-        3 => Outcome::Timeout,
-        4 => Outcome::Deadlock,
-        _ => anyhow::bail!("resume state: unknown outcome code {code}"),
-    })
+/// The outcomes of the resume state as their [`outcome_code`]s.
+mod outcome_codes {
+    use super::{Outcome, outcome_code};
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[Outcome], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|&o| outcome_code(o)))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Outcome>, D::Error> {
+        const ALL: [Outcome; 5] = [
+            Outcome::Success,
+            Outcome::Collision,
+            Outcome::OffRoad,
+            Outcome::Timeout,
+            Outcome::Deadlock,
+        ];
+        Vec::<u8>::deserialize(d)?
+            .into_iter()
+            .map(|code| {
+                ALL.into_iter()
+                    .find(|&o| outcome_code(o) == code)
+                    .ok_or_else(|| serde::de::Error::custom(format!("unknown outcome code {code}")))
+            })
+            .collect()
+    }
 }
 
 /// Which cars the ego's reward reaches (see [`SocialCommon::ego_reward`]).
@@ -624,22 +618,21 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     };
     let mut ppo_cfg = job.ppo.clone();
     let start = Instant::now();
-    let (mut samples, mut updates) = (state.samples, state.updates);
-    let mut lives = std::mem::take(&mut state.lives);
-    let mut outcomes = state
-        .outcomes
-        .iter()
-        .map(|&o| outcome_of(o))
-        .collect::<Result<Vec<Outcome>>>()?;
-    let (mut rollout_s, mut update_s) = (state.rollout_s, state.update_s);
     let wall_before = state.wall_time_s;
-    while samples < job.samples {
+    // Writes the checkpoint, its manifest and the resume state, all from `state`.
+    let save = |state: &mut SocialResume, opt: &Adam, evaluation: serde_json::Value| -> Result<()> {
+        state.adam_t = opt.t;
+        let m = manifest(&job, &model, state, evaluation, c)?;
+        checkpoint::save(&c.checkpoints, &varmap, &m)?;
+        crate::resume::save(&c.checkpoints, &job.name, &vars, opt.state(), &*state)
+    };
+    while state.samples < job.samples {
         let t0 = Instant::now();
         let rnet = detached_net(&varmap, &model.policy, "policy")?;
-        samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, share)?;
+        state.samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, share)?;
         let t1 = Instant::now();
-        rollout_s += (t1 - t0).as_secs_f64();
-        let progress = (samples as f64 / job.samples as f64).min(1.0);
+        state.rollout_s += (t1 - t0).as_secs_f64();
+        let progress = (state.samples as f64 / job.samples as f64).min(1.0);
         opt.lr = job.lr * (1.0 - progress).max(0.02);
         ppo_cfg.entropy_coef = job.ppo.entropy_coef + (job.entropy_final - job.ppo.entropy_coef) * progress as f32;
         let stats = ppo::update(
@@ -652,8 +645,9 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             job.teacher.is_some().then_some(&reg as &ppo::ExtraLossFn),
             &mut rng,
         )?;
-        update_s += t1.elapsed().as_secs_f64();
-        updates += 1;
+        state.update_s += t1.elapsed().as_secs_f64();
+        state.updates += 1;
+        let (lives, outcomes) = (&mut state.lives, &mut state.outcomes);
         lives.append(&mut col.lives);
         outcomes.append(&mut col.ego_outcomes);
         let keep_lives = 4000;
@@ -668,12 +662,12 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         let on = outcomes.len().max(1) as f64;
         let succ = outcomes.iter().filter(|o| **o == Outcome::Success).count() as f64 / on;
         let coll = outcomes.iter().filter(|o| o.is_failure()).count() as f64 / on;
-        let wall = wall_before + start.elapsed().as_secs_f64();
+        state.wall_time_s = wall_before + start.elapsed().as_secs_f64();
         log.row(&[
-            updates as f64,
-            samples as f64,
-            wall,
-            samples as f64 / wall.max(1e-9),
+            state.updates as f64,
+            state.samples as f64,
+            state.wall_time_s,
+            state.samples as f64 / state.wall_time_s.max(1e-9),
             recent.len() as f64,
             ret,
             succ,
@@ -686,43 +680,26 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             opt.lr,
             std::mem::take(&mut col.shared_credit) as f64,
         ])?;
-        bar.set_position(samples.min(job.samples));
+        bar.set_position(state.samples.min(job.samples));
         bar.set_message(format!(
             "car return {ret:.3} ego success {succ:.2} H {:.2}",
             stats.entropy
         ));
-        if updates.is_multiple_of(c.checkpoint_every as u64) {
-            let p = Progress {
-                samples,
-                wall,
-                updates,
-                history: &state.history,
-                rollout_s,
-                update_s,
-            };
-            let m = manifest(&job, &model, &p, serde_json::Value::Null, c)?;
-            checkpoint::save(&c.checkpoints, &varmap, &m)?;
-            save_resume(c, &job.name, &vars, &opt, &p, &lives, &outcomes)?;
+        if state.updates.is_multiple_of(c.checkpoint_every as u64) {
+            save(&mut state, &opt, serde_json::Value::Null)?;
         }
     }
     bar.finish_and_clear();
-    let wall = wall_before + start.elapsed().as_secs_f64();
-    let evaluation = window_evaluation(&job, &lives, &outcomes);
-    let p = Progress {
-        samples,
-        wall,
-        updates,
-        history: &state.history,
-        rollout_s,
-        update_s,
-    };
-    let m = manifest(&job, &model, &p, evaluation.clone(), c)?;
-    checkpoint::save(&c.checkpoints, &varmap, &m)?;
-    save_resume(c, &job.name, &vars, &opt, &p, &lives, &outcomes)?;
+    state.wall_time_s = wall_before + start.elapsed().as_secs_f64();
+    let evaluation = window_evaluation(&job, &state.lives, &state.outcomes);
+    save(&mut state, &opt, evaluation.clone())?;
+    let (samples, wall) = (state.samples, state.wall_time_s);
     eprintln!(
-        "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s; rollout {rollout_s:.1} s, update {update_s:.1} s); {}",
+        "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s; rollout {:.1} s, update {:.1} s); {}",
         job.name,
         samples as f64 / wall.max(1e-9),
+        state.rollout_s,
+        state.update_s,
         evaluation
     );
     plot_curve(&csv_path, &c.reports.join(format!("{}_train.png", job.name)), &job.name)?;
@@ -731,8 +708,8 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         samples,
         wall_time_s: wall,
         evaluation,
-        rollout_s,
-        update_s,
+        rollout_s: state.rollout_s,
+        update_s: state.update_s,
     })
 }
 
@@ -769,21 +746,10 @@ fn window_evaluation(job: &Job, lives: &[(f64, f64)], outcomes: &[Outcome]) -> s
     })
 }
 
-/// How far a stage has come, for its manifest and resume state.
-struct Progress<'a> {
-    samples: u64,
-    wall: f64,
-    updates: u64,
-    history: &'a [(u64, String)],
-    /// Seconds in the rollout and in the update so far.
-    rollout_s: f64,
-    update_s: f64,
-}
-
 fn manifest(
     job: &Job,
     model: &SocialModelConfig,
-    p: &Progress,
+    p: &SocialResume,
     evaluation: serde_json::Value,
     c: &SocialCommon,
 ) -> Result<Manifest> {
@@ -795,7 +761,7 @@ fn manifest(
         git_rev: checkpoint::git_rev(),
         seed: job.seed,
         samples: p.samples,
-        wall_time_s: p.wall,
+        wall_time_s: p.wall_time_s,
         evaluation,
         notes: serde_json::json!({
             "ego": c.ego,
