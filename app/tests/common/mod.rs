@@ -36,13 +36,7 @@ pub fn harness(options: AppOptions, step_dt: f32) -> Harness<'static, SandboxApp
 
 /// A harness that renders with wgpu (snapshot tests).
 pub fn wgpu_harness(options: AppOptions) -> Harness<'static, SandboxApp> {
-    Harness::builder()
-        .with_size(egui::vec2(SIZE.0, SIZE.1))
-        .with_pixels_per_point(1.0)
-        .with_step_dt(0.1)
-        .with_render_cursor(false)
-        .wgpu()
-        .build_ui_state(|ui, app: &mut SandboxApp| app.ui(ui), SandboxApp::new(options))
+    wgpu_harness_sized(options, SIZE)
 }
 
 /// A harness that renders with wgpu at `size` points (snapshot tests).
