@@ -391,15 +391,15 @@ fn a_social_stage_resumes_from_its_last_checkpoint() {
     let dir = tmp.path();
     tiny_ego(dir);
     let c = tiny_common(dir);
-    let run = |samples: u64, common: &train::SocialCommon| {
+    let try_run = |samples: u64, common: &train::SocialCommon| {
         train::train_guides(&train::TrainGuidesArgs {
             common: common.clone(),
             name: "g".into(),
             samples,
             ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
         })
-        .unwrap()
     };
+    let run = |samples: u64, common: &train::SocialCommon| try_run(samples, common).unwrap();
     let ck = dir.join("ckpt");
     let csv = dir.join("reports").join("g_train.csv");
     // A run that stops after its first updates leaves its checkpoint and resume state ("killed").
@@ -449,12 +449,6 @@ fn a_social_stage_resumes_from_its_last_checkpoint() {
     };
     assert_eq!(w3, w1, "a fresh run gives the first run's weights bit for bit");
     assert_eq!(m3.notes["history"].as_array().unwrap().len(), 1);
-    let other = train::train_guides(&train::TrainGuidesArgs {
-        common: train::SocialCommon { hidden: 8, ..c.clone() },
-        name: "g".into(),
-        samples: 300,
-        ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
-    })
-    .unwrap_err();
+    let other = try_run(300, &train::SocialCommon { hidden: 8, ..c.clone() }).unwrap_err();
     assert!(format!("{other:#}").contains("--fresh"), "{other:#}");
 }
