@@ -182,6 +182,14 @@ STATUS = "try { return window.tjunction_status(); } catch (e) { return {unavaila
 PAGE_ERROR = "const e = document.getElementById('error'); return e && !e.hidden ? e.textContent : null;"
 
 
+def page_status(wd):
+    """The page's status, or an AssertionError with the error the page shows."""
+    err = wd.js(PAGE_ERROR)
+    if err:
+        raise AssertionError(f"the page shows an error: {err}")
+    return wd.js(STATUS)
+
+
 MAX_SPEED = 256
 DT = 0.1
 
@@ -196,10 +204,7 @@ def measure(wd, url, args):
             wd.get(page)
 
             def running():
-                err = wd.js(PAGE_ERROR)
-                if err:
-                    raise AssertionError(f"the page shows an error: {err}")
-                s = wd.js(STATUS)
+                s = page_status(wd)
                 return s if s.get("frames", 0) >= 10 else None
 
             wait_for(f"{page} to draw", running, args.timeout)
@@ -242,10 +247,7 @@ def run(args):
         wd.get(url)
 
         def drawn():
-            err = wd.js(PAGE_ERROR)
-            if err:
-                raise AssertionError(f"the page shows an error: {err}")
-            s = wd.js(STATUS)
+            s = page_status(wd)
             return s if s.get("frames", 0) >= 10 and s.get("step", 0) >= 20 else None
 
         status = wait_for("frames to be drawn and the simulation to run", drawn, args.timeout)
@@ -321,8 +323,7 @@ def run(args):
             break
         else:
             raise AssertionError("could not set any car's beta in both worlds")
-        err = wd.js(PAGE_ERROR)
-        assert not err, f"the page shows an error: {err}"
+        page_status(wd)
         print("browser test passed")
     finally:
         wd.quit()
