@@ -52,9 +52,21 @@ pub struct CrossEvalArgs {
     /// Checkpoint directory.
     #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
+    /// Where the ego checkpoints are read (default: `--checkpoints`, which
+    /// keeps the social drivers): one training seed's directory, for
+    /// example `policies/checkpoints/seeds/s1` of `pipeline --seeds`.
+    #[arg(long)]
+    pub egos_from: Option<PathBuf>,
     /// Report directory.
     #[arg(long, default_value = "policies/reports")]
     pub reports: PathBuf,
+}
+
+impl CrossEvalArgs {
+    /// The directory of the ego checkpoints.
+    pub fn ego_dir(&self) -> &Path {
+        self.egos_from.as_deref().unwrap_or(&self.checkpoints)
+    }
 }
 
 /// One cell of the table.
@@ -108,7 +120,7 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
         cfg.social = mix;
         social_policy = Some(p);
     }
-    let mut ego_p = ego_policy(ego_checkpoint(ego)?, &args.checkpoints, args.set.seed)?;
+    let mut ego_p = ego_policy(ego_checkpoint(ego)?, args.ego_dir(), args.set.seed)?;
     let r = args
         .set
         .evaluate(&cfg, ego_p.as_mut(), &mut social_policy, |_| {})
@@ -128,8 +140,12 @@ pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
     let mut todo = Vec::new();
     for ego in &args.egos {
         let ckpt = ego_checkpoint(ego)?;
-        let (manifest, _) = checkpoint::read(&args.checkpoints, ckpt)
-            .with_context(|| format!("the ego `{ego}` (checkpoint `{ckpt}`): train it first"))?;
+        let (manifest, _) = checkpoint::read(args.ego_dir(), ckpt).with_context(|| {
+            format!(
+                "the ego `{ego}` (checkpoint `{ckpt}` in {}): train it first",
+                args.ego_dir().display()
+            )
+        })?;
         let trained = trained_sets(&manifest);
         for social in &args.socials {
             check_social(social)?;

@@ -19,6 +19,7 @@ pub mod progress;
 pub mod qualitative;
 pub mod resume;
 pub mod rollout;
+pub mod seeds;
 pub mod selection;
 pub mod social;
 pub mod threads;

@@ -10,11 +10,20 @@
 //! the cross-evaluation → the qualitative figure; the dial check runs after
 //! the social drivers (with the baseline ego) and again at the end (with
 //! the robust egos too).
+//!
+//! With `--seeds N` above 1, `ego_liu2022`, `ego_ours_wo_guides` and
+//! `ego_ours` train N seeds each, every seed in a directory of its own
+//! ([`crate::seeds`]); each ships its best-validated seed, and the
+//! cross-evaluation runs for every seed and is merged into
+//! `cross_eval_seeds.csv` with the mean and spread over seeds. The social
+//! drivers and `ego_ma2020` stay one seed.
 
 use crate::checkpoint;
 use crate::cross_eval::{self, CrossEvalArgs};
+use crate::cross_eval_seeds::{self, CrossEvalSeedsArgs};
 use crate::dial::{self, DialArgs};
 use crate::qualitative::{self, QualitativeArgs};
+use crate::seeds;
 use crate::social::train::{self as social_train, TrainSocialArgs};
 use crate::social::{A2C_BETAS, a2c_name};
 use crate::train_ego::{self, TrainEgoArgs};
@@ -43,6 +52,11 @@ pub struct PipelineArgs {
     /// (1 = the shipped checkpoints; CI uses a tiny value).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f64,
+    /// Training seeds of `ego_liu2022`, `ego_ours_wo_guides` and `ego_ours`
+    /// (1: one seed each, trained straight into `--checkpoints`; the
+    /// shipped results use 3).
+    #[arg(long, default_value_t = 1)]
+    pub seeds: usize,
 }
 
 #[derive(Parser)]
@@ -67,9 +81,12 @@ fn strings(v: &[&str]) -> Vec<String> {
 enum Output {
     /// Checkpoints in the checkpoint directory.
     Checkpoints(Vec<String>),
-    /// Checkpoints of finished training runs of at least so many samples
-    /// each (a killed run leaves an earlier checkpoint to resume from).
-    Trained(Vec<(String, u64)>),
+    /// Checkpoints in a directory of finished training runs of at least so
+    /// many samples each (a killed run leaves an earlier checkpoint to
+    /// resume from).
+    Trained(PathBuf, Vec<(String, u64)>),
+    /// The shipped checkpoint chosen among this many seeds.
+    Shipped(String, usize),
     /// A file, or a checkpoint made from it (collected data is not kept
     /// once the VAE trained on it exists).
     FileOr(PathBuf, &'static str),
@@ -84,17 +101,120 @@ fn dial_has(csv: &Path, ego: &str) -> bool {
     std::fs::read_to_string(csv).is_ok_and(|t| t.lines().skip(1).any(|l| l.split(',').nth(1) == Some(ego)))
 }
 
-/// One stage: its name, what marks it done, and its wall time at scale 1
-/// on this machine (for the estimate), measured stage by stage on
-/// 2026-12-16 at 7c46c60: the cheap stages whole, the ego stages on 1M
+/// An ego the pipeline trains: its checkpoint, its `train-ego` flags (but
+/// the seed and the directories), its shipped seed and its budget.
+#[derive(Clone, Copy)]
+struct Ego {
+    name: &'static str,
+    flags: &'static [&'static str],
+    seed: u64,
+    samples: u64,
+    /// Whether it trains `--seeds` seeds (else one).
+    seeded: bool,
+}
+
+/// Checkpoint selection of the baselines, trained on IDM traffic: [L]
+/// shipped a chosen checkpoint, not its last, and so does every ego here,
+/// by validation over the second half of its run on episodes of its own
+/// training distribution ([`crate::train_ego::validation_set`]).
+const SELECT_IDM: [&str; 2] = ["--select-from", "0.5"];
+/// The same for the robust egos, whose validation episodes hold learned
+/// cars and cost about 5× as much: half the episodes, 2.5× as far apart.
+const SELECT_MIXED: [&str; 6] = [
+    "--select-from",
+    "0.5",
+    "--select-every",
+    "250",
+    "--select-episodes",
+    "500",
+];
+
+const LIU: Ego = Ego {
+    name: "ego_liu2022",
+    flags: &["--lr", "1e-3", SELECT_IDM[0], SELECT_IDM[1]],
+    seed: 50,
+    samples: budget::EGO_LIU,
+    seeded: true,
+};
+const OURS: Ego = Ego {
+    name: "ego_ours",
+    flags: &[
+        "--vae",
+        "vae_mixed",
+        "--social",
+        "meta",
+        "--social-episode-prob",
+        "0.5",
+        SELECT_MIXED[0],
+        SELECT_MIXED[1],
+        SELECT_MIXED[2],
+        SELECT_MIXED[3],
+        SELECT_MIXED[4],
+        SELECT_MIXED[5],
+    ],
+    seed: 51,
+    samples: budget::EGO_OURS,
+    seeded: true,
+};
+const OURS_WO_GUIDES: Ego = Ego {
+    name: "ego_ours_wo_guides",
+    flags: &[
+        "--vae",
+        "vae_mixed",
+        "--social",
+        "meta_wo_guides",
+        "--social-episode-prob",
+        "0.5",
+        SELECT_MIXED[0],
+        SELECT_MIXED[1],
+        SELECT_MIXED[2],
+        SELECT_MIXED[3],
+        SELECT_MIXED[4],
+        SELECT_MIXED[5],
+    ],
+    seed: 51,
+    samples: budget::EGO_OURS,
+    seeded: true,
+};
+const MA2020: Ego = Ego {
+    name: "ego_ma2020",
+    flags: &["--traits", "labels", "--vae", "none", SELECT_IDM[0], SELECT_IDM[1]],
+    seed: 52,
+    samples: budget::EGO_MA,
+    seeded: false,
+};
+
+/// What a stage does.
+enum Job {
+    CollectIdm,
+    PretrainVae,
+    /// Train `Ego` with seed index `usize` into its seed directory, or
+    /// straight into the checkpoint directory (`None`: one seed).
+    TrainEgo(Ego, Option<usize>),
+    /// Ship the best-validated seed of an ego.
+    Ship(Ego),
+    Social,
+    Dial(&'static str),
+    CollectMixed,
+    PretrainMixed,
+    /// The cross-evaluation of the shipped egos (`None`) or of one seed's.
+    CrossEval(Option<usize>),
+    CrossEvalSeeds,
+    Qualitative,
+}
+
+/// One stage: its name, what marks it done, what it does and its wall time
+/// at scale 1 on this machine (for the estimate), measured stage by stage
+/// on 2026-12-16 at 7c46c60: the cheap stages whole, the ego stages on 1M
 /// samples scaled to their budgets plus their validations and evaluation
 /// (`vae_mixed`, `ego_ours_wo_guides` and the figure taken as their twins';
 /// the estimate scales the rest by how the finished stages compared); the
 /// social stage, the dial stages and the cross-evaluation from the
 /// `pipeline` run of 2026-12-16 at 84da082.
 struct Stage {
-    title: &'static str,
+    title: String,
     output: Output,
+    job: Job,
     expected_s: f64,
 }
 
@@ -110,15 +230,158 @@ mod budget {
     pub const META: u64 = 3_000_000;
     pub const A2C: u64 = 2_000_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
-    pub const EGO_OURS: u64 = 12_000_000;
+    /// The robust egos: at 12 M their training success still rose by
+    /// about 0.04 per million samples (0.78 → 0.84 over the last 2 M).
+    pub const EGO_OURS: u64 = 24_000_000;
     pub const EGO_MA: u64 = 10_000_000;
     pub const CROSS_EVAL_EPISODES: u64 = 500;
     pub const DIAL_EPISODES: u64 = 500;
 }
 
+/// The egos of a seed's cross-evaluation (short names).
+const SEEDED_EGOS: &str = "liu2022,ours_wo_guides,ours";
+
+/// Every stage of a run with `seeds` seeds, in order.
+fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
+    let ck = &args.checkpoints;
+    let seeds = args.seeds;
+    let multi = seeds > 1;
+    let idm_data = args.data.join("vae_windows.safetensors");
+    let mixed_data = args.data.join("vae_mixed_windows.safetensors");
+    let dial_csv = args.reports.join("dial.csv");
+    let mut v = Vec::new();
+    let mut push = |title: String, output: Output, job: Job, expected_s: f64| {
+        v.push(Stage {
+            title,
+            output,
+            job,
+            expected_s,
+        })
+    };
+    // The training stages of an ego: one per seed, then the choice among them.
+    let ego = |push: &mut dyn FnMut(String, Output, Job, f64), e: Ego, what: &str, expected_s: f64| {
+        let target = vec![(e.name.to_string(), scaled(e.samples))];
+        if !(multi && e.seeded) {
+            let title = format!("train {what} `{}`", e.name);
+            push(
+                title,
+                Output::Trained(ck.clone(), target),
+                Job::TrainEgo(e, None),
+                expected_s,
+            );
+            return;
+        }
+        for i in 0..seeds {
+            let title = format!(
+                "train {what} `{}`, seed {} of {seeds} (--seed {})",
+                e.name,
+                i + 1,
+                seeds::seed_of(e.seed, i)
+            );
+            let out = Output::Trained(seeds::seed_dir(ck, i), target.clone());
+            push(title, out, Job::TrainEgo(e, Some(i)), expected_s);
+        }
+        let title = format!("ship the best-validated seed of `{}`", e.name);
+        push(title, Output::Shipped(e.name.into(), seeds), Job::Ship(e), 1.0);
+    };
+    push(
+        "collect IDM trait-inference windows".into(),
+        Output::FileOr(idm_data.clone(), "vae"),
+        Job::CollectIdm,
+        2.0,
+    );
+    push(
+        "pretrain the trait VAE `vae`".into(),
+        Output::Checkpoints(strings(&["vae"])),
+        Job::PretrainVae,
+        162.0,
+    );
+    ego(&mut push, LIU, "the baseline ego against IDM traffic:", 545.0);
+    let mut social_outputs = vec![
+        ("social_guides".to_string(), scaled(budget::GUIDES)),
+        ("social_meta".to_string(), scaled(budget::META)),
+        ("social_meta_wo_guides".to_string(), scaled(budget::META)),
+    ];
+    social_outputs.extend(A2C_BETAS.iter().map(|b| (a2c_name(*b), scaled(budget::A2C))));
+    push(
+        "train the social drivers (guides, meta-policy, ablation, A2C) and their reports".into(),
+        Output::Trained(ck.clone(), social_outputs),
+        Job::Social,
+        825.0,
+    );
+    push(
+        "the dial check of the social drivers with the baseline ego".into(),
+        Output::DialWith(dial_csv.clone(), "liu2022"),
+        Job::Dial("liu2022"),
+        19.0,
+    );
+    push(
+        "collect mixed windows (IDM and meta-policy cars)".into(),
+        Output::FileOr(mixed_data.clone(), "vae_mixed"),
+        Job::CollectMixed,
+        29.0,
+    );
+    push(
+        "pretrain the mixed trait VAE `vae_mixed`".into(),
+        Output::Checkpoints(strings(&["vae_mixed"])),
+        Job::PretrainMixed,
+        162.0,
+    );
+    // 24 M samples at the rate of the 12 M runs, plus 24 validations.
+    ego(&mut push, OURS, "the robust ego (IDM or meta-policy episodes):", 1780.0);
+    ego(
+        &mut push,
+        OURS_WO_GUIDES,
+        "the ablation (IDM or ablation episodes):",
+        1780.0,
+    );
+    ego(
+        &mut push,
+        MA2020,
+        "the Ma et al. 2020 baseline (supervised trait labels, IDM traffic):",
+        1600.0,
+    );
+    push(
+        "cross-evaluation (4 egos × 6 social sets)".into(),
+        Output::Report(args.reports.join("cross_eval.csv")),
+        Job::CrossEval(None),
+        43.0,
+    );
+    if multi {
+        for i in 0..seeds {
+            push(
+                format!("cross-evaluation of seed {} of {seeds} ({SEEDED_EGOS})", i + 1),
+                Output::Report(seeds::seed_dir(&args.reports, i).join("cross_eval.csv")),
+                Job::CrossEval(Some(i)),
+                33.0,
+            );
+        }
+        push(
+            format!("the cross-evaluation over {seeds} seeds (mean and spread)"),
+            Output::Report(args.reports.join("cross_eval_seeds.csv")),
+            Job::CrossEvalSeeds,
+            2.0,
+        );
+    }
+    push(
+        "qualitative figure".into(),
+        Output::Report(args.reports.join("qualitative.png")),
+        Job::Qualitative,
+        10.0,
+    );
+    push(
+        "the dial check with the baseline and the robust egos".into(),
+        Output::DialWith(dial_csv, "ours"),
+        Job::Dial("liu2022,ours_wo_guides,ours"),
+        110.0,
+    );
+    v
+}
+
 /// Runs `pipeline`.
 pub fn run(args: &PipelineArgs) -> Result<()> {
     anyhow::ensure!(args.scale > 0.0 && args.scale.is_finite(), "--scale must be positive");
+    anyhow::ensure!(args.seeds >= 1, "--seeds must be at least 1");
     let start = Instant::now();
     let tiny = args.scale < 1.0;
     let scaled = |n: u64| ((n as f64 * args.scale).round() as u64).max(1);
@@ -128,92 +391,28 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         a.extend([ckpt_flag.to_string(), ck.clone(), "--reports".into(), rp.clone()]);
         a
     };
-    // One `train-ego` stage: fresh, in the pipeline's directories, `samples` scaled.
-    let train = |flags: &[&str], samples: u64| -> Result<()> {
-        let mut a = strings(&["--fresh"]);
-        a.extend(strings(flags));
-        let mut ego: TrainEgoArgs = defaults(&with_dirs(a, "--checkpoints"))?;
-        ego.samples = scaled(samples);
+    // One `train-ego` run: fresh, `samples` scaled, into the pipeline's
+    // directories or into those of seed index `i`.
+    let train = |e: &Ego, i: Option<usize>| -> Result<()> {
+        let mut a = strings(&["--fresh", "--name", e.name]);
+        a.extend(strings(e.flags));
+        let seed = seeds::seed_of(e.seed, i.unwrap_or(0));
+        a.extend(["--seed".to_string(), seed.to_string()]);
+        match i {
+            None => a = with_dirs(a, "--checkpoints"),
+            Some(i) => {
+                let dir = |base: &Path| seeds::seed_dir(base, i).display().to_string();
+                a.extend(["--checkpoints".into(), dir(&args.checkpoints)]);
+                a.extend(["--reports".into(), dir(&args.reports)]);
+                a.extend(["--inputs".into(), ck.clone()]);
+            }
+        }
+        let mut ego: TrainEgoArgs = defaults(&a)?;
+        ego.samples = scaled(e.samples);
         shrink_ego(&mut ego, tiny);
         train_ego::train_ego(&ego)
     };
-    let idm_data = args.data.join("vae_windows.safetensors");
-    let mixed_data = args.data.join("vae_mixed_windows.safetensors");
-    let mut social_outputs = vec![
-        ("social_guides".to_string(), scaled(budget::GUIDES)),
-        ("social_meta".to_string(), scaled(budget::META)),
-        ("social_meta_wo_guides".to_string(), scaled(budget::META)),
-    ];
-    social_outputs.extend(A2C_BETAS.iter().map(|b| (a2c_name(*b), scaled(budget::A2C))));
-    let trained = |name: &str, samples: u64| Output::Trained(vec![(name.to_string(), scaled(samples))]);
-    let cks = |v: &[&str]| Output::Checkpoints(strings(v));
-    let stages = [
-        Stage {
-            title: "collect IDM trait-inference windows",
-            output: Output::FileOr(idm_data.clone(), "vae"),
-            expected_s: 2.0,
-        },
-        Stage {
-            title: "pretrain the trait VAE `vae`",
-            output: cks(&["vae"]),
-            expected_s: 162.0,
-        },
-        Stage {
-            title: "train the baseline ego `ego_liu2022` against IDM traffic",
-            output: trained("ego_liu2022", budget::EGO_LIU),
-            expected_s: 545.0,
-        },
-        Stage {
-            title: "train the social drivers (guides, meta-policy, ablation, A2C) and their reports",
-            output: Output::Trained(social_outputs),
-            expected_s: 825.0,
-        },
-        Stage {
-            title: "the dial check of the social drivers with the baseline ego",
-            output: Output::DialWith(args.reports.join("dial.csv"), "liu2022"),
-            expected_s: 19.0,
-        },
-        Stage {
-            title: "collect mixed windows (IDM and meta-policy cars)",
-            output: Output::FileOr(mixed_data.clone(), "vae_mixed"),
-            expected_s: 29.0,
-        },
-        Stage {
-            title: "pretrain the mixed trait VAE `vae_mixed`",
-            output: cks(&["vae_mixed"]),
-            expected_s: 162.0,
-        },
-        Stage {
-            title: "train the robust ego `ego_ours` (IDM or meta-policy episodes)",
-            output: trained("ego_ours", budget::EGO_OURS),
-            expected_s: 710.0,
-        },
-        Stage {
-            title: "train `ego_ours_wo_guides` (IDM or ablation episodes)",
-            output: trained("ego_ours_wo_guides", budget::EGO_OURS),
-            expected_s: 710.0,
-        },
-        Stage {
-            title: "train the Ma et al. 2020 baseline `ego_ma2020` (supervised trait labels, IDM traffic)",
-            output: trained("ego_ma2020", budget::EGO_MA),
-            expected_s: 1555.0,
-        },
-        Stage {
-            title: "cross-evaluation (4 egos × 6 social sets)",
-            output: Output::Report(args.reports.join("cross_eval.csv")),
-            expected_s: 43.0,
-        },
-        Stage {
-            title: "qualitative figure",
-            output: Output::Report(args.reports.join("qualitative.png")),
-            expected_s: 10.0,
-        },
-        Stage {
-            title: "the dial check with the baseline and the robust egos",
-            output: Output::DialWith(args.reports.join("dial.csv"), "ours"),
-            expected_s: 110.0,
-        },
-    ];
+    let stages = stages(args, &scaled);
     let n = stages.len();
     // The estimate: the remaining stages' scale-1 times, times the scale,
     // corrected by how the finished stages compared with theirs.
@@ -222,9 +421,8 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         !args.force
             && match &s.output {
                 Output::Checkpoints(v) => v.iter().all(|o| checkpoint::exists(&args.checkpoints, o)),
-                Output::Trained(v) => v
-                    .iter()
-                    .all(|(name, target)| checkpoint::finished(&args.checkpoints, name, *target)),
+                Output::Trained(dir, v) => v.iter().all(|(name, target)| checkpoint::finished(dir, name, *target)),
+                Output::Shipped(name, n) => seeds::shipped(&args.checkpoints, name, *n),
                 Output::FileOr(f, c) => f.is_file() || checkpoint::exists(&args.checkpoints, c),
                 Output::Report(f) => f.is_file(),
                 Output::DialWith(f, ego) => dial_has(f, ego),
@@ -252,11 +450,12 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         if done(stage) {
             let what = match &stage.output {
                 Output::Checkpoints(v) => v.join(", "),
-                Output::Trained(v) => v
+                Output::Trained(dir, v) => v
                     .iter()
-                    .map(|(name, target)| format!("{name} (trained on {target} samples or more)"))
+                    .map(|(name, target)| format!("{name} in {} (trained on {target} samples or more)", dir.display()))
                     .collect::<Vec<_>>()
                     .join(", "),
+                Output::Shipped(name, n) => format!("{name}, chosen among {n} seeds,"),
                 Output::FileOr(f, c) => format!("{} or checkpoint `{c}`", f.display()),
                 Output::Report(f) => f.display().to_string(),
                 Output::DialWith(f, ego) => format!("{} with rows for `{ego}`", f.display()),
@@ -265,21 +464,27 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             continue;
         }
         let t0 = Instant::now();
-        match k {
-            0 => {
+        match &stage.job {
+            Job::CollectIdm => {
                 let mut c: CollectArgs = defaults(&strings(&["--seed", "1"]))?;
-                c.out = idm_data.clone();
+                c.out = args.data.join("vae_windows.safetensors");
                 c.windows = scaled(budget::VAE_WINDOWS) as usize;
                 vae::collect(&c)?;
             }
-            1 => pretrain(args, &idm_data, "vae", tiny, scaled)?,
-            // [L] shipped a chosen checkpoint, not its last: so does this
-            // stage, by validation over the second half of the run.
-            2 => train(
-                &["--lr", "1e-3", "--seed", "50", "--select-from", "0.5"],
-                budget::EGO_LIU,
-            )?,
-            3 => {
+            Job::PretrainVae => pretrain(args, &args.data.join("vae_windows.safetensors"), "vae", tiny, scaled)?,
+            Job::TrainEgo(e, i) => train(e, *i)?,
+            Job::Ship(e) => {
+                let c = seeds::ship_best(&args.checkpoints, e.name, args.seeds)?;
+                eprintln!(
+                    "shipping seed {} of `{}` (--seed {}: validation success {:.3}, collision {:.3})",
+                    c.index + 1,
+                    e.name,
+                    c.seed,
+                    c.success,
+                    c.collision
+                );
+            }
+            Job::Social => {
                 let mut s: TrainSocialArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 s.guide_samples = scaled(budget::GUIDES);
                 s.meta_samples = scaled(budget::META);
@@ -294,7 +499,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 }
                 social_train::train_social(&s)?;
             }
-            5 => {
+            Job::CollectMixed => {
                 let mut c: CollectArgs = defaults(&strings(&[
                     "--seed",
                     "2",
@@ -305,60 +510,45 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     "--checkpoints",
                     &ck,
                 ]))?;
-                c.out = mixed_data.clone();
+                c.out = args.data.join("vae_mixed_windows.safetensors");
                 c.windows = scaled(budget::VAE_WINDOWS) as usize;
                 vae::collect(&c)?;
             }
-            6 => pretrain(args, &mixed_data, "vae_mixed", tiny, scaled)?,
-            7 | 8 => {
-                let (name, set) = if k == 7 {
-                    ("ego_ours", "meta")
-                } else {
-                    ("ego_ours_wo_guides", "meta_wo_guides")
-                };
-                let flags = [
-                    "--name",
-                    name,
-                    "--vae",
-                    "vae_mixed",
-                    "--social",
-                    set,
-                    "--social-episode-prob",
-                    "0.5",
-                    "--seed",
-                    "51",
-                ];
-                train(&flags, budget::EGO_OURS)?;
-            }
-            9 => {
-                let flags = [
-                    "--name",
-                    "ego_ma2020",
-                    "--traits",
-                    "labels",
-                    "--vae",
-                    "none",
-                    "--seed",
-                    "52",
-                ];
-                train(&flags, budget::EGO_MA)?;
-            }
-            10 => {
+            Job::PretrainMixed => pretrain(
+                args,
+                &args.data.join("vae_mixed_windows.safetensors"),
+                "vae_mixed",
+                tiny,
+                scaled,
+            )?,
+            Job::CrossEval(seed) => {
                 let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 c.set.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
+                if let Some(i) = seed {
+                    c.egos = SEEDED_EGOS.split(',').map(String::from).collect();
+                    c.egos_from = Some(seeds::seed_dir(&args.checkpoints, *i));
+                    c.reports = seeds::seed_dir(&args.reports, *i);
+                }
                 cross_eval::run(&c)?;
             }
-            4 | 12 => {
-                let egos = if k == 4 {
-                    "liu2022"
-                } else {
-                    "liu2022,ours_wo_guides,ours"
-                };
+            Job::CrossEvalSeeds => {
+                let tables = (0..args.seeds)
+                    .map(|i| {
+                        let t = seeds::seed_dir(&args.reports, i).join("cross_eval.csv");
+                        format!("{i}={}", t.display())
+                    })
+                    .collect();
+                cross_eval_seeds::run(&CrossEvalSeedsArgs {
+                    tables,
+                    reports: args.reports.clone(),
+                })?;
+            }
+            Job::Dial(egos) => {
                 let mut d: DialArgs = defaults(&with_dirs(strings(&["--egos", egos]), "--checkpoints"))?;
                 d.set.episodes = scaled(budget::DIAL_EPISODES).max(2) as usize;
                 dial::run(&d)?;
             }
-            _ => {
+            Job::Qualitative => {
                 let mut q: QualitativeArgs = defaults(&strings(&["--checkpoints", &ck]))?;
                 q.out = args.reports.join("qualitative.png");
                 qualitative::run(&q)?;
@@ -378,7 +568,9 @@ fn shrink_ego(ego: &mut TrainEgoArgs, tiny: bool) {
         ego.envs = ego.envs.min(8);
         ego.steps = ego.steps.min(16);
         ego.checkpoint_every = 1;
-        ego.select.select_every = ego.select.select_every.min(2);
+        // A few validations over the second half (about 4).
+        let updates = ego.samples / (ego.envs * ego.steps) as u64;
+        ego.select.select_every = (updates / 8).max(1);
         ego.select.select_episodes = ego.select.select_episodes.min(10);
         ego.quiet = true;
     }

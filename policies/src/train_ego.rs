@@ -121,6 +121,11 @@ pub struct TrainEgoArgs {
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
+    /// Where the `--vae` and the `--social` set's checkpoints are read
+    /// (default: `--checkpoints`). Lets the runs of several seeds keep their
+    /// egos in directories of their own beside one set of shared inputs.
+    #[arg(long)]
+    pub inputs: Option<PathBuf>,
     /// Train on the empty road (a sanity check: the optimum is to drive at 3 m/s).
     #[arg(long)]
     pub clear_road: bool,
@@ -154,6 +159,25 @@ pub struct TrainEgoArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+impl TrainEgoArgs {
+    /// Where the VAE and the social drivers are read: `--inputs`, else `--checkpoints`.
+    pub fn inputs_dir(&self) -> &Path {
+        self.inputs.as_deref().unwrap_or(&self.checkpoints)
+    }
+}
+
+/// What the validation episodes of `args` are, for the manifest.
+fn validation_note(args: &TrainEgoArgs) -> String {
+    if args.social == "idm" {
+        format!("IDM traffic (con_prob {}), the training distribution", args.con_prob)
+    } else {
+        format!(
+            "the training distribution: learned `{}` cars in a share {} of the episodes, IDM cars (con_prob {}) in the rest",
+            args.social, args.social_episode_prob, args.con_prob
+        )
+    }
 }
 
 /// State saved beside a checkpoint to resume training.
@@ -625,7 +649,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     let social_policy = crate::social::use_social_set(
         &mut cfg,
         &args.social,
-        &args.checkpoints,
+        args.inputs_dir(),
         args.seed,
         args.social_episode_prob,
         "the training episodes",
@@ -641,7 +665,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     // The label baseline infers traits with its own classifier, never a VAE.
     let vae = match labels {
         Some(_) => None,
-        None => load_vae(&args.checkpoints, &args.vae)?,
+        None => load_vae(args.inputs_dir(), &args.vae)?,
     };
     let mut tr = EgoTrainer::with_traits(args.hidden, vae, labels, args.ppo.lr, derive_seed(args.seed, 0x1417))?;
     let ppo_cfg = args
@@ -716,7 +740,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         let mut first = Some(first);
         col = col.with_social(|s| match first.take() {
             Some(p) => Ok(p),
-            None => crate::social::shard_social_policy(&args.social, &args.checkpoints, args.seed, s),
+            None => crate::social::shard_social_policy(&args.social, args.inputs_dir(), args.seed, s),
         })?;
     }
     if let Some(infer) = &tr.model.infer {
@@ -814,10 +838,15 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
         }
         if args.select.due(meta.updates, total_updates) {
-            let (r, _) = greedy_eval(
+            let (vcfg, mut vsocial) = validation_set(args, &cfg)?;
+            let (r, _) = greedy_eval_with(
                 args,
                 &tr,
-                &idm_eval_config(&cfg),
+                &vcfg,
+                match vsocial.as_mut() {
+                    Some(p) => Some(p.as_mut()),
+                    None => None,
+                },
                 args.select.select_episodes,
                 VALIDATION_SEED_BASE,
             )?;
@@ -923,13 +952,56 @@ fn greedy_eval(
     episodes: usize,
     seed: u64,
 ) -> Result<(eval::EvalResult, Option<f64>)> {
+    greedy_eval_with(args, tr, cfg, None, episodes, seed)
+}
+
+/// [`greedy_eval`] with learned social cars driven by `social` where `cfg`
+/// makes them.
+fn greedy_eval_with(
+    args: &TrainEgoArgs,
+    tr: &EgoTrainer,
+    cfg: &ScenarioConfig,
+    social: Option<&mut dyn Policy>,
+    episodes: usize,
+    seed: u64,
+) -> Result<(eval::EvalResult, Option<f64>)> {
     let mut ego = LearnedEgo::from_model(&args.name, tr.cfg.clone(), tr.model.clone(), Sampling::Greedy);
     if tr.labels.is_some() {
+        anyhow::ensure!(
+            social.is_none(),
+            "the label baseline trains and validates on IDM traffic only"
+        );
         let (r, a) = ma2020::evaluate_with_accuracy(cfg, &mut ego, episodes, seed)?;
         Ok((r, Some(a)))
     } else {
-        Ok((eval::evaluate(cfg, &mut ego, None, episodes, seed, 50, |_| {})?, None))
+        Ok((eval::evaluate(cfg, &mut ego, social, episodes, seed, 50, |_| {})?, None))
     }
+}
+
+/// The validation episodes of checkpoint selection: drawn from the ego's own
+/// training distribution (`cfg`: IDM traffic for the baselines, the IDM /
+/// learned mix of `--social` for the robust egos), ended by the evaluation's
+/// rules (no deadlock cut), with the learned cars' actions sampled from a
+/// generator of the validation's own, fresh for every candidate so that all
+/// candidates meet the same cars. An IDM-trained ego gets exactly the
+/// episodes of the IDM evaluation scenario.
+pub fn validation_set(args: &TrainEgoArgs, cfg: &ScenarioConfig) -> Result<(ScenarioConfig, Option<Box<dyn Policy>>)> {
+    if args.social == "idm" {
+        return Ok((idm_eval_config(cfg), None));
+    }
+    let mut vcfg = ScenarioConfig {
+        deadlock_steps: 0,
+        ..cfg.clone()
+    };
+    let policy = crate::social::use_social_set(
+        &mut vcfg,
+        &args.social,
+        args.inputs_dir(),
+        VALIDATION_SEED_BASE,
+        args.social_episode_prob,
+        "the validation episodes",
+    )?;
+    Ok((vcfg, policy))
 }
 
 fn write_checkpoint(
@@ -958,6 +1030,7 @@ fn write_checkpoint(
             "deadlock_steps": args.deadlock_steps,
             "reward": format!("{:?}", args.reward).to_lowercase(),
             "vae": vae_note,
+            "inputs": args.inputs_dir().display().to_string(),
             "traits": ma2020::notes(args, tr, heldout_accuracy),
             "updates": meta.updates,
             "envs": args.envs,
@@ -969,7 +1042,8 @@ fn write_checkpoint(
             "history": meta.history,
             "selection": if args.select.active() {
                 serde_json::json!({
-                    "what": "the shipped weights are the candidate with the highest validation success (then fewest collisions), scored on seeded IDM episodes from a base that training and the held-out evaluation never use; `evaluation` is of these weights",
+                    "what": "the shipped weights are the candidate with the highest validation success (then fewest collisions), scored on seeded episodes of the ego's own training distribution from a base that training and the held-out evaluation never use; `evaluation` is of these weights",
+                    "distribution": validation_note(args),
                     "from_fraction": args.select.select_from,
                     "every_updates": args.select.select_every,
                     "episodes": args.select.select_episodes,
@@ -1028,6 +1102,68 @@ pub fn plot_curves(csv: &Path, png: &Path, title: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[derive(clap::Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        args: TrainEgoArgs,
+    }
+
+    fn parse(extra: &[&str]) -> TrainEgoArgs {
+        use clap::Parser;
+        let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/checkpoints");
+        let argv = ["train-ego", "--deadlock-steps", "40", "--inputs", shipped];
+        Wrap::try_parse_from(argv.iter().chain(extra)).unwrap().args
+    }
+
+    /// The training scenario of `args`, as `train_ego` builds it.
+    fn training_config(args: &TrainEgoArgs) -> ScenarioConfig {
+        let mut cfg = ScenarioConfig {
+            deadlock_steps: args.deadlock_steps,
+            ..ScenarioConfig::default()
+        };
+        crate::social::use_social_set(
+            &mut cfg,
+            &args.social,
+            args.inputs_dir(),
+            args.seed,
+            args.social_episode_prob,
+            "test",
+        )
+        .unwrap();
+        cfg
+    }
+
+    #[test]
+    fn validation_episodes_come_from_the_egos_own_training_distribution() {
+        // A robust ego: the IDM / learned mix it trained on, learned cars
+        // driven by a policy of the validation's own, no deadlock cut.
+        let robust = parse(&["--social", "meta", "--social-episode-prob", "0.5"]);
+        let train = training_config(&robust);
+        assert!(train.social.learned_prob > 0.0 && train.deadlock_steps == 40);
+        let (v, policy) = validation_set(&robust, &train).unwrap();
+        assert!(policy.is_some(), "learned cars need their driver");
+        assert_eq!(v.social, train.social);
+        assert_eq!(v.social_episode_prob, 0.5);
+        assert_eq!(v.deadlock_steps, 0);
+        assert_eq!(
+            ScenarioConfig {
+                deadlock_steps: 40,
+                ..v
+            },
+            train,
+            "nothing else differs"
+        );
+        assert!(validation_note(&robust).contains("`meta` cars in a share 0.5"));
+        // A baseline: IDM traffic, exactly the IDM evaluation scenario.
+        let baseline = parse(&[]);
+        let train = training_config(&baseline);
+        let (v, policy) = validation_set(&baseline, &train).unwrap();
+        assert!(policy.is_none());
+        assert_eq!(v, idm_eval_config(&train));
+        assert_eq!(v.social, ScenarioConfig::default().social);
+        assert!(validation_note(&baseline).starts_with("IDM traffic"));
+    }
 
     fn rollout_of(shards: usize, threads: usize) -> (Rollout, Vec<(Outcome, u32, f64)>) {
         let tr = EgoTrainer::new_seeded(16, None, 1e-3, 3).unwrap();

@@ -1,7 +1,9 @@
 //! The whole training pipeline at a tiny scale, through the binary: it
-//! collects windows, pretrains the VAE, trains and evaluates the ego, writes
-//! checkpoints with manifests, skips finished stages on a second run, and
-//! the `eval` subcommand loads the result.
+//! collects windows, pretrains the VAE, trains and evaluates the egos (two
+//! seeds of each seeded ego, the best-validated one shipped), writes
+//! checkpoints with manifests, merges the cross-evaluation over seeds,
+//! skips finished stages on a second run, and the `eval` subcommand loads
+//! the result.
 
 #![allow(clippy::unwrap_used)] // tests fail loudly by design
 
@@ -20,7 +22,13 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     let rp = dir.path().join("reports");
     let data = dir.path().join("data");
     let args = |extra: &[&str]| {
-        let mut v: Vec<String> = vec!["pipeline".into(), "--scale".into(), "0.001".into()];
+        let mut v: Vec<String> = vec![
+            "pipeline".into(),
+            "--scale".into(),
+            "0.001".into(),
+            "--seeds".into(),
+            "2".into(),
+        ];
         for (k, p) in [("--checkpoints", &ck), ("--reports", &rp), ("--data", &data)] {
             v.push(k.into());
             v.push(p.display().to_string());
@@ -92,11 +100,64 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         assert!(dial.contains(row), "{row} missing:\n{dial}");
     }
 
+    // Seeds: every seeded ego trained twice, in directories of their own,
+    // with seeds base + 100·i, validated on its own training distribution;
+    // the shipped one is the better-validated seed, bit for bit.
+    let manifest = |dir: &std::path::Path, name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap()).unwrap()
+    };
+    for (name, base) in [("ego_liu2022", 50), ("ego_ours_wo_guides", 51), ("ego_ours", 51)] {
+        let mut scores = Vec::new();
+        for i in 0..2u64 {
+            let dir = ck.join("seeds").join(format!("s{i}"));
+            let m = manifest(&dir, name);
+            assert_eq!(m["seed"].as_u64(), Some(base + 100 * i), "{name} s{i}");
+            let sel = &m["notes"]["selection"];
+            let dist = sel["distribution"].as_str().unwrap();
+            if name == "ego_liu2022" {
+                assert!(dist.starts_with("IDM traffic"), "{dist}");
+            } else {
+                assert!(dist.contains("learned `meta"), "{dist}");
+            }
+            let c = &sel["chosen"];
+            scores.push((c["success"].as_f64().unwrap(), -c["collision"].as_f64().unwrap()));
+            assert!(
+                rp.join("seeds")
+                    .join(format!("s{i}"))
+                    .join(format!("{name}_train.csv"))
+                    .is_file()
+            );
+        }
+        let best = if scores[1] > scores[0] { 1 } else { 0 };
+        let shipped = manifest(&ck, name);
+        assert_eq!(
+            shipped["notes"]["seed_choice"]["chosen_index"], best,
+            "{name}: {shipped}"
+        );
+        assert_eq!(shipped["seed"].as_u64(), Some(base + 100 * best as u64));
+        let bytes = |d: &std::path::Path| std::fs::read(d.join(format!("{name}.safetensors"))).unwrap();
+        assert_eq!(bytes(&ck), bytes(&ck.join("seeds").join(format!("s{best}"))));
+    }
+    let seeds_csv = std::fs::read_to_string(rp.join("cross_eval_seeds.csv")).unwrap();
+    assert_eq!(
+        seeds_csv.lines().next(),
+        Some("ego,social,seed,success,collision,timeout,ood")
+    );
+    assert_eq!(seeds_csv.lines().count(), 1 + 3 * 6 * 2, "{seeds_csv}");
+    assert!(seeds_csv.contains("ours,meta,1,") && seeds_csv.contains("liu2022,idm,0,"));
+    let summary = std::fs::read_to_string(rp.join("cross_eval_seeds_summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 1 + 3 * 6, "{summary}");
+    assert!(
+        summary.lines().skip(1).all(|l| l.split(',').nth(2) == Some("2")),
+        "{summary}"
+    );
+    assert!(rp.join("cross_eval_seeds.png").is_file());
+
     // A second run finds everything done.
     let out = bin().args(args(&[])).output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(log.matches("skipped").count(), 13, "every stage skipped:\n{log}");
+    assert_eq!(log.matches("skipped").count(), 22, "every stage skipped:\n{log}");
 
     // The evaluator loads the checkpoint; its last line has the fixed format.
     let out = bin()
