@@ -175,6 +175,7 @@ mod tests {
         write(&seed_dir(ck, 1), "e", 151, None);
         let err = ship_best(ck, "e", 2).unwrap_err();
         assert!(format!("{err:#}").contains("no validation score"), "{err:#}");
+        write(&seed_dir(ck, 1), "e", 151, Some((0.7, 0.1)));
         let err = ship_best(ck, "e", 3).unwrap_err();
         assert!(format!("{err:#}").contains("s2"), "{err:#}");
         assert!(!checkpoint::exists(ck, "e"), "nothing shipped on an error");
