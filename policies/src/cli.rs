@@ -2,7 +2,9 @@
 //! dispatch, in the library so the binary and other front ends (the Python
 //! package's `tjunction.run`) run the same code with the same flags.
 
-use crate::{bench, cli_eval, cross_eval, cross_eval_seeds, dial, pipeline, qualitative, social, train_ego, vae};
+use crate::{
+    bench, cli_eval, cross_eval, cross_eval_seeds, dial, oracle, pipeline, qualitative, social, train_ego, vae,
+};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
@@ -36,6 +38,9 @@ pub enum Command {
     CrossEval(cross_eval::CrossEvalArgs),
     /// Merge per-seed cross-evaluations: mean and spread over seeds per cell.
     CrossEvalSeeds(cross_eval_seeds::CrossEvalSeedsArgs),
+    /// The ceiling of every social set: a clairvoyant ego that plans on
+    /// copies of the world and of the social drivers.
+    Oracle(oracle::OracleArgs),
     /// Turn the β dial: an ego among cars all at one β, for every β.
     Dial(dial::DialArgs),
     /// One seeded episode per ego as a strip of frames (the paper's Fig. 8).
@@ -67,6 +72,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => cli_eval::run(&a),
         Command::CrossEval(a) => cross_eval::run(&a),
         Command::CrossEvalSeeds(a) => cross_eval_seeds::run(&a),
+        Command::Oracle(a) => oracle::run(&a),
         Command::Dial(a) => dial::run(&a),
         Command::Qualitative(a) => qualitative::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),

@@ -182,8 +182,9 @@ pub fn csv(cells: &[Cell]) -> String {
     s
 }
 
-/// A Markdown table (egos as rows, sets as columns; `s/c/t`, OOD marked *).
-pub fn markdown(cells: &[Cell]) -> String {
+/// A Markdown table (egos as rows, sets as columns; `s/c/t`, OOD marked *),
+/// with a last row of each set's success ceiling where `ceilings` has one.
+pub fn markdown(cells: &[Cell], ceilings: &[(String, f64)]) -> String {
     let mut socials: Vec<&str> = Vec::new();
     let mut egos: Vec<&str> = Vec::new();
     for c in cells {
@@ -214,6 +215,16 @@ pub fn markdown(cells: &[Cell]) -> String {
         }
         s += "\n";
     }
+    if !ceilings.is_empty() {
+        s += "| ceiling (oracle success) |";
+        for so in &socials {
+            match ceilings.iter().find(|(set, _)| set == so) {
+                Some((_, c)) => s += &format!(" {c:.3} |"),
+                None => s += " |",
+            }
+        }
+        s += "\n";
+    }
     s
 }
 
@@ -234,9 +245,10 @@ pub struct Bar<'a> {
 
 /// Stacked outcome bars per cell, grouped by ego, in the style of the
 /// paper's Fig. 7; the social-set labels of out-of-distribution cells are
-/// red. Below the chart, in separate rows: the rotated set labels, the ego
-/// names, the legend.
-pub fn plot_bars(bars: &[Bar], title: &str, path: &Path) -> Result<()> {
+/// red; a black line across a bar marks its set's ceiling (`oracle`),
+/// where `ceilings` has one. Below the chart, in separate rows: the rotated
+/// set labels, the ego names, the legend.
+pub fn plot_bars(bars: &[Bar], ceilings: &[(String, f64)], title: &str, path: &Path) -> Result<()> {
     register_font();
     let mut egos: Vec<&str> = Vec::new();
     for c in bars {
@@ -300,6 +312,14 @@ pub fn plot_bars(bars: &[Bar], title: &str, path: &Path) -> Result<()> {
                 }
             }
         }
+        if let Some((_, top)) = ceilings.iter().find(|(set, _)| set == c.social) {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x + 0.02, *top), (x + 0.98, *top)],
+                    BLACK.stroke_width(3),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+        }
         label_pos.push((chart.backend_coord(&(x + 0.5, 0.0)).0, c.social, c.ood));
     }
     // Row 1 (y 4..~110): the set labels, rotated.
@@ -331,12 +351,24 @@ pub fn plot_bars(bars: &[Bar], title: &str, path: &Path) -> Result<()> {
             .draw(&Text::new(*name, (x0 + 22, 165), ("sans-serif", 15)))
             .map_err(|e| err(e.to_string()))?;
     }
+    if !ceilings.is_empty() {
+        let x0 = 560 + legend.len() as i32 * 120;
+        bottom
+            .draw(&PathElement::new(
+                vec![(x0, 173), (x0 + 16, 173)],
+                BLACK.stroke_width(3),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+        bottom
+            .draw(&Text::new("ceiling (oracle)", (x0 + 22, 165), ("sans-serif", 15)))
+            .map_err(|e| err(e.to_string()))?;
+    }
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
 
 /// [`plot_bars`] of the cells of one run.
-pub fn plot(cells: &[Cell], path: &Path) -> Result<()> {
+pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], path: &Path) -> Result<()> {
     let bars: Vec<Bar> = cells
         .iter()
         .map(|c| Bar {
@@ -349,6 +381,7 @@ pub fn plot(cells: &[Cell], path: &Path) -> Result<()> {
         .collect();
     plot_bars(
         &bars,
+        ceilings,
         "cross-evaluation: success / collision / timeout (labels in red: out of distribution)",
         path,
     )
@@ -372,8 +405,9 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
         &args.reports.join("cross_eval.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
-    plot(&cells, &args.reports.join("cross_eval.png"))?;
-    println!("{}", markdown(&cells));
+    let ceilings = crate::oracle::read_ceilings(&args.reports)?.unwrap_or_default();
+    plot(&cells, &ceilings, &args.reports.join("cross_eval.png"))?;
+    println!("{}", markdown(&cells, &ceilings));
     println!("wrote {} and cross_eval.json/png", csv_path.display());
     Ok(())
 }
@@ -413,7 +447,9 @@ mod tests {
         assert_eq!(lines[1], "liu2022,idm,0.900,0.000,0.100,0");
         assert_eq!(lines[2], "ours,meta_u-3_3,0.500,0.400,0.100,1");
         assert_eq!(lines.len(), 3);
-        let md = markdown(&cells);
+        let with = markdown(&cells, &[("idm".to_string(), 0.95)]);
+        assert!(with.ends_with("| ceiling (oracle success) | 0.950 | |\n"), "{with}");
+        let md = markdown(&cells, &[]);
         assert!(
             md.contains("| ours |") && md.contains("0.500 / 0.400 / 0.100 *"),
             "{md}"

@@ -258,29 +258,38 @@ pub fn evaluate(
             }
         }
     }
-    records.sort_by_key(|r| r.episode);
-    let count = |f: fn(Outcome) -> bool| records.iter().filter(|r| f(r.outcome)).count();
-    let success = count(|o| o == Outcome::Success);
-    let collision = count(Outcome::is_failure);
-    let timeout = count(|o| o == Outcome::Timeout);
-    let goal_steps: u64 = records
-        .iter()
-        .filter(|r| r.outcome == Outcome::Success)
-        .map(|r| r.steps as u64)
-        .sum();
-    Ok(EvalResult {
-        episodes,
-        seed,
-        success: Rate::wilson(success, episodes),
-        collision: Rate::wilson(collision, episodes),
-        timeout: Rate::wilson(timeout, episodes),
-        mean_time_to_goal_s: if success > 0 {
-            goal_steps as f64 * cfg.dt / success as f64
-        } else {
-            f64::NAN
-        },
-        records,
-    })
+    Ok(EvalResult::from_records(records, seed, cfg.dt))
+}
+
+impl EvalResult {
+    /// The rates and intervals of `records` (one per episode, any order),
+    /// episodes from seed base `seed`, steps of `dt` seconds.
+    pub fn from_records(mut records: Vec<EpisodeRecord>, seed: u64, dt: f64) -> Self {
+        records.sort_by_key(|r| r.episode);
+        let episodes = records.len();
+        let count = |f: fn(Outcome) -> bool| records.iter().filter(|r| f(r.outcome)).count();
+        let success = count(|o| o == Outcome::Success);
+        let collision = count(Outcome::is_failure);
+        let timeout = count(|o| o == Outcome::Timeout);
+        let goal_steps: u64 = records
+            .iter()
+            .filter(|r| r.outcome == Outcome::Success)
+            .map(|r| r.steps as u64)
+            .sum();
+        EvalResult {
+            episodes,
+            seed,
+            success: Rate::wilson(success, episodes),
+            collision: Rate::wilson(collision, episodes),
+            timeout: Rate::wilson(timeout, episodes),
+            mean_time_to_goal_s: if success > 0 {
+                goal_steps as f64 * dt / success as f64
+            } else {
+                f64::NAN
+            },
+            records,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@ pub mod cross_eval_seeds;
 pub mod dial;
 pub mod eval;
 pub mod ma2020;
+pub mod oracle;
 pub mod pipeline;
 pub mod plot;
 pub mod ppo;

@@ -7,7 +7,8 @@
 //! the social drivers and their reports (`train-social`) → mixed windows
 //! (IDM and meta-policy cars) → `vae_mixed` → the robust egos `ego_ours`
 //! and `ego_ours_wo_guides` → the Ma et al. 2020 baseline `ego_ma2020` →
-//! the cross-evaluation → the qualitative figure; the dial check runs after
+//! the ceiling of every social set (`oracle`) → the cross-evaluation → the
+//! qualitative figure; the dial check runs after
 //! the social drivers (with the baseline ego) and again at the end (with
 //! the robust egos too).
 //!
@@ -22,6 +23,7 @@ use crate::checkpoint;
 use crate::cross_eval::{self, CrossEvalArgs};
 use crate::cross_eval_seeds::{self, CrossEvalSeedsArgs};
 use crate::dial::{self, DialArgs};
+use crate::oracle::{self, OracleArgs};
 use crate::qualitative::{self, QualitativeArgs};
 use crate::seeds;
 use crate::social::train::{self as social_train, TrainSocialArgs};
@@ -200,6 +202,7 @@ enum Job {
     /// The cross-evaluation of the shipped egos (`None`) or of one seed's.
     CrossEval(Option<usize>),
     CrossEvalSeeds,
+    Oracle,
     Qualitative,
 }
 
@@ -235,6 +238,9 @@ mod budget {
     pub const EGO_OURS: u64 = 24_000_000;
     pub const EGO_MA: u64 = 10_000_000;
     pub const CROSS_EVAL_EPISODES: u64 = 500;
+    /// The oracle's episodes: the first 100 of the cross-evaluation's (a
+    /// plan search among learned cars costs about 4 s an episode).
+    pub const ORACLE_EPISODES: u64 = 100;
     pub const DIAL_EPISODES: u64 = 500;
 }
 
@@ -340,6 +346,12 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
         MA2020,
         "the Ma et al. 2020 baseline (supervised trait labels, IDM traffic):",
         1600.0,
+    );
+    push(
+        "the ceiling of every social set (a clairvoyant planning ego)".into(),
+        Output::Report(args.reports.join("oracle.csv")),
+        Job::Oracle,
+        600.0,
     );
     push(
         "cross-evaluation (4 egos × 6 social sets)".into(),
@@ -474,7 +486,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             Job::PretrainVae => pretrain(args, &args.data.join("vae_windows.safetensors"), "vae", tiny, scaled)?,
             Job::TrainEgo(e, i) => train(e, *i)?,
             Job::Ship(e) => {
-                let c = seeds::ship_best(&args.checkpoints, e.name, args.seeds)?;
+                let c = seeds::ship_best(&args.checkpoints, &args.reports, e.name, args.seeds)?;
                 eprintln!(
                     "shipping seed {} of `{}` (--seed {}: validation success {:.3}, collision {:.3})",
                     c.index + 1,
@@ -542,6 +554,17 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     tables,
                     reports: args.reports.clone(),
                 })?;
+            }
+            Job::Oracle => {
+                let mut o: OracleArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
+                o.set.episodes = scaled(budget::ORACLE_EPISODES).max(2) as usize;
+                if tiny {
+                    // A few plans: the episodes of untrained drivers are long.
+                    o.library.branch_every = 100;
+                    o.library.go_first = vec![10];
+                    o.library.creep_first = vec![];
+                }
+                oracle::run(&o)?;
             }
             Job::Dial(egos) => {
                 let mut d: DialArgs = defaults(&with_dirs(strings(&["--egos", egos]), "--checkpoints"))?;

@@ -71,9 +71,11 @@ pub fn scores(checkpoints: &Path, name: &str, n: usize) -> Result<Vec<SeedScore>
 }
 
 /// Copies the best of the seeds `0..n` of `name` to `checkpoints` as the
-/// shipped checkpoint, its manifest noting every seed's score and the rule.
+/// shipped checkpoint, its manifest noting every seed's score and the rule,
+/// and that seed's training curves (`{name}_train.{csv,png}`, where its
+/// run wrote them) from its directory under `reports` to `reports`.
 /// Returns the chosen score.
-pub fn ship_best(checkpoints: &Path, name: &str, n: usize) -> Result<SeedScore> {
+pub fn ship_best(checkpoints: &Path, reports: &Path, name: &str, n: usize) -> Result<SeedScore> {
     let all = scores(checkpoints, name, n)?;
     let chosen = best(&all)
         .cloned()
@@ -86,6 +88,13 @@ pub fn ship_best(checkpoints: &Path, name: &str, n: usize) -> Result<SeedScore> 
         "from": from.display().to_string(),
         "seeds": all,
     });
+    for ext in ["csv", "png"] {
+        let file = format!("{name}_train.{ext}");
+        let curve = seed_dir(reports, chosen.index).join(&file);
+        if let Ok(b) = std::fs::read(&curve) {
+            write_atomic(&reports.join(&file), &b)?;
+        }
+    }
     let (w, m) = checkpoint::paths(checkpoints, name);
     write_atomic(&w, &bytes)?;
     write_atomic(&m, manifest.to_json().as_bytes())?;
@@ -143,7 +152,10 @@ mod tests {
         write(&seed_dir(ck, 1), "e", 151, Some((0.85, 0.10)));
         write(&seed_dir(ck, 2), "e", 251, Some((0.85, 0.05)));
         assert!(!shipped(ck, "e", 3));
-        let c = ship_best(ck, "e", 3).unwrap();
+        let rp = dir.path().join("reports");
+        write_atomic(&seed_dir(&rp, 2).join("e_train.csv"), b"curve of seed 251").unwrap();
+        let c = ship_best(ck, &rp, "e", 3).unwrap();
+        assert_eq!(std::fs::read(rp.join("e_train.csv")).unwrap(), b"curve of seed 251");
         assert_eq!((c.index, c.seed), (2, 251));
         assert_eq!(std::fs::read(ck.join("e.safetensors")).unwrap(), b"weights of seed 251");
         let m = checkpoint::read_manifest(ck, "e").unwrap();
@@ -173,10 +185,10 @@ mod tests {
         let ck = dir.path();
         write(&seed_dir(ck, 0), "e", 51, Some((0.8, 0.1)));
         write(&seed_dir(ck, 1), "e", 151, None);
-        let err = ship_best(ck, "e", 2).unwrap_err();
+        let err = ship_best(ck, ck, "e", 2).unwrap_err();
         assert!(format!("{err:#}").contains("no validation score"), "{err:#}");
         write(&seed_dir(ck, 1), "e", 151, Some((0.7, 0.1)));
-        let err = ship_best(ck, "e", 3).unwrap_err();
+        let err = ship_best(ck, ck, "e", 3).unwrap_err();
         assert!(format!("{err:#}").contains("s2"), "{err:#}");
         assert!(!checkpoint::exists(ck, "e"), "nothing shipped on an error");
     }

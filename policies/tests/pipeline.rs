@@ -77,6 +77,8 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         "dial.csv",
         "dial.json",
         "dial.png",
+        "oracle.csv",
+        "oracle.json",
     ] {
         assert!(rp.join(f).is_file(), "{f} missing");
     }
@@ -157,7 +159,7 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     let out = bin().args(args(&[])).output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(log.matches("skipped").count(), 22, "every stage skipped:\n{log}");
+    assert_eq!(log.matches("skipped").count(), 23, "every stage skipped:\n{log}");
 
     // The evaluator loads the checkpoint; its last line has the fixed format.
     let out = bin()

@@ -184,7 +184,7 @@ impl SocialNet {
 }
 
 /// Learned social drivers acting in a batch of worlds.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct LearnedSocial {
     name: String,
     nets: Vec<SocialNet>,
@@ -332,5 +332,9 @@ impl Policy for LearnedSocial {
         }
         let i = env * MAX_SOCIAL + slot - 1;
         self.live[i].then(|| self.probs[i])
+    }
+
+    fn try_clone(&self) -> Option<Box<dyn Policy>> {
+        Some(Box::new(self.clone()))
     }
 }

@@ -94,6 +94,14 @@ pub trait Policy: Send {
     fn latents(&self, _env: usize) -> Option<&[f32]> {
         None
     }
+
+    /// A copy in the current state (recurrent states, action sampler) that
+    /// acts exactly as this policy would from here on, if the policy can be
+    /// copied: a planner that simulates the future on copies of the world
+    /// needs copies of the drivers too.
+    fn try_clone(&self) -> Option<Box<dyn Policy>> {
+        None
+    }
 }
 
 /// Checks an action buffer's length for a role.
