@@ -474,11 +474,12 @@ mod tests {
     fn the_plot_is_written() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("x.png");
-        plot(
-            &[cell("liu2022", "idm", false, 0.9), cell("liu2022", "meta", true, 0.3)],
-            &p,
-        )
-        .unwrap();
-        assert!(std::fs::metadata(&p).unwrap().len() > 1000);
+        let cells = [cell("liu2022", "idm", false, 0.9), cell("liu2022", "meta", true, 0.3)];
+        plot(&cells, &[], &p).unwrap();
+        let plain = std::fs::read(&p).unwrap();
+        assert!(plain.len() > 1000);
+        // The ceiling adds its line and its legend entry.
+        plot(&cells, &[("idm".to_string(), 0.95)], &p).unwrap();
+        assert_ne!(std::fs::read(&p).unwrap(), plain);
     }
 }
