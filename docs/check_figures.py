@@ -11,7 +11,8 @@ Checked, each against its source:
 - docs/src/results/cross_eval.md: every cell of the cross-evaluation table
   (success, collision, its 95% interval, timeout, the out-of-distribution
   mark) against cross_eval.csv and cross_eval.json, the `ours` vs `liu2022`
-  collision table and the baseline ego's table against cross_eval.csv;
+  collision table and the baseline ego's table against cross_eval.csv, the
+  ceiling table against oracle.csv and cross_eval.csv;
 - docs/src/results/dial.md: every cell of the three dial tables and the IDM
   reference above each against dial.csv and dial.json;
 - docs/src/results/validation.md: the KL, reward (with interval) and speed of
@@ -124,6 +125,7 @@ def read_csv(name: str):
 CROSS = {(r["ego"], r["social"]): r for r in read_csv("cross_eval.csv")}
 CROSS_JSON = {(c["ego"], c["social"]): c for c in json.loads((REPORTS / "cross_eval.json").read_text())["cells"]}
 DIAL = {(r["policy"], r["ego"], r["beta"]): r for r in read_csv("dial.csv")}
+ORACLE = {r["social"]: r for r in read_csv("oracle.csv")}
 DIAL_JSON = json.loads((REPORTS / "dial.json").read_text())
 DIAL_IDM = {c["ego"]: c["result"] for c in DIAL_JSON["cells"] if c["policy"] == "idm"}
 
@@ -233,6 +235,10 @@ def check_readme() -> None:
         ),
         "The dial: success of `liu2022`": (lambda: [d("liu2022", b) for b in ("-3", "0", "2")], "dial.csv"),
         "The dial: success of `ours`": (lambda: [d("ours", b) for b in ("-3", "0", "2")], "dial.csv"),
+        "The ceiling": (
+            lambda: [ORACLE[s]["success"] for s in ("idm", "meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3")],
+            "oracle.csv",
+        ),
     }
     seen = set()
     for cells in tmp[0][1:]:
@@ -312,6 +318,22 @@ def check_cross_eval() -> None:
                 continue
             for col, cell in zip(("success", "collision", "timeout"), r[1:]):
                 expect(f"{where}:{line}: `liu2022` × `{social}`", col, cell, CROSS[("liu2022", social)][col], "cross_eval.csv")
+
+
+def check_ceiling() -> None:
+    path = BOOK / "results" / "cross_eval.md"
+    where = rel(path)
+    for line, _, rows in find_table(path, ["set", "oracle success", "oracle collision", "oracle timeout"]):
+        egos = [strip_code(h).replace(" success", "") for h in rows[0][4:]]
+        for r in rows[1:]:
+            social = SETS.get(r[0])
+            if social is None or social not in ORACLE:
+                errors.append(f"{where}:{line}: no ceiling for the set `{r[0]}` in oracle.csv")
+                continue
+            for col, cell in zip(("success", "collision", "timeout"), r[1:4]):
+                expect(f"{where}:{line}: oracle × `{social}`", col, cell, ORACLE[social][col], "oracle.csv")
+            for ego, cell in zip(egos, r[4:]):
+                expect(f"{where}:{line}: `{ego}` × `{social}`", "success", cell, CROSS[(ego, social)]["success"], "cross_eval.csv")
 
 
 def check_dial() -> None:
@@ -438,7 +460,7 @@ def check_performance() -> None:
 
 
 def main() -> int:
-    for check in (check_readme, check_cross_eval, check_dial, check_validation, check_vae, check_performance):
+    for check in (check_readme, check_cross_eval, check_ceiling, check_dial, check_validation, check_vae, check_performance):
         try:
             check()
         except (KeyError, AttributeError, IndexError, ValueError) as e:

@@ -31,6 +31,16 @@ pub fn bar_unless(quiet: bool, len: u64) -> ProgressBar {
     if quiet { ProgressBar::hidden() } else { bar(len) }
 }
 
+/// Prints `msg` above `bar`, or to stderr when the bar is hidden
+/// (`--quiet` hides the bar, not what a run reports along the way).
+pub fn println(bar: &ProgressBar, msg: String) {
+    if bar.is_hidden() {
+        eprintln!("{msg}");
+    } else {
+        bar.println(msg);
+    }
+}
+
 /// A "terminal" that writes a redraw as one stderr line, at most once per
 /// period (the first redraw always shows; the commands print their own
 /// summary line when they finish).

@@ -864,7 +864,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             if best {
                 selection::remove_others(&args.checkpoints, &args.name, Some(c.updates))?;
             }
-            bar.println(format!(
+            progress::println(&bar, format!(
                 "validation after update {} ({} samples, {} episodes): success {:.3} collision {:.3} timeout {:.3}{}",
                 c.updates,
                 c.samples,
