@@ -80,6 +80,8 @@ pub struct Cell {
     pub ood: bool,
     /// The evaluation.
     pub result: EvalResult,
+    /// Its collisions by the car the ego hit (`idm`, `learned β=B`).
+    pub collisions_by_car: Vec<(String, usize)>,
 }
 
 /// The checkpoint of an ego method given by its short name.
@@ -129,6 +131,7 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
         ego: ego.into(),
         social: social.into(),
         ood,
+        collisions_by_car: crate::eval::collisions_by_car(&r.records),
         result: r,
     })
 }
@@ -423,6 +426,7 @@ mod tests {
             ego: ego.into(),
             social: social.into(),
             ood,
+            collisions_by_car: Vec::new(),
             result: EvalResult {
                 episodes: 10,
                 seed: 1,

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use tjunction_core::agents::Policy;
 use tjunction_core::rng::derive_seed;
-use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
+use tjunction_core::sim::{Contact, Driver, MAX_SOCIAL, Outcome, ScenarioConfig, World};
 
 /// The base of every evaluation seed; training streams use other bases.
 pub const EVAL_SEED_BASE: u64 = 0x5EED_0E7A_1000_0000;
@@ -117,11 +117,14 @@ pub struct EpisodeRecord {
     pub ego_v: f64,
     /// Social cars present at the end.
     pub social_cars: usize,
+    /// The car the ego hit, if it did.
+    pub contact: Option<Contact>,
 }
 
 impl EpisodeRecord {
     /// The CSV header of [`EpisodeRecord::csv_row`].
-    pub const CSV_HEADER: &'static str = "episode,seed,outcome,steps,ego_s,ego_v,social_cars";
+    pub const CSV_HEADER: &'static str =
+        "episode,seed,outcome,steps,ego_s,ego_v,social_cars,hit_driver,hit_beta,hit_speed";
 
     /// One CSV row; the outcome as `success`, `collision`, `offroad`,
     /// `timeout` or `deadlock`.
@@ -133,11 +136,42 @@ impl EpisodeRecord {
             Outcome::Timeout => "timeout",
             Outcome::Deadlock => "deadlock",
         };
+        let hit = match self.contact {
+            Some(c) => format!("{},{:.3},{:.3}", driver_name(c.driver), c.beta, c.speed),
+            None => ",,".to_string(),
+        };
         format!(
-            "{},{},{outcome},{},{:.3},{:.3},{}",
+            "{},{},{outcome},{},{:.3},{:.3},{},{hit}",
             self.episode, self.seed, self.steps, self.ego_s, self.ego_v, self.social_cars
         )
     }
+}
+
+/// `idm` or `learned`.
+fn driver_name(d: Driver) -> &'static str {
+    match d {
+        Driver::Idm => "idm",
+        Driver::External => "learned",
+    }
+}
+
+/// The collisions of `records` by the car the ego hit: `idm`, or `learned β=B`
+/// with β rounded to an integer, most frequent first (ties by name).
+pub fn collisions_by_car(records: &[EpisodeRecord]) -> Vec<(String, usize)> {
+    let mut v: Vec<(String, usize)> = Vec::new();
+    for r in records.iter().filter(|r| r.outcome == Outcome::Collision) {
+        let key = match r.contact {
+            Some(c) if c.driver == Driver::External => format!("learned β={}", c.beta.round() as i64),
+            Some(_) => "idm".to_string(),
+            None => "unknown".to_string(),
+        };
+        match v.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, n)) => *n += 1,
+            None => v.push((key, 1)),
+        }
+    }
+    v.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    v
 }
 
 /// Result of an evaluation.
@@ -246,6 +280,7 @@ pub fn evaluate(
                     ego_s: path.s,
                     ego_v: path.v_s,
                     social_cars: w.social_count(),
+                    contact: w.ego_contact(),
                 });
                 progress(records.len());
                 if next < episodes {
@@ -302,6 +337,39 @@ mod tests {
         let r = Rate::wilson(45, 50);
         assert!(r.lo < 0.9 && 0.9 < r.hi && r.hi <= 1.0);
         assert_eq!(Rate::wilson(0, 10).lo, 0.0);
+    }
+
+    #[test]
+    fn a_collision_records_the_car_the_ego_hit() {
+        // Full speed into IDM traffic collides often; a learned set's cars are
+        // named by their β.
+        let mut ego = ConstantPolicy::new(Role::Ego, 2).unwrap();
+        let r = evaluate(&ScenarioConfig::default(), &mut ego, None, 30, 3, 5, |_| {}).unwrap();
+        let hits = r.records.iter().filter(|x| x.outcome == Outcome::Collision).count();
+        assert!(hits > 0, "a fast ego hits someone in 30 episodes");
+        for rec in &r.records {
+            assert_eq!(rec.contact.is_some(), rec.outcome == Outcome::Collision, "{rec:?}");
+            if let Some(c) = rec.contact {
+                assert_eq!(c.driver, Driver::Idm);
+                assert!((1..=MAX_SOCIAL).contains(&c.slot));
+            }
+        }
+        assert_eq!(collisions_by_car(&r.records), vec![("idm".to_string(), hits)]);
+        let row = r.records.iter().find(|x| x.contact.is_some()).unwrap().csv_row();
+        assert_eq!(row.split(',').count(), EpisodeRecord::CSV_HEADER.split(',').count());
+        assert!(row.contains(",collision,") && row.contains(",idm,"), "{row}");
+        let mut rec = r.records[0].clone();
+        rec.outcome = Outcome::Collision;
+        rec.contact = Some(Contact {
+            slot: 1,
+            driver: Driver::External,
+            beta: -2.6,
+            speed: 3.0,
+        });
+        assert_eq!(
+            collisions_by_car(&[rec.clone(), rec]),
+            vec![("learned β=-3".to_string(), 2)]
+        );
     }
 
     #[test]

@@ -364,6 +364,7 @@ pub fn evaluate(
             ego_s: path.s,
             ego_v: path.v_s,
             social_cars: world.social_count(),
+            contact: world.ego_contact(),
         });
         plans.push(planned);
         progress(k + 1);

@@ -864,20 +864,23 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             if best {
                 selection::remove_others(&args.checkpoints, &args.name, Some(c.updates))?;
             }
-            progress::println(&bar, format!(
-                "validation after update {} ({} samples, {} episodes): success {:.3} collision {:.3} timeout {:.3}{}",
-                c.updates,
-                c.samples,
-                args.select.select_episodes,
-                c.success,
-                c.collision,
-                c.timeout,
-                if best {
-                    " (best so far)".to_string()
-                } else {
-                    format!(" (best: update {})", previous.unwrap_or(0))
-                }
-            ));
+            progress::println(
+                &bar,
+                format!(
+                    "validation after update {} ({} samples, {} episodes): success {:.3} collision {:.3} timeout {:.3}{}",
+                    c.updates,
+                    c.samples,
+                    args.select.select_episodes,
+                    c.success,
+                    c.collision,
+                    c.timeout,
+                    if best {
+                        " (best so far)".to_string()
+                    } else {
+                        format!(" (best: update {})", previous.unwrap_or(0))
+                    }
+                ),
+            );
         }
     }
     bar.finish();

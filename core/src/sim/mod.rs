@@ -14,5 +14,6 @@ pub use config::{BetaDist, RewardConfig, ScenarioConfig, SocialMix};
 pub use geometry::Lane;
 pub use traits::Trait;
 pub use world::{
-    ACTION_SPEEDS, AgentEvent, Driver, EGO, EgoPathState, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Outcome, StepOutput, World,
+    ACTION_SPEEDS, AgentEvent, Contact, Driver, EGO, EgoPathState, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Outcome, StepOutput,
+    World,
 };

@@ -176,6 +176,21 @@ pub struct World {
     pub(crate) episode_beta: Option<f64>,
     // Consecutive steps the ego has been brake-locked at rest beside a car at rest.
     pub(crate) locked_steps: u32,
+    // The car the ego hit, once it has.
+    pub(crate) ego_contact: Option<Contact>,
+}
+
+/// The car the ego collided with, as it was at the collision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Its slot.
+    pub slot: usize,
+    /// Its driver.
+    pub driver: Driver,
+    /// Its preference β.
+    pub beta: f64,
+    /// Its speed (m/s).
+    pub speed: f64,
 }
 
 /// The ego's box and its projections, kept in step with the ego's state.
@@ -234,6 +249,7 @@ impl World {
             episode_social: true,
             episode_beta: None,
             locked_steps: 0,
+            ego_contact: None,
         };
         w.reset(seed);
         Ok(w)
@@ -247,6 +263,7 @@ impl World {
         self.step = 0;
         self.done = false;
         self.locked_steps = 0;
+        self.ego_contact = None;
         self.out = StepOutput::default();
         self.present = [false; N_SLOTS];
         self.last_entered = [None; 2];
@@ -344,6 +361,12 @@ impl World {
     /// Who drives a social car.
     pub fn driver(&self, slot: usize) -> Driver {
         self.driver[slot]
+    }
+
+    /// The car the ego collided with in this episode, as it was then (none
+    /// before a collision).
+    pub fn ego_contact(&self) -> Option<Contact> {
+        self.ego_contact
     }
 
     /// Preference β of a social car.
@@ -771,6 +794,14 @@ impl World {
             if (c - ego_p).length_squared() <= 4.0 * CAR_RADIUS * CAR_RADIUS
                 && geometry::boxes_intersect(&ego_c, &geometry::aabb_corners(c))
             {
+                if !ego_hit {
+                    self.ego_contact = Some(Contact {
+                        slot: i,
+                        driver: self.driver[i],
+                        beta: self.beta[i],
+                        speed: DVec2::new(self.vx[i], self.vy[i]).length(),
+                    });
+                }
                 ego_hit = true;
                 social_failed[i] = true;
             }

@@ -313,18 +313,22 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
         );
         checkpoint::save(&args.out_dir, &varmap, &manifest)
             .with_context(|| format!("saving checkpoint {} in {}", args.name, args.out_dir.display()))?;
-        progress::println(&bar, format!(
-            "epoch {epochs_done}: train loss {:.5} (mse {:.5}, kl {:.2}), held-out mse {:.5}, \
+        progress::println(
+            &bar,
+            format!(
+                "epoch {epochs_done}: train loss {:.5} (mse {:.5}, kl {:.2}), held-out mse {:.5}, \
              trait accuracy {:.3} (k-NN {:.3})",
-            tr.total, tr.recon, tr.kl, ho.recon, sep.accuracy, sep.knn_accuracy
-        ));
+                tr.total, tr.recon, tr.kl, ho.recon, sep.accuracy, sep.knn_accuracy
+            ),
+        );
         last_sep = Some((sep, ho));
         if let Some(max) = args.max_minutes
             && start.elapsed().as_secs_f64() > max * 60.0
         {
-            progress::println(&bar, format!(
-                "stopping after epoch {epochs_done}: the {max}-minute budget is spent"
-            ));
+            progress::println(
+                &bar,
+                format!("stopping after epoch {epochs_done}: the {max}-minute budget is spent"),
+            );
             break;
         }
     }
