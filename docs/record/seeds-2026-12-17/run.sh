@@ -1,9 +1,13 @@
 #!/bin/bash
 # Seed runs of issue 16, in the layout `pipeline --seeds` uses:
 # policies/checkpoints/seeds/s{i}/ego_*.{json,safetensors}, reports in policies/reports/seeds/s{i}/.
-# Seed of index i: the shipped base seed + 100 i.
-cd /work/main
-B=/work/exp/seeds/tjp
+# Seed of index i: the shipped base seed + 100 i. Run from anywhere, after
+# `cargo build --release -p tjunction-policies`:
+#   docs/record/seeds-2026-12-17/run.sh wo0 liu1 liu2 ours1 wo1 ours2 wo2
+# Each run resumes from its last checkpoint if one is there.
+set -u
+cd "$(dirname "$0")/../../.."
+B=${TJP:-target/release/tjunction-policies}
 ours() { # name set i
   local name=$1 set=$2 i=$3 seed=$((51 + 100*$3))
   mkdir -p policies/checkpoints/seeds/s$i policies/reports/seeds/s$i
