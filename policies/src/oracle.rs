@@ -236,18 +236,43 @@ fn better_fallback(a: (Outcome, u32), b: (Outcome, u32)) -> bool {
     }
 }
 
+/// The state of one episode's search: plans simulated so far and the best
+/// failing one.
+#[derive(Default)]
+struct Search {
+    tried: usize,
+    fallback: Option<(Plan, (Outcome, u32))>,
+}
+
+impl Search {
+    /// Records a simulated plan and its ending: the plan to commit to if it
+    /// reached the goal.
+    fn consider(&mut self, plan: Plan, end: (Outcome, u32)) -> Option<Planned> {
+        self.tried += 1;
+        if end.0 == Outcome::Success {
+            return Some(Planned {
+                plan,
+                predicted: end,
+                tried: self.tried,
+            });
+        }
+        if self.fallback.as_ref().is_none_or(|(_, b)| better_fallback(end, *b)) {
+            self.fallback = Some((plan, end));
+        }
+        None
+    }
+}
+
 /// Searches the library from the start of the episode in `world`, the
 /// learned cars driven by `social` (left untouched: only copies move).
 pub fn plan_episode(world: &World, social: Option<&dyn Policy>, library: &Library) -> Result<Planned> {
     let start = Sim::new(world, social)?;
-    let mut tried = 0;
-    let mut fallback: Option<(Plan, (Outcome, u32))> = None;
-    let keep = |plan: Plan, end: (Outcome, u32), fallback: &mut Option<(Plan, (Outcome, u32))>| {
-        if fallback.as_ref().is_none_or(|(_, b)| better_fallback(end, *b)) {
-            *fallback = Some((plan, end));
-        }
-    };
+    let mut search = Search::default();
     for trunk in library.trunks() {
+        let held_to_the_end = Plan {
+            phases: trunk.prefix.clone(),
+            then: trunk.hold,
+        };
         let mut sim = start.copy()?;
         // The prefix, which may end the episode by itself.
         let mut ended = None;
@@ -260,62 +285,37 @@ pub fn plan_episode(world: &World, social: Option<&dyn Policy>, library: &Librar
             }
         }
         if let Some(end) = ended {
-            tried += 1;
-            let plan = Plan {
-                phases: trunk.prefix.clone(),
-                then: trunk.hold,
-            };
-            if end.0 == Outcome::Success {
-                return Ok(Planned {
-                    plan,
-                    predicted: end,
-                    tried,
-                });
+            if let Some(p) = search.consider(held_to_the_end, end) {
+                return Ok(p);
             }
-            keep(plan, end, &mut fallback);
             continue;
         }
         let mut held = 0u32;
         loop {
             if held.is_multiple_of(library.branch_every) {
-                let mut branch = sim.copy()?;
-                let end = branch.run_out(GO)?;
-                tried += 1;
+                let end = sim.copy()?.run_out(GO)?;
                 let mut phases = trunk.prefix.clone();
                 phases.push((trunk.hold, held));
-                let plan = Plan { phases, then: GO };
-                if end.0 == Outcome::Success {
-                    return Ok(Planned {
-                        plan,
-                        predicted: end,
-                        tried,
-                    });
+                if let Some(p) = search.consider(Plan { phases, then: GO }, end) {
+                    return Ok(p);
                 }
-                keep(plan, end, &mut fallback);
             }
             held += 1;
             if let Some(o) = sim.step(trunk.hold)? {
                 // The trunk held to its end is a plan of its own.
-                tried += 1;
-                let plan = Plan {
-                    phases: trunk.prefix.clone(),
-                    then: trunk.hold,
-                };
-                let end = (o, sim.world.step_count());
-                if o == Outcome::Success {
-                    return Ok(Planned {
-                        plan,
-                        predicted: end,
-                        tried,
-                    });
+                if let Some(p) = search.consider(held_to_the_end, (o, sim.world.step_count())) {
+                    return Ok(p);
                 }
-                keep(plan, end, &mut fallback);
                 break;
             }
         }
     }
-    let (plan, predicted) = fallback.context("the plan library is empty")?;
-    Ok(Planned { plan, predicted, tried })
+    let (plan, predicted) = search.fallback.context("the plan library is empty")?;
+    Ok(Planned {
+        plan,
+        predicted,
+        tried: search.tried,
+    })
 }
 
 /// Drives `plan` in `world` with `social` (both moved on): the ending and its step.

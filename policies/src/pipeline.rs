@@ -247,13 +247,23 @@ mod budget {
 /// The egos of a seed's cross-evaluation (short names).
 const SEEDED_EGOS: &str = "liu2022,ours_wo_guides,ours";
 
+/// Where the IDM windows are collected.
+fn idm_windows(args: &PipelineArgs) -> PathBuf {
+    args.data.join("vae_windows.safetensors")
+}
+
+/// Where the mixed windows are collected.
+fn mixed_windows(args: &PipelineArgs) -> PathBuf {
+    args.data.join("vae_mixed_windows.safetensors")
+}
+
 /// Every stage of a run with `seeds` seeds, in order.
 fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
     let ck = &args.checkpoints;
     let seeds = args.seeds;
     let multi = seeds > 1;
-    let idm_data = args.data.join("vae_windows.safetensors");
-    let mixed_data = args.data.join("vae_mixed_windows.safetensors");
+    let idm_data = idm_windows(args);
+    let mixed_data = mixed_windows(args);
     let dial_csv = args.reports.join("dial.csv");
     let mut v = Vec::new();
     let mut push = |title: String, output: Output, job: Job, expected_s: f64| {
@@ -479,11 +489,11 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         match &stage.job {
             Job::CollectIdm => {
                 let mut c: CollectArgs = defaults(&strings(&["--seed", "1"]))?;
-                c.out = args.data.join("vae_windows.safetensors");
+                c.out = idm_windows(args);
                 c.windows = scaled(budget::VAE_WINDOWS) as usize;
                 vae::collect(&c)?;
             }
-            Job::PretrainVae => pretrain(args, &args.data.join("vae_windows.safetensors"), "vae", tiny, scaled)?,
+            Job::PretrainVae => pretrain(args, &idm_windows(args), "vae", tiny, scaled)?,
             Job::TrainEgo(e, i) => train(e, *i)?,
             Job::Ship(e) => {
                 let c = seeds::ship_best(&args.checkpoints, &args.reports, e.name, args.seeds)?;
@@ -522,17 +532,11 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     "--checkpoints",
                     &ck,
                 ]))?;
-                c.out = args.data.join("vae_mixed_windows.safetensors");
+                c.out = mixed_windows(args);
                 c.windows = scaled(budget::VAE_WINDOWS) as usize;
                 vae::collect(&c)?;
             }
-            Job::PretrainMixed => pretrain(
-                args,
-                &args.data.join("vae_mixed_windows.safetensors"),
-                "vae_mixed",
-                tiny,
-                scaled,
-            )?,
+            Job::PretrainMixed => pretrain(args, &mixed_windows(args), "vae_mixed", tiny, scaled)?,
             Job::CrossEval(seed) => {
                 let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 c.set.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
