@@ -37,11 +37,7 @@ pub struct CrossEvalArgs {
     #[arg(long, value_delimiter = ',', default_value = "ma2020,liu2022,ours_wo_guides,ours")]
     pub egos: Vec<String>,
     /// Social sets (idm and the learned sets).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "idm,meta,meta_wo_guides,a2c_u-1_3,meta_u-3_3,a2c_u-3_3"
-    )]
+    #[arg(long, value_delimiter = ',', default_value = crate::social::ALL_SETS_ARG)]
     pub socials: Vec<String>,
     /// The episodes of every cell.
     #[command(flatten)]

@@ -376,11 +376,7 @@ pub fn evaluate(
 #[derive(clap::Args, Debug, Clone)]
 pub struct OracleArgs {
     /// Social sets (idm and the learned sets).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "idm,meta,meta_wo_guides,a2c_u-1_3,meta_u-3_3,a2c_u-3_3"
-    )]
+    #[arg(long, value_delimiter = ',', default_value = crate::social::ALL_SETS_ARG)]
     pub socials: Vec<String>,
     /// The episodes of every set (the cross-evaluation's by default).
     #[command(flatten)]

@@ -109,6 +109,8 @@ fn dial_has(csv: &Path, ego: &str) -> bool {
 struct Ego {
     name: &'static str,
     flags: &'static [&'static str],
+    /// Its learned social set (`--social`), if not IDM only.
+    social: Option<&'static str>,
     seed: u64,
     samples: u64,
     /// Whether it trains `--seeds` seeds (else one).
@@ -120,9 +122,15 @@ struct Ego {
 /// by validation over the second half of its run on episodes of its own
 /// training distribution ([`crate::train_ego::validation_set`]).
 const SELECT_IDM: [&str; 2] = ["--select-from", "0.5"];
-/// The same for the robust egos, whose validation episodes hold learned
-/// cars and cost about 5× as much: half the episodes, 2.5× as far apart.
-const SELECT_MIXED: [&str; 6] = [
+/// The flags of the robust egos but their social set: the mixed VAE,
+/// learned cars in half the episodes, and selection as for the baselines
+/// but, since validation among learned cars costs about 5× as much, on half
+/// the episodes, 2.5× as far apart.
+const ROBUST: &[&str] = &[
+    "--vae",
+    "vae_mixed",
+    "--social-episode-prob",
+    "0.5",
     "--select-from",
     "0.5",
     "--select-every",
@@ -134,46 +142,23 @@ const SELECT_MIXED: [&str; 6] = [
 const LIU: Ego = Ego {
     name: "ego_liu2022",
     flags: &["--lr", "1e-3", SELECT_IDM[0], SELECT_IDM[1]],
+    social: None,
     seed: 50,
     samples: budget::EGO_LIU,
     seeded: true,
 };
 const OURS: Ego = Ego {
     name: "ego_ours",
-    flags: &[
-        "--vae",
-        "vae_mixed",
-        "--social",
-        "meta",
-        "--social-episode-prob",
-        "0.5",
-        SELECT_MIXED[0],
-        SELECT_MIXED[1],
-        SELECT_MIXED[2],
-        SELECT_MIXED[3],
-        SELECT_MIXED[4],
-        SELECT_MIXED[5],
-    ],
+    flags: ROBUST,
+    social: Some("meta"),
     seed: 51,
     samples: budget::EGO_OURS,
     seeded: true,
 };
 const OURS_WO_GUIDES: Ego = Ego {
     name: "ego_ours_wo_guides",
-    flags: &[
-        "--vae",
-        "vae_mixed",
-        "--social",
-        "meta_wo_guides",
-        "--social-episode-prob",
-        "0.5",
-        SELECT_MIXED[0],
-        SELECT_MIXED[1],
-        SELECT_MIXED[2],
-        SELECT_MIXED[3],
-        SELECT_MIXED[4],
-        SELECT_MIXED[5],
-    ],
+    flags: ROBUST,
+    social: Some("meta_wo_guides"),
     seed: 51,
     samples: budget::EGO_OURS,
     seeded: true,
@@ -181,6 +166,7 @@ const OURS_WO_GUIDES: Ego = Ego {
 const MA2020: Ego = Ego {
     name: "ego_ma2020",
     flags: &["--traits", "labels", "--vae", "none", SELECT_IDM[0], SELECT_IDM[1]],
+    social: None,
     seed: 52,
     samples: budget::EGO_MA,
     seeded: false,
@@ -418,6 +404,9 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
     let train = |e: &Ego, i: Option<usize>| -> Result<()> {
         let mut a = strings(&["--fresh", "--name", e.name]);
         a.extend(strings(e.flags));
+        if let Some(set) = e.social {
+            a.extend(["--social".to_string(), set.to_string()]);
+        }
         let seed = seeds::seed_of(e.seed, i.unwrap_or(0));
         a.extend(["--seed".to_string(), seed.to_string()]);
         match i {

@@ -76,6 +76,10 @@ pub fn load_guides(dir: &Path, name: &str) -> Result<PolicyNet> {
 /// The names of the learned social sets of the cross-evaluation.
 pub const SOCIAL_SETS: &[&str] = &["meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3"];
 
+/// Every set of the cross-evaluation, IDM first, as the default of a
+/// comma-separated `--socials` flag (`cross-eval`, `oracle`).
+pub const ALL_SETS_ARG: &str = "idm,meta,meta_wo_guides,a2c_u-1_3,meta_u-3_3,a2c_u-3_3";
+
 /// Makes `cfg`'s social cars the learned set `name` in a share `episode_prob`
 /// of the episodes (a no-op for `idm`), and returns the policy that drives
 /// them; `what` names the run in the error (the collection, the training).
