@@ -329,7 +329,7 @@ pub fn checkpoints_ui(ui: &mut Ui, catalogue: &Catalogue, out: &mut Vec<Command>
             out.push(Command::Rescan);
         }
     });
-    ui.weak(catalogue.dir.display().to_string());
+    ui.weak(shown_dir(&catalogue.dir));
     if catalogue.embedded.is_some() {
         ui.weak("held in memory (no rescan)");
     }
@@ -352,5 +352,41 @@ pub fn checkpoints_ui(ui: &mut Ui, catalogue: &Catalogue, out: &mut Vec<Command>
                 ui.colored_label(ERROR, e);
             }
         }
+    }
+}
+
+/// The checkpoint folder as the panel shows it: relative to the working
+/// directory when it lies below it (as the README's command has it), so the
+/// panel and its screenshots say `policies/checkpoints`, not a build
+/// machine's absolute path; else as given.
+fn shown_dir(dir: &std::path::Path) -> String {
+    let relative = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| dir.strip_prefix(cwd).ok().map(|p| p.display().to_string()));
+    match relative {
+        Some(p) if !p.is_empty() => p,
+        Some(_) => ".".to_owned(),
+        None => dir.display().to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shown_dir;
+
+    #[test]
+    fn a_checkpoint_folder_below_the_working_directory_is_shown_relative() {
+        let cwd = std::env::current_dir().unwrap();
+        let shown = shown_dir(&cwd.join("policies").join("checkpoints"));
+        assert_eq!(
+            shown,
+            std::path::Path::new("policies")
+                .join("checkpoints")
+                .display()
+                .to_string()
+        );
+        assert_eq!(shown_dir(&cwd), ".");
+        let elsewhere = std::path::Path::new("/nonexistent-root/policies/checkpoints");
+        assert_eq!(shown_dir(elsewhere), elsewhere.display().to_string());
     }
 }

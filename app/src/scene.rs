@@ -171,7 +171,7 @@ pub fn show(ui: &mut Ui, input: &SceneInput<'_>) -> SceneOutput {
     paint_cars(&painter, &t, input);
     let top = paint_title(&painter, &t, input.title.as_ref());
     paint_outcome(&painter, &t, input.world, top);
-    paint_labels(&painter, &t, input.world, top, input.legend);
+    paint_labels(&painter, &t, input.world, input.legend);
     SceneOutput { transform: t, clicked }
 }
 
@@ -379,7 +379,7 @@ fn paint_title(painter: &egui::Painter, t: &ViewTransform, title: Option<&SceneT
     h + 4.0
 }
 
-fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World, top: f32, legend: bool) {
+fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World, legend: bool) {
     let small = FontId::proportional(11.0);
     let text_col = Color32::from_gray(235);
     let view = if t.mirror {
@@ -387,8 +387,6 @@ fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World, top: 
     } else {
         "as simulated: left-hand traffic, ego turns right"
     };
-    let tl = t.rect.left_top() + vec2(6.0, 5.0 + top);
-    painter.text(tl, Align2::LEFT_TOP, view, small.clone(), text_col);
     let dt = world.config().dt;
     let time = format!(
         "t = {:.1} s   step {}/{}   seed {}",
@@ -397,9 +395,25 @@ fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World, top: 
         world.config().time_limit,
         world.seed()
     );
-    painter.text(tl + vec2(0.0, 14.0), Align2::LEFT_TOP, time, small.clone(), text_col);
-    // Scale bar: 5 m.
+    // Scale bar: 5 m, bottom left, with the view and clock lines above it.
+    // The bottom-left corner is grass in every layout, so nothing here
+    // covers a road or a car (at the top left they covered the far lane).
     let bl = t.rect.left_bottom() + vec2(10.0, -12.0);
+    let lines = [
+        painter.layout_no_wrap(view.to_owned(), small.clone(), text_col),
+        painter.layout_no_wrap(time, small.clone(), text_col),
+    ];
+    let line_h = lines[0].size().y + 1.0;
+    let w = lines.iter().map(|g| g.size().x).fold(0.0, f32::max);
+    let text_top = bl + vec2(0.0, -12.0 - 2.0 * line_h);
+    painter.rect_filled(
+        Rect::from_min_size(text_top - vec2(4.0, 2.0), vec2(w + 8.0, 2.0 * line_h + 4.0)),
+        3.0,
+        Color32::from_black_alpha(120),
+    );
+    for (i, galley) in lines.into_iter().enumerate() {
+        painter.galley(text_top + vec2(0.0, i as f32 * line_h), galley, text_col);
+    }
     let len = 5.0 * t.scale;
     let bar = Stroke::new(2.0, text_col);
     painter.line_segment([bl, bl + vec2(len, 0.0)], bar);
