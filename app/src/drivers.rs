@@ -72,6 +72,9 @@ pub enum ExternalChoice {
     Constant(u8),
     /// A learned policy from the named checkpoint.
     Checkpoint(String),
+    /// A set of learned checkpoints, one per β; each car is driven by the
+    /// one whose β is nearest to its own (the A2C sets).
+    PerBeta(Vec<String>),
 }
 
 impl fmt::Display for ExternalChoice {
@@ -80,6 +83,11 @@ impl fmt::Display for ExternalChoice {
             ExternalChoice::Random => write!(f, "random"),
             ExternalChoice::Constant(a) => write!(f, "constant {}", speed_label(*a)),
             ExternalChoice::Checkpoint(name) => write!(f, "checkpoint {name}"),
+            ExternalChoice::PerBeta(names) => match names.as_slice() {
+                [] => write!(f, "per-β (empty)"),
+                [one] => write!(f, "per-β {one}"),
+                [first, .., last] => write!(f, "per-β {first} … {last}"),
+            },
         }
     }
 }
@@ -132,7 +140,8 @@ impl fmt::Display for SocialChoice {
 impl FromStr for SocialChoice {
     type Err = String;
 
-    /// `idm`, `random`, `constant:A` or `checkpoint:NAME`, optionally with
+    /// `idm`, `random`, `constant:A`, `checkpoint:NAME` or
+    /// `per-beta:NAME,NAME,…` (one checkpoint per β), optionally with
     /// `@P` for the share P of externally driven cars (the rest IDM), for
     /// example `checkpoint:social_meta@0.5`.
     fn from_str(s: &str) -> Result<Self, String> {
@@ -152,9 +161,12 @@ impl FromStr for SocialChoice {
             ("random", None) => Some(ExternalChoice::Random),
             ("constant", Some(a)) => Some(ExternalChoice::Constant(parse_action(a)?)),
             ("checkpoint", Some(name)) if !name.is_empty() => Some(ExternalChoice::Checkpoint(name.to_string())),
+            ("per-beta", Some(names)) if names.split(',').all(|n| !n.trim().is_empty()) => Some(
+                ExternalChoice::PerBeta(names.split(',').map(|n| n.trim().to_string()).collect()),
+            ),
             _ => {
                 return Err(format!(
-                    "unknown social driver `{s}`: use idm, random, constant:0|1|2 or checkpoint:NAME, optionally @SHARE"
+                    "unknown social driver `{s}`: use idm, random, constant:0|1|2, checkpoint:NAME or per-beta:NAME,NAME,…, optionally @SHARE"
                 ));
             }
         };
@@ -259,6 +271,22 @@ pub fn load_checkpoint_policy(catalogue: &Catalogue, name: &str, role: Role) -> 
     load_policy(&manifest, &bytes, role).map_err(|e| e.to_string())
 }
 
+/// Reads the checkpoints `names` from the catalogue and builds one social
+/// policy from them, each car driven by the network of the nearest β.
+pub fn load_per_beta(catalogue: &Catalogue, label: &str, names: &[String]) -> Result<Box<dyn Policy>, String> {
+    let read = names
+        .iter()
+        .map(|name| {
+            let (manifest, bytes) = catalogue.read(name, Role::Social)?;
+            checkpoint::read_tensors(&bytes, &candle_core::Device::Cpu)
+                .map_err(|e| format!("checkpoint `{name}`: {e}"))?;
+            Ok((manifest, bytes))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let parts: Vec<(Manifest, &[u8])> = read.iter().map(|(m, b)| (m.clone(), b.as_slice())).collect();
+    tjunction_core::agents::load_social_set(label, &parts).map_err(|e| e.to_string())
+}
+
 /// The ego's driver as built: the user's keys or a policy.
 pub enum EgoDriver {
     /// The action set with the keyboard.
@@ -335,6 +363,7 @@ pub fn build_social(choice: &SocialChoice, catalogue: &Catalogue, seed: u64) -> 
             .map(|p| Some(Box::new(p) as Box<dyn Policy>))
             .map_err(|e| e.to_string()),
         Some(ExternalChoice::Checkpoint(name)) => load_checkpoint_policy(catalogue, name, Role::Social).map(Some),
+        Some(set @ ExternalChoice::PerBeta(names)) => load_per_beta(catalogue, &set.to_string(), names).map(Some),
     };
     match result {
         Ok(driver) => Built {
@@ -370,6 +399,30 @@ mod tests {
         assert_eq!("idm".parse::<SocialChoice>().unwrap().learned_prob(), 0.0);
         assert!("random@2".parse::<SocialChoice>().is_err());
         assert!("random@x".parse::<SocialChoice>().is_err());
+        let set: SocialChoice = "per-beta:social_a2c_b0, social_a2c_b1@0.5".parse().unwrap();
+        assert_eq!(
+            set.external,
+            Some(ExternalChoice::PerBeta(vec![
+                "social_a2c_b0".into(),
+                "social_a2c_b1".into()
+            ]))
+        );
+        assert_eq!(set.learned_prob(), 0.5);
+        assert!("per-beta:".parse::<SocialChoice>().is_err());
+        assert!("per-beta:a,,b".parse::<SocialChoice>().is_err());
+    }
+
+    #[test]
+    fn a_per_beta_set_with_a_missing_network_falls_back_to_idm_and_says_which() {
+        let empty = Catalogue::scan(std::path::Path::new("/nonexistent-tjunction-checkpoints"));
+        let choice = SocialChoice {
+            external: Some(ExternalChoice::PerBeta(vec!["social_a2c_b0".into()])),
+            share: 1.0,
+        };
+        let built = build_social(&choice, &empty, 1);
+        assert!(built.driver.is_none(), "IDM instead");
+        let e = built.error.expect("a message");
+        assert!(e.contains("social_a2c_b0") && e.contains("using IDM"), "{e}");
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! checked on load. Used by the evaluator, the app and the browser.
 
 use super::learned_ego::{EgoModelConfig, LearnedEgo, Sampling};
-use super::learned_social::{LearnedSocial, SOCIAL_KINDS, SocialModelConfig};
+use super::learned_social::{LearnedSocial, SOCIAL_KINDS, SocialModelConfig, SocialNet};
 use super::{AgentError, Policy, Role};
 use crate::nets::manifest::Manifest;
 
@@ -44,4 +44,27 @@ pub fn load_policy(manifest: &Manifest, bytes: &[u8], role: Role) -> Result<Box<
         }
         (kind, _) => Err(err(format!("unknown checkpoint kind `{kind}`"))),
     }
+}
+
+/// Loads a set of social checkpoints as one policy named `name` (greedy
+/// actions), each car driven by the network whose β is nearest to its own:
+/// the A2C sets of the cross-evaluation, one network per integer β. Every
+/// checkpoint must be a social driver that serves one β.
+pub fn load_social_set(name: &str, parts: &[(Manifest, &[u8])]) -> Result<Box<dyn Policy>, AgentError> {
+    let nets = parts
+        .iter()
+        .map(|(manifest, bytes)| {
+            let err = |reason: String| AgentError::Load {
+                name: manifest.name.clone(),
+                reason,
+            };
+            if !SOCIAL_KINDS.contains(&manifest.kind.as_str()) {
+                return Err(err(format!("a `{}` is not a social driver", manifest.kind)));
+            }
+            let cfg: SocialModelConfig = serde_json::from_value(manifest.model.clone())
+                .map_err(|e| err(format!("bad model description in the manifest: {e}")))?;
+            SocialNet::from_bytes(&manifest.name, &cfg, bytes)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Box::new(LearnedSocial::from_set(name, nets, Sampling::Greedy)?))
 }

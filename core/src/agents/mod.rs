@@ -21,7 +21,7 @@ pub use builtin::{ConstantPolicy, RandomPolicy};
 pub use label_tracker::LabelTracker;
 pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
 pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
-pub use loader::load_policy;
+pub use loader::{load_policy, load_social_set};
 pub use trait_tracker::TraitTracker;
 
 /// Which agents a policy drives.
