@@ -8,32 +8,44 @@ mod common;
 use common::{drag_beta_slider, entering_car, harness, options};
 use egui_kittest::kittest::Queryable;
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
-use tjunction_core::sim::Driver;
+use tjunction_core::sim::{BetaDist, Driver};
 
 fn shipped_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints")
 }
 
-/// Drags car `slot`'s slider to the right (`right`) or left end; returns the
-/// policy's action probabilities for that car after one more step.
-fn probs_after_drag(right: bool) -> (usize, f64, [f32; 3]) {
+/// What a drag showed: the car, the β it got, the policy's action
+/// probabilities for it one step later, and the β of every car present
+/// before the drag.
+struct Drag {
+    slot: usize,
+    beta: f64,
+    probs: [f32; 3],
+    spawned: Vec<f64>,
+}
+
+/// Starts seed 21 with `social` (β from `beta`) among the shipped
+/// checkpoints, drags the entering car's slider to the right (`right`) or
+/// left end and steps once.
+fn probs_after_drag(social: SocialChoice, beta: BetaDist, right: bool) -> Drag {
     let mut o = options(21);
     o.checkpoint_dir = shipped_dir();
     o.ego = EgoChoice::Constant(0);
-    o.social = SocialChoice {
-        external: Some(ExternalChoice::Checkpoint("social_meta".into())),
-        share: 1.0,
-    };
+    o.social = social;
+    o.beta = beta;
     let mut h = harness(o, 0.1);
     h.run();
     assert!(
         h.state().runner().social_policy().is_some(),
-        "the shipped social_meta checkpoint loads"
+        "the shipped social checkpoints load: {:?}",
+        h.state().runner().errors().collect::<Vec<_>>()
     );
     for _ in 0..5 {
         h.state_mut().runner_mut().step_once();
     }
     h.run();
+    let w = h.state().runner().world();
+    let spawned = (1..=12).filter(|&s| w.is_present(s)).map(|s| w.beta(s)).collect();
     let slot = entering_car(h.state());
     assert_eq!(
         h.state().runner().world().driver(slot),
@@ -44,79 +56,73 @@ fn probs_after_drag(right: bool) -> (usize, f64, [f32; 3]) {
     let beta = h.state().runner().world().beta(slot);
     h.state_mut().runner_mut().step_once();
     h.run();
-    let p = h
+    let probs = h
         .state()
         .runner()
         .social_policy()
         .unwrap()
         .probs(0, slot)
         .expect("probabilities for the car");
-    (slot, beta, p)
+    Drag {
+        slot,
+        beta,
+        probs,
+        spawned,
+    }
+}
+
+fn meta_drag(right: bool) -> Drag {
+    let social = SocialChoice {
+        external: Some(ExternalChoice::Checkpoint("social_meta".into())),
+        share: 1.0,
+    };
+    probs_after_drag(social, options(21).beta, right)
+}
+
+fn a2c_drag(right: bool) -> Drag {
+    let set = tjunction_app::social_sets::find("a2c_u-3_3").unwrap();
+    probs_after_drag(set.social(), set.beta_dist(), right)
+}
+
+fn total_change(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum()
 }
 
 #[test]
 fn sliders_drive_the_shipped_meta_policy() {
-    let (slot_a, beta_a, pa) = probs_after_drag(false);
-    let (slot_b, beta_b, pb) = probs_after_drag(true);
-    assert_eq!(slot_a, slot_b, "same seed, same car");
-    assert_eq!((beta_a, beta_b), (-3.0, 3.0));
+    let (a, b) = (meta_drag(false), meta_drag(true));
+    assert_eq!(a.slot, b.slot, "same seed, same car");
+    assert_eq!((a.beta, b.beta), (-3.0, 3.0));
     // Same state, different β: the meta-policy must act differently.
-    let diff: f32 = pa.iter().zip(&pb).map(|(a, b)| (a - b).abs()).sum();
-    assert!(diff > 1e-3, "β had no effect on the meta-policy: {pa:?} vs {pb:?}");
-}
-
-/// Car `slot`'s action probabilities under the shipped `a2c_u-3_3` set
-/// after its slider is dragged to one end, and the β it got.
-fn a2c_probs_after_drag(right: bool) -> (usize, f64, [f32; 3], Vec<f64>) {
-    let set = tjunction_app::social_sets::find("a2c_u-3_3").unwrap();
-    let mut o = options(21);
-    o.checkpoint_dir = shipped_dir();
-    o.ego = EgoChoice::Constant(0);
-    o.social = set.social();
-    o.beta = set.beta_dist();
-    let mut h = harness(o, 0.1);
-    h.run();
+    let diff = total_change(&a.probs, &b.probs);
     assert!(
-        h.state().runner().social_policy().is_some(),
-        "the shipped A2C networks load as one set: {:?}",
-        h.state().runner().errors().collect::<Vec<_>>()
+        diff > 1e-3,
+        "β had no effect on the meta-policy: {:?} vs {:?}",
+        a.probs,
+        b.probs
     );
-    for _ in 0..5 {
-        h.state_mut().runner_mut().step_once();
-    }
-    h.run();
-    let w = h.state().runner().world();
-    let spawned: Vec<f64> = (1..=12).filter(|&s| w.is_present(s)).map(|s| w.beta(s)).collect();
-    let slot = entering_car(h.state());
-    drag_beta_slider(&mut h, slot, right);
-    let beta = h.state().runner().world().beta(slot);
-    h.state_mut().runner_mut().step_once();
-    h.run();
-    let p = h
-        .state()
-        .runner()
-        .social_policy()
-        .unwrap()
-        .probs(0, slot)
-        .expect("probabilities for the car");
-    (slot, beta, p, spawned)
 }
 
 #[test]
 fn an_a2c_car_dragged_across_the_dial_is_handed_to_another_network() {
-    let (slot_a, beta_a, pa, spawned) = a2c_probs_after_drag(false);
-    let (slot_b, beta_b, pb, _) = a2c_probs_after_drag(true);
-    assert_eq!(slot_a, slot_b, "same seed, same car");
-    assert_eq!((beta_a, beta_b), (-3.0, 3.0));
-    assert!(!spawned.is_empty());
+    let (a, b) = (a2c_drag(false), a2c_drag(true));
+    assert_eq!(a.slot, b.slot, "same seed, same car");
+    assert_eq!((a.beta, b.beta), (-3.0, 3.0));
+    assert!(!a.spawned.is_empty());
     assert!(
-        spawned.iter().all(|b| b.fract() == 0.0 && (-3.0..=3.0).contains(b)),
-        "new cars draw integer β: {spawned:?}"
+        a.spawned.iter().all(|b| b.fract() == 0.0 && (-3.0..=3.0).contains(b)),
+        "new cars draw integer β: {:?}",
+        a.spawned
     );
     // The A2C networks take no β input: only a different network can
     // change what the car does in the same state.
-    let diff: f32 = pa.iter().zip(&pb).map(|(a, b)| (a - b).abs()).sum();
-    assert!(diff > 1e-3, "the β = -3 and +3 networks act alike: {pa:?} vs {pb:?}");
+    let diff = total_change(&a.probs, &b.probs);
+    assert!(
+        diff > 1e-3,
+        "the β = -3 and +3 networks act alike: {:?} vs {:?}",
+        a.probs,
+        b.probs
+    );
 }
 
 #[test]
