@@ -243,10 +243,14 @@ impl EgoTrainer {
         };
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
-        let model = EgoModel::new(&cfg, vb)?;
+        let mut model = EgoModel::new(&cfg, vb)?;
         tjunction_core::nets::init::seeded_init(&varmap, "policy.", seed)?;
         if let Some((_, bytes)) = &vae {
             ckpt::load_prefixed(&varmap, "vae.", bytes).context("loading the VAE weights")?;
+            // The VAE is pretrained and never updated here: pack it once.
+            if let Some(v) = &mut model.vae {
+                v.freeze()?;
+            }
         }
         let labels = match labels {
             Some((_, sup_lr, steps)) => {
@@ -284,7 +288,9 @@ pub fn trainable(varmap: &VarMap, prefix: &str) -> Result<Vec<Var>> {
     Ok(named.into_iter().map(|(_, v)| v.clone()).collect())
 }
 
-/// A network on detached copies of the variables under `prefix`.
+/// A network on detached copies of the variables under `prefix`, for one
+/// rollout: its fused ops' weights are packed once, from the variables'
+/// values now, so build a new one after every update.
 pub fn detached_net(
     varmap: &VarMap,
     cfg: &tjunction_core::nets::policy_net::PolicyNetConfig,
@@ -297,7 +303,9 @@ pub fn detached_net(
     let map: HashMap<String, Tensor> = data.iter().map(|(k, v)| (k.clone(), v.as_tensor().detach())).collect();
     drop(data);
     let vb = VarBuilder::from_tensors(map, DType::F32, &Device::Cpu);
-    Ok(PolicyNet::new(cfg, vb.pp(prefix))?)
+    let mut net = PolicyNet::new(cfg, vb.pp(prefix))?;
+    net.freeze()?;
+    Ok(net)
 }
 
 /// Collects ego rollouts from a batch of worlds, split into shards that

@@ -67,6 +67,20 @@ impl EgoModel {
             .transpose()?;
         Ok(Self { policy, vae, infer })
     }
+
+    /// Packs every fused op's weights once, for a model whose weights no
+    /// longer change (a loaded checkpoint): bit-identical outputs, cheaper
+    /// steps. A model that still trains must not be frozen.
+    pub fn freeze(&mut self) -> candle_core::Result<()> {
+        self.policy.freeze()?;
+        if let Some(vae) = &mut self.vae {
+            vae.freeze()?;
+        }
+        if let Some(infer) = &mut self.infer {
+            infer.freeze()?;
+        }
+        Ok(())
+    }
 }
 
 /// How a learned policy turns probabilities into actions.
@@ -131,11 +145,16 @@ impl LearnedEgo {
         let device = Device::Cpu;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-        let model = EgoModel::new(&cfg, vb).map_err(|e| AgentError::Load {
+        let mut model = EgoModel::new(&cfg, vb).map_err(|e| AgentError::Load {
             name: name.into(),
             reason: e.to_string(),
         })?;
         checkpoint::load_into(&varmap, bytes).map_err(|e| AgentError::Load {
+            name: name.into(),
+            reason: e.to_string(),
+        })?;
+        // The weights are loaded for good: pack them once.
+        model.freeze().map_err(|e| AgentError::Load {
             name: name.into(),
             reason: e.to_string(),
         })?;

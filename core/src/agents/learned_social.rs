@@ -177,8 +177,10 @@ impl SocialNet {
         let device = Device::Cpu;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-        let net = PolicyNet::new(&cfg.policy, vb.pp("policy")).map_err(|e| load(e.to_string()))?;
+        let mut net = PolicyNet::new(&cfg.policy, vb.pp("policy")).map_err(|e| load(e.to_string()))?;
         checkpoint::load_into(&varmap, bytes).map_err(|e| load(e.to_string()))?;
+        // The weights are loaded for good: pack them once.
+        net.freeze().map_err(|e| load(e.to_string()))?;
         Ok(Self { beta: cfg.beta, net })
     }
 }

@@ -31,6 +31,9 @@ pub struct GraphEncoder {
     node_enc: Linear,
     msg_src: Linear,
     msg_dst: Linear,
+    /// The node path's weights as its op takes them, packed once by
+    /// [`GraphEncoder::freeze`] for weights that no longer change.
+    frozen_packed: Option<Tensor>,
 }
 
 impl GraphEncoder {
@@ -45,7 +48,32 @@ impl GraphEncoder {
             node_enc: linear(shape.node_dim, node_hidden, vb.pp("node_enc"))?,
             msg_src: linear(node_hidden, hidden, vb.pp("msg_src"))?,
             msg_dst: linear_no_bias(hidden, hidden, vb.pp("msg_dst"))?,
+            frozen_packed: None,
         })
+    }
+
+    /// Packs the node path's weights once, for a network whose weights no
+    /// longer change (a loaded checkpoint), instead of on every forward
+    /// pass: at inference batch sizes packing was about a fifth of an ego's
+    /// step. A network that still trains must not be frozen: it would keep
+    /// the weights it had here.
+    pub fn freeze(&mut self) -> Result<()> {
+        self.frozen_packed = Some(self.packed_weights()?.detach());
+        Ok(())
+    }
+
+    fn packed_weights(&self) -> Result<Tensor> {
+        let bias = |l: &Linear| {
+            l.bias()
+                .cloned()
+                .ok_or_else(|| candle_core::Error::Msg("graph encoder layer without a bias".into()))
+        };
+        pack_weights(
+            self.node_enc.weight(),
+            &bias(&self.node_enc)?,
+            self.msg_src.weight(),
+            &bias(&self.msg_src)?,
+        )
     }
 
     /// Width of the output: the agent's own encoding, the max and the mean
@@ -69,17 +97,10 @@ impl GraphEncoder {
         // Messages are ≥ 0 after the ReLU, so leaving absent slots out keeps
         // the max over present ones (0 when there are none).
         let agg = if self_feats.dtype() == DType::F32 {
-            let bias = |l: &Linear| {
-                l.bias()
-                    .cloned()
-                    .ok_or_else(|| candle_core::Error::Msg("graph encoder layer without a bias".into()))
+            let packed = match &self.frozen_packed {
+                Some(p) => p.clone(),
+                None => self.packed_weights()?,
             };
-            let packed = pack_weights(
-                self.node_enc.weight(),
-                &bias(&self.node_enc)?,
-                self.msg_src.weight(),
-                &bias(&self.msg_src)?,
-            )?;
             node_path(
                 &nodes.reshape((r, n, self.shape.node_dim))?,
                 &dst,

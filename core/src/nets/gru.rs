@@ -358,6 +358,9 @@ pub struct Gru {
     w_hh: Tensor,
     b_hh: Tensor,
     hidden: usize,
+    /// `[W_hh; b_hh]` as the sequence op takes it, packed once by
+    /// [`Gru::freeze`] for weights that no longer change.
+    frozen_wb: Option<Tensor>,
 }
 
 impl Gru {
@@ -371,6 +374,7 @@ impl Gru {
             w_hh: vb.get_with_hints((hidden, 3 * hidden), "w_hh", init)?,
             b_hh: vb.get_with_hints(3 * hidden, "b_hh", init)?,
             hidden,
+            frozen_wb: None,
         })
     }
 
@@ -396,7 +400,21 @@ impl Gru {
             w_hh: w_hh.t()?,
             b_hh: b_hh.clone(),
             hidden,
+            frozen_wb: None,
         })
+    }
+
+    /// Packs the recurrent weights for [`unroll`](Self::unroll) once, for a
+    /// network whose weights no longer change (a loaded checkpoint), instead
+    /// of on every call. A network that still trains must not be frozen: it
+    /// would keep unrolling with the weights it had here.
+    pub fn freeze(&mut self) -> Result<()> {
+        self.frozen_wb = Some(self.recurrent_packed()?.detach());
+        Ok(())
+    }
+
+    fn recurrent_packed(&self) -> Result<Tensor> {
+        Tensor::cat(&[&self.w_hh, &self.b_hh.unsqueeze(0)?], 0)
     }
 
     /// Hidden size.
@@ -448,7 +466,10 @@ impl Gru {
             keep: keep.flatten_all()?.to_vec1::<f32>()?,
             t_len,
         };
-        let wb = Tensor::cat(&[&self.w_hh, &self.b_hh.unsqueeze(0)?], 0)?;
+        let wb = match &self.frozen_wb {
+            Some(wb) => wb.clone(),
+            None => self.recurrent_packed()?,
+        };
         let out = xi.contiguous()?.apply_op3(&h0.contiguous()?, &wb, op)?;
         // Slot 0 of a contiguous [slots, T·B, H] is itself contiguous.
         let all = out.narrow(0, SLOT_H, 1)?.squeeze(0)?;

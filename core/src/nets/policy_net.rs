@@ -155,6 +155,15 @@ impl PolicyNet {
         })
     }
 
+    /// Packs the weights that the fused ops take packed once, for a network
+    /// whose weights no longer change (a loaded checkpoint); its outputs are
+    /// bit-identical, only cheaper. A network that still trains must not be
+    /// frozen.
+    pub fn freeze(&mut self) -> Result<()> {
+        self.encoder.freeze()?;
+        self.gru.freeze()
+    }
+
     /// The configuration.
     pub fn config(&self) -> &PolicyNetConfig {
         &self.cfg
@@ -344,6 +353,42 @@ mod tests {
         }
         assert_eq!(all.logits.dims(), &[6, 3]);
         assert_eq!(all.values.dims(), &[6]);
+    }
+
+    #[test]
+    fn a_frozen_network_computes_the_same_bits() {
+        let dev = Device::Cpu;
+        let vm = VarMap::new();
+        let mut net = PolicyNet::new(&cfg(HeadKind::Single), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let (t_len, b) = (3, 2);
+        let inp = inputs(t_len * b, None);
+        let keep = Tensor::ones((t_len * b, 1), DType::F32, &dev).unwrap();
+        let h0 = Tensor::randn(0f32, 1.0, (b, 16), &dev).unwrap();
+        let bits = |t: &Tensor| -> Vec<u32> {
+            t.flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        let step_inp = NetInputs {
+            self_feats: inp.self_feats.narrow(0, 0, b).unwrap(),
+            nodes: inp.nodes.narrow(0, 0, b).unwrap(),
+            mask: inp.mask.narrow(0, 0, b).unwrap(),
+            cond: None,
+        };
+        let before = (
+            bits(&net.step(&step_inp, &h0).unwrap().logits),
+            bits(&net.unroll(&inp, &keep, &h0, t_len).unwrap().logits),
+        );
+        net.freeze().unwrap();
+        let after = (
+            bits(&net.step(&step_inp, &h0).unwrap().logits),
+            bits(&net.unroll(&inp, &keep, &h0, t_len).unwrap().logits),
+        );
+        assert_eq!(before, after);
     }
 
     #[test]

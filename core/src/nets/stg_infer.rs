@@ -180,6 +180,14 @@ impl StgInference {
         })
     }
 
+    /// Packs the recurrent weights once ([`Gru::freeze`]), for a network
+    /// whose weights no longer change (a loaded checkpoint).
+    pub fn freeze(&mut self) -> Result<()> {
+        self.ego_first.freeze()?;
+        self.node_first.freeze()?;
+        self.second.freeze()
+    }
+
     /// The configuration.
     pub fn config(&self) -> &StgConfig {
         &self.cfg

@@ -306,6 +306,12 @@ impl Vae {
         Ok(VaeLoss { total, recon, kl })
     }
 
+    /// Packs the inference encoder's weights once ([`Gru::freeze`]), for a
+    /// model whose weights no longer change (a loaded checkpoint).
+    pub fn freeze(&mut self) -> Result<()> {
+        self.enc_fused.freeze()
+    }
+
     /// μ of `n` flat history rows (`n × HIST_OBS_DIM`, as written by
     /// [`crate::obs::history::write_history`]), `[n, latent]`.
     ///
