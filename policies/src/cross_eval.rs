@@ -25,6 +25,8 @@ pub const EGOS: &[(&str, &str)] = &[
     ("liu2022", "ego_liu2022"),
     ("ours_wo_guides", "ego_ours_wo_guides"),
     ("ours", "ego_ours"),
+    // Beyond the paper: `ours` trained over the whole dial (β ~ U(−3, 3)).
+    ("ours_u-3_3", "ego_ours_u-3_3"),
 ];
 
 /// The columns of `cross_eval.csv`.
@@ -33,8 +35,10 @@ pub const CSV_HEADER: &str = "ego,social,success,collision,timeout,ood";
 /// Options of `cross-eval`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct CrossEvalArgs {
-    /// Ego methods (short names: ma2020, liu2022, ours_wo_guides, ours).
-    #[arg(long, value_delimiter = ',', default_value = "ma2020,liu2022,ours_wo_guides,ours")]
+    /// Ego methods (short names: ma2020, liu2022, ours_wo_guides, ours, and
+    /// ours_u-3_3, the robust ego trained over the whole dial). Default:
+    /// every one of them whose checkpoint exists (a missing one is named).
+    #[arg(long, value_delimiter = ',')]
     pub egos: Vec<String>,
     /// Social sets (idm and the learned sets).
     #[arg(long, value_delimiter = ',', default_value = crate::social::ALL_SETS_ARG)]
@@ -88,14 +92,33 @@ pub fn ego_checkpoint(short: &str) -> Result<&'static str> {
     })
 }
 
+/// The egos of [`EGOS`] whose checkpoint (manifest and weights) is in
+/// `dir`, in table order; each missing one is named on stderr.
+pub fn trained_egos(dir: &std::path::Path) -> Vec<String> {
+    EGOS.iter()
+        .filter(|(short, ckpt)| {
+            let there = dir.join(format!("{ckpt}.json")).is_file() && dir.join(format!("{ckpt}.safetensors")).is_file();
+            if !there {
+                eprintln!(
+                    "cross-eval: no checkpoint `{ckpt}` in {}, so no `{short}` row (train it, or name the egos with --egos)",
+                    dir.display()
+                );
+            }
+            there
+        })
+        .map(|(short, _)| short.to_string())
+        .collect()
+}
+
 /// The social sets an ego checkpoint trained against, from its manifest:
-/// IDM always, plus the learned set named in its notes (`train-ego --social`).
+/// IDM always, plus the learned set named in its notes (`train-ego
+/// --social`) and the sets inside it ([`crate::social::sets_within`]).
 pub fn trained_sets(manifest: &tjunction_core::nets::manifest::Manifest) -> Vec<String> {
     let mut sets = vec!["idm".to_string()];
     if let Some(s) = manifest.notes.get("social").and_then(|v| v.as_str())
         && s != "idm"
     {
-        sets.push(s.to_string());
+        sets.extend(crate::social::sets_within(s).into_iter().map(String::from));
     }
     sets
 }
@@ -135,9 +158,19 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
 /// Runs every cell, `jobs` at a time, in table order.
 pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
     anyhow::ensure!(args.set.episodes > 0, "--episodes must be at least 1");
-    anyhow::ensure!(!args.egos.is_empty() && !args.socials.is_empty(), "nothing to evaluate");
+    anyhow::ensure!(!args.socials.is_empty(), "nothing to evaluate");
+    let egos = if args.egos.is_empty() {
+        trained_egos(args.ego_dir())
+    } else {
+        args.egos.clone()
+    };
+    anyhow::ensure!(
+        !egos.is_empty(),
+        "no ego checkpoint in {}: train one first",
+        args.ego_dir().display()
+    );
     let mut todo = Vec::new();
-    for ego in &args.egos {
+    for ego in &egos {
         let ckpt = ego_checkpoint(ego)?;
         let (manifest, _) = checkpoint::read(args.ego_dir(), ckpt).with_context(|| {
             format!(
@@ -415,6 +448,41 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
 mod tests {
     use super::*;
     use crate::eval::Rate;
+
+    #[test]
+    fn an_ego_trained_over_a_wider_dial_has_met_the_narrower_set_of_its_drivers() {
+        let manifest = |social: Option<&str>| {
+            let notes = social.map_or(serde_json::json!({}), |s| serde_json::json!({ "social": s }));
+            serde_json::from_value::<tjunction_core::nets::manifest::Manifest>(serde_json::json!({
+                "name": "ego_x", "kind": "ego", "command": "", "seed": 0, "samples": 1,
+                "wall_time_s": 1.0, "notes": notes,
+            }))
+            .unwrap()
+        };
+        assert_eq!(trained_sets(&manifest(None)), ["idm"]);
+        assert_eq!(trained_sets(&manifest(Some("meta"))), ["idm", "meta"]);
+        assert_eq!(
+            trained_sets(&manifest(Some("meta_u-3_3"))),
+            ["idm", "meta_u-3_3", "meta"]
+        );
+        assert_eq!(
+            trained_sets(&manifest(Some("a2c_u-3_3"))),
+            ["idm", "a2c_u-3_3", "a2c_u-1_3"]
+        );
+        // Other drivers are never covered, whatever their β range.
+        assert!(!trained_sets(&manifest(Some("meta_u-3_3"))).contains(&"meta_wo_guides".to_string()));
+    }
+
+    #[test]
+    fn the_default_egos_are_those_with_a_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(trained_egos(dir.path()).is_empty());
+        for f in ["ego_ours.json", "ego_ours.safetensors", "ego_liu2022.json"] {
+            std::fs::write(dir.path().join(f), b"{}").unwrap();
+        }
+        // liu2022 lacks its weights: not listed.
+        assert_eq!(trained_egos(dir.path()), ["ours"]);
+    }
 
     fn cell(ego: &str, social: &str, ood: bool, s: f64) -> Cell {
         let r = |p| Rate { p, lo: p, hi: p };

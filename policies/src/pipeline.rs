@@ -163,6 +163,20 @@ const OURS_WO_GUIDES: Ego = Ego {
     samples: budget::EGO_OURS,
     seeded: true,
 };
+/// Beyond the paper: the robust ego trained over the whole dial, its
+/// learned episodes from `meta_u-3_3` (β ~ U(−3, 3), where `ours` meets
+/// β ~ U[−1, 3]). Most of `ours`' collisions among `meta_u-3_3` cars are
+/// with cars of β ≤ −1, outside its training range; this row says what
+/// training on them buys, with `meta_u-3_3` (and `meta`) in distribution.
+/// The same seed as `ours`, so the training set is the only difference.
+const OURS_U33: Ego = Ego {
+    name: "ego_ours_u-3_3",
+    flags: ROBUST,
+    social: Some("meta_u-3_3"),
+    seed: 51,
+    samples: budget::EGO_OURS,
+    seeded: false,
+};
 const MA2020: Ego = Ego {
     name: "ego_ma2020",
     flags: &["--traits", "labels", "--vae", "none", SELECT_IDM[0], SELECT_IDM[1]],
@@ -339,6 +353,12 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
     );
     ego(
         &mut push,
+        OURS_U33,
+        "beyond the paper, the robust ego over the whole dial (IDM or meta-policy episodes, β ~ U(−3, 3)):",
+        1780.0,
+    );
+    ego(
+        &mut push,
         MA2020,
         "the Ma et al. 2020 baseline (supervised trait labels, IDM traffic):",
         1600.0,
@@ -350,7 +370,7 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
         600.0,
     );
     push(
-        "cross-evaluation (4 egos × 6 social sets)".into(),
+        "cross-evaluation (5 egos × 6 social sets)".into(),
         Output::Report(args.reports.join("cross_eval.csv")),
         Job::CrossEval(None),
         43.0,

@@ -49,6 +49,7 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         "vae_mixed",
         "ego_ours",
         "ego_ours_wo_guides",
+        "ego_ours_u-3_3",
         "ego_ma2020",
     ] {
         let manifest = std::fs::read_to_string(ck.join(format!("{name}.json"))).unwrap();
@@ -84,7 +85,7 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     }
     let table = std::fs::read_to_string(rp.join("cross_eval.csv")).unwrap();
     assert_eq!(table.lines().next(), Some("ego,social,success,collision,timeout,ood"));
-    assert_eq!(table.lines().count(), 1 + 4 * 6, "{table}");
+    assert_eq!(table.lines().count(), 1 + 5 * 6, "{table}");
     assert!(table.contains("ours,meta,") && table.contains("liu2022,a2c_u-3_3,"));
     let ood = |ego: &str, set: &str| {
         let row = table.lines().find(|l| l.starts_with(&format!("{ego},{set},"))).unwrap();
@@ -93,6 +94,9 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     assert!(!ood("ours", "meta") && !ood("ours", "idm") && ood("ours", "a2c_u-1_3"));
     assert!(ood("liu2022", "meta") && !ood("liu2022", "idm"));
     assert!(ood("ma2020", "meta") && !ood("ma2020", "idm"));
+    // The variant trained among meta_u-3_3 cars has met meta's too.
+    assert!(!ood("ours_u-3_3", "meta_u-3_3") && !ood("ours_u-3_3", "meta") && ood("ours_u-3_3", "meta_wo_guides"));
+    assert!(ood("ours", "meta_u-3_3"));
     // The dial: the three learned drivers at every integer β, for the
     // baseline and both robust egos (the last dial stage).
     let dial = std::fs::read_to_string(rp.join("dial.csv")).unwrap();
@@ -159,7 +163,7 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     let out = bin().args(args(&[])).output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(log.matches("skipped").count(), 23, "every stage skipped:\n{log}");
+    assert_eq!(log.matches("skipped").count(), 24, "every stage skipped:\n{log}");
 
     // The evaluator loads the checkpoint; its last line has the fixed format.
     let out = bin()

@@ -76,6 +76,19 @@ pub fn load_guides(dir: &Path, name: &str) -> Result<PolicyNet> {
 /// The names of the learned social sets of the cross-evaluation.
 pub const SOCIAL_SETS: &[&str] = &["meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3"];
 
+/// The sets whose cars an ego trained among `set`'s cars has met: the set
+/// itself and every set of the same drivers whose β range lies inside its
+/// range (the meta-policy with β ~ U[−1, 3] inside U(−3, 3), the A2C
+/// drivers of −1..3 inside −3..3). A cross-evaluation cell of any other set
+/// is out of that ego's training distribution.
+pub fn sets_within(set: &str) -> Vec<&str> {
+    match set {
+        "meta_u-3_3" => vec!["meta_u-3_3", "meta"],
+        "a2c_u-3_3" => vec!["a2c_u-3_3", "a2c_u-1_3"],
+        other => vec![other],
+    }
+}
+
 /// Every set of the cross-evaluation, IDM first, as the default of a
 /// comma-separated `--socials` flag (`cross-eval`, `oracle`).
 pub const ALL_SETS_ARG: &str = "idm,meta,meta_wo_guides,a2c_u-1_3,meta_u-3_3,a2c_u-3_3";

@@ -57,7 +57,13 @@ from pathlib import Path
 from . import _core
 
 #: Short ego names of the cross-evaluation and their checkpoints.
-EGO_CHECKPOINTS = {"ma2020": "ego_ma2020", "liu2022": "ego_liu2022", "ours_wo_guides": "ego_ours_wo_guides", "ours": "ego_ours"}
+EGO_CHECKPOINTS = {
+    "ma2020": "ego_ma2020",
+    "liu2022": "ego_liu2022",
+    "ours_wo_guides": "ego_ours_wo_guides",
+    "ours": "ego_ours",
+    "ours_u-3_3": "ego_ours_u-3_3",
+}
 
 
 @dataclass(frozen=True)
