@@ -91,9 +91,11 @@ impl Traits {
             "vae" => {
                 let cfg: VaeConfig = serde_json::from_value(manifest.model.clone())
                     .map_err(|e| load("bad VAE description in the manifest", e.to_string()))?;
-                let vae = Vae::new(cfg, vb).map_err(|e| load("building the VAE", e.to_string()))?;
+                let mut vae = Vae::new(cfg, vb).map_err(|e| load("building the VAE", e.to_string()))?;
                 tjunction_core::nets::checkpoint::load_into(&varmap, &bytes)
                     .map_err(|e| load("loading the weights", e.to_string()))?;
+                // Loaded for good: pack the encoder's weights once.
+                vae.freeze().map_err(|e| load("packing the weights", e.to_string()))?;
                 Ok(Traits::Vae {
                     vae: Box::new(vae),
                     tracker: TraitTracker::new(n, 20),
@@ -103,9 +105,10 @@ impl Traits {
             "ego" => {
                 let cfg: EgoModelConfig = serde_json::from_value(manifest.model.clone())
                     .map_err(|e| load("bad model description in the manifest", e.to_string()))?;
-                let model = EgoModel::new(&cfg, vb).map_err(|e| load("building the model", e.to_string()))?;
+                let mut model = EgoModel::new(&cfg, vb).map_err(|e| load("building the model", e.to_string()))?;
                 tjunction_core::nets::checkpoint::load_into(&varmap, &bytes)
                     .map_err(|e| load("loading the weights", e.to_string()))?;
+                model.freeze().map_err(|e| load("packing the weights", e.to_string()))?;
                 if let Some(vae) = model.vae {
                     Ok(Traits::Vae {
                         vae: Box::new(vae),
