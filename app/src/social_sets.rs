@@ -10,29 +10,44 @@
 use crate::drivers::{ExternalChoice, SocialChoice};
 use tjunction_core::sim::BetaDist;
 
+/// What drives a set's cars.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SetDrivers {
+    /// One checkpoint for every car; new cars draw β uniformly from the
+    /// set's range.
+    One(&'static str),
+    /// The A2C driver of each integer β of the set's range
+    /// (`social_a2c_b{β}`); new cars draw one of those integers, and each car
+    /// follows the network nearest its β.
+    A2cPerBeta,
+}
+
 /// One learned social set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SocialSet {
     /// The set's name in the cross-evaluation (`meta`).
     pub name: &'static str,
-    /// The checkpoints driving the social cars: one drives every car; with
-    /// several, each car is driven by the one nearest to its β.
-    pub checkpoints: &'static [&'static str],
+    /// The checkpoints driving its cars.
+    pub drivers: SetDrivers,
     /// The range of the β distribution of new cars.
     pub beta: (f64, f64),
-    /// Whether new cars draw β from the integers of the range (the A2C
-    /// sets) rather than uniformly from it.
-    pub integer_beta: bool,
     /// What it is, for the UI.
     pub about: &'static str,
 }
 
 impl SocialSet {
+    /// The integers of the β range (the A2C sets' networks).
+    fn integer_betas(&self) -> std::ops::RangeInclusive<i32> {
+        self.beta.0.ceil() as i32..=self.beta.1.floor() as i32
+    }
+
     /// The social drivers: the checkpoint (or the per-β set) for every car.
     pub fn social(&self) -> SocialChoice {
-        let external = match self.checkpoints {
-            [one] => ExternalChoice::Checkpoint((*one).into()),
-            set => ExternalChoice::PerBeta(set.iter().map(|n| (*n).into()).collect()),
+        let external = match self.drivers {
+            SetDrivers::One(ckpt) => ExternalChoice::Checkpoint(ckpt.into()),
+            SetDrivers::A2cPerBeta => {
+                ExternalChoice::PerBeta(self.integer_betas().map(|b| format!("social_a2c_b{b}")).collect())
+            }
         };
         SocialChoice {
             external: Some(external),
@@ -42,11 +57,12 @@ impl SocialSet {
 
     /// The β distribution of new cars.
     pub fn beta_dist(&self) -> BetaDist {
-        let (lo, hi) = self.beta;
-        if self.integer_beta {
-            BetaDist::Set((lo.ceil() as i32..=hi.floor() as i32).map(f64::from).collect())
-        } else {
-            BetaDist::Uniform { lo, hi }
+        match self.drivers {
+            SetDrivers::One(_) => BetaDist::Uniform {
+                lo: self.beta.0,
+                hi: self.beta.1,
+            },
+            SetDrivers::A2cPerBeta => BetaDist::Set(self.integer_betas().map(f64::from).collect()),
         }
     }
 }
@@ -55,51 +71,32 @@ impl SocialSet {
 pub const SOCIAL_SETS: [SocialSet; 5] = [
     SocialSet {
         name: "meta",
-        checkpoints: &["social_meta"],
+        drivers: SetDrivers::One("social_meta"),
         beta: (-1.0, 3.0),
-        integer_beta: false,
         about: "the guided meta-policy, β ~ U[−1, 3] (its training range)",
     },
     SocialSet {
         name: "meta_wo_guides",
-        checkpoints: &["social_meta_wo_guides"],
+        drivers: SetDrivers::One("social_meta_wo_guides"),
         beta: (-1.0, 3.0),
-        integer_beta: false,
         about: "the meta-policy trained without guides, β ~ U[−1, 3]",
     },
     SocialSet {
         name: "a2c_u-1_3",
-        checkpoints: &[
-            "social_a2c_b-1",
-            "social_a2c_b0",
-            "social_a2c_b1",
-            "social_a2c_b2",
-            "social_a2c_b3",
-        ],
+        drivers: SetDrivers::A2cPerBeta,
         beta: (-1.0, 3.0),
-        integer_beta: true,
         about: "an A2C driver per integer β, β from {−1, …, 3}; a car follows the network nearest its β",
     },
     SocialSet {
         name: "meta_u-3_3",
-        checkpoints: &["social_meta"],
+        drivers: SetDrivers::One("social_meta"),
         beta: (-3.0, 3.0),
-        integer_beta: false,
         about: "the guided meta-policy out of its range, β ~ U[−3, 3]",
     },
     SocialSet {
         name: "a2c_u-3_3",
-        checkpoints: &[
-            "social_a2c_b-3",
-            "social_a2c_b-2",
-            "social_a2c_b-1",
-            "social_a2c_b0",
-            "social_a2c_b1",
-            "social_a2c_b2",
-            "social_a2c_b3",
-        ],
+        drivers: SetDrivers::A2cPerBeta,
         beta: (-3.0, 3.0),
-        integer_beta: true,
         about: "an A2C driver per integer β, β from {−3, …, 3}; a car follows the network nearest its β",
     },
 ];
@@ -141,12 +138,32 @@ mod tests {
             names,
             ["meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3"]
         );
-        for set in SOCIAL_SETS.iter().filter(|s| s.integer_beta) {
+        for set in SOCIAL_SETS.iter().filter(|s| s.drivers == SetDrivers::A2cPerBeta) {
             let BetaDist::Set(betas) = set.beta_dist() else {
                 panic!("{}: not a set", set.name)
             };
             let wanted: Vec<String> = betas.iter().map(|b| format!("social_a2c_b{b}")).collect();
-            assert_eq!(set.checkpoints, wanted.as_slice(), "{}: one network per β", set.name);
+            assert_eq!(
+                set.social().external,
+                Some(ExternalChoice::PerBeta(wanted)),
+                "{}: one network per β",
+                set.name
+            );
         }
+        // The shipped checkpoints' names (`a2c_name` in policies).
+        assert_eq!(
+            find("a2c_u-1_3").unwrap().social().external,
+            Some(ExternalChoice::PerBeta(
+                [
+                    "social_a2c_b-1",
+                    "social_a2c_b0",
+                    "social_a2c_b1",
+                    "social_a2c_b2",
+                    "social_a2c_b3"
+                ]
+                .map(String::from)
+                .to_vec()
+            ))
+        );
     }
 }

@@ -84,8 +84,11 @@ fn a2c_drag(right: bool) -> Drag {
     probs_after_drag(set.social(), set.beta_dist(), right)
 }
 
-fn total_change(a: &[f32; 3], b: &[f32; 3]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum()
+/// Asserts that the car's action probabilities differ between the two
+/// drags (same car, same state), saying `what` otherwise.
+fn assert_acts_differently(a: &Drag, b: &Drag, what: &str) {
+    let diff: f32 = a.probs.iter().zip(&b.probs).map(|(x, y)| (x - y).abs()).sum();
+    assert!(diff > 1e-3, "{what}: {:?} vs {:?}", a.probs, b.probs);
 }
 
 #[test]
@@ -94,13 +97,7 @@ fn sliders_drive_the_shipped_meta_policy() {
     assert_eq!(a.slot, b.slot, "same seed, same car");
     assert_eq!((a.beta, b.beta), (-3.0, 3.0));
     // Same state, different β: the meta-policy must act differently.
-    let diff = total_change(&a.probs, &b.probs);
-    assert!(
-        diff > 1e-3,
-        "β had no effect on the meta-policy: {:?} vs {:?}",
-        a.probs,
-        b.probs
-    );
+    assert_acts_differently(&a, &b, "β had no effect on the meta-policy");
 }
 
 #[test]
@@ -116,13 +113,7 @@ fn an_a2c_car_dragged_across_the_dial_is_handed_to_another_network() {
     );
     // The A2C networks take no β input: only a different network can
     // change what the car does in the same state.
-    let diff = total_change(&a.probs, &b.probs);
-    assert!(
-        diff > 1e-3,
-        "the β = -3 and +3 networks act alike: {:?} vs {:?}",
-        a.probs,
-        b.probs
-    );
+    assert_acts_differently(&a, &b, "the β = -3 and +3 networks act alike");
 }
 
 #[test]

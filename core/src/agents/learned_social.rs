@@ -227,17 +227,6 @@ impl LearnedSocial {
         Ok(Self::build(name, nets, sampling))
     }
 
-    /// Loads one network from checkpoint bytes.
-    pub fn from_bytes(
-        name: &str,
-        cfg: SocialModelConfig,
-        bytes: &[u8],
-        sampling: Sampling,
-    ) -> Result<Self, AgentError> {
-        let net = SocialNet::from_bytes(name, &cfg, bytes)?;
-        Ok(Self::new(name, net, sampling))
-    }
-
     fn build(name: &str, nets: Vec<SocialNet>, sampling: Sampling) -> Self {
         Self {
             name: name.into(),

@@ -29,16 +29,11 @@ pub fn load_policy(manifest: &Manifest, bytes: &[u8], role: Role) -> Result<Box<
             )?))
         }
         ("ego", Role::Social) => Err(err("it is an ego driver, not a social driver".into())),
-        (kind, Role::Social) if SOCIAL_KINDS.contains(&kind) => {
-            let cfg: SocialModelConfig = serde_json::from_value(manifest.model.clone())
-                .map_err(|e| err(format!("bad model description in the manifest: {e}")))?;
-            Ok(Box::new(LearnedSocial::from_bytes(
-                &manifest.name,
-                cfg,
-                bytes,
-                Sampling::Greedy,
-            )?))
-        }
+        (kind, Role::Social) if SOCIAL_KINDS.contains(&kind) => Ok(Box::new(LearnedSocial::new(
+            &manifest.name,
+            social_net(manifest, bytes)?,
+            Sampling::Greedy,
+        ))),
         (kind, Role::Ego) if SOCIAL_KINDS.contains(&kind) => {
             Err(err("it is a social driver, not an ego driver".into()))
         }
@@ -54,17 +49,24 @@ pub fn load_social_set(name: &str, parts: &[(Manifest, &[u8])]) -> Result<Box<dy
     let nets = parts
         .iter()
         .map(|(manifest, bytes)| {
-            let err = |reason: String| AgentError::Load {
-                name: manifest.name.clone(),
-                reason,
-            };
             if !SOCIAL_KINDS.contains(&manifest.kind.as_str()) {
-                return Err(err(format!("a `{}` is not a social driver", manifest.kind)));
+                return Err(AgentError::Load {
+                    name: manifest.name.clone(),
+                    reason: format!("a `{}` is not a social driver", manifest.kind),
+                });
             }
-            let cfg: SocialModelConfig = serde_json::from_value(manifest.model.clone())
-                .map_err(|e| err(format!("bad model description in the manifest: {e}")))?;
-            SocialNet::from_bytes(&manifest.name, &cfg, bytes)
+            social_net(manifest, bytes)
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Box::new(LearnedSocial::from_set(name, nets, Sampling::Greedy)?))
+}
+
+/// The network of social checkpoint `manifest`, from its model description
+/// and weight bytes (every tensor checked).
+fn social_net(manifest: &Manifest, bytes: &[u8]) -> Result<SocialNet, AgentError> {
+    let cfg: SocialModelConfig = serde_json::from_value(manifest.model.clone()).map_err(|e| AgentError::Load {
+        name: manifest.name.clone(),
+        reason: format!("bad model description in the manifest: {e}"),
+    })?;
+    SocialNet::from_bytes(&manifest.name, &cfg, bytes)
 }
