@@ -218,6 +218,15 @@ def measure(wd, url, args):
             worlds = len(s1["worlds"])
             rows.append((label, speed, fps, steps, steps * worlds, steps * DT, s1["fps"], s1["steps_per_s"]))
             print(f"  {label}, {speed}x: {fps:.1f} frames/s, {steps:.0f} steps/s", flush=True)
+    # The simulation alone in this browser (wasm, candle's inference; no
+    # drawing), the page's first screen and its first ego alone.
+    wd.get(url)
+    wait_for(f"{url} to draw", lambda: page_status(wd) if page_status(wd).get("frames", 0) >= 10 else None,
+             args.timeout)
+    wd.call("POST", wd.s("/timeouts"), {"script": int((4 * args.seconds + 60) * 1000)})
+    bench = wd.call("POST", wd.s("/execute/sync"),
+                    {"script": "return window.tjunction_bench_simulation(arguments[0]);", "args": [args.seconds]},
+                    timeout=4 * args.seconds + 60)
     print(f"\nbackend {s1['backend']}, {args.seconds:.0f} s per row (headless Chromium: "
           "WebGL2 on SwiftShader unless --gpu)")
     print("| scene | speed | frames/s | lockstep steps/s | world steps/s | x real time | page's own fps, steps/s |")
@@ -225,6 +234,13 @@ def measure(wd, url, args):
     for label, speed, fps, steps, wsteps, x, own_fps, own_steps in rows:
         own = f"{own_fps:.0f}, {own_steps:.0f}" if own_fps is not None and own_steps is not None else "-"
         print(f"| {label} | {speed}x | {fps:.1f} | {steps:.0f} | {wsteps:.0f} | {x:.0f}x | {own} |")
+    print()
+    for key, label in [("compare", "compare mode"), ("one_ego", "one ego")]:
+        b = bench[key]
+        rate = b["lockstep_steps_per_s"]
+        errors = f" (errors: {b['errors']})" if b["errors"] else ""
+        print(f"simulation alone in the browser, {label} ({b['worlds']} worlds), every car learned: "
+              f"{rate:.0f} lockstep steps/s ({rate * DT:.0f}x real time){errors}")
 
 
 def run(args):
@@ -323,6 +339,17 @@ def run(args):
             break
         else:
             raise AssertionError("could not set any car's beta in both worlds")
+        # The benchmark hook steps the page's scene without the UI: both
+        # egos in lockstep with the fetched drivers, and bad input throws.
+        bench = wd.js("return window.tjunction_bench_simulation(0.5);")
+        assert bench["compare"]["worlds"] == 2 and bench["one_ego"]["worlds"] == 1, f"bench {bench}"
+        for key in ("compare", "one_ego"):
+            assert bench[key]["lockstep_steps_per_s"] > 0 and not bench[key]["errors"], f"bench {bench}"
+        msg = wd.js("try { window.tjunction_bench_simulation(-1); return null; }"
+                    " catch (e) { return String(e.message || e); }")
+        assert msg and "seconds must be" in msg, f"a negative duration should throw; got {msg}"
+        print(f"simulation alone for 0.5 s: {bench['compare']['lockstep_steps_per_s']:.0f} lockstep steps/s "
+              f"in compare mode, {bench['one_ego']['lockstep_steps_per_s']:.0f} with one ego")
         page_status(wd)
         print("browser test passed")
     finally:

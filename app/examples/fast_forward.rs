@@ -68,13 +68,7 @@ fn simulation(compare: bool, seconds: f64) -> f64 {
         return f64::NAN;
     };
     let t0 = Instant::now();
-    let mut steps = 0u64;
-    while t0.elapsed().as_secs_f64() < seconds {
-        if !r.step_once() {
-            r.reset(r.seed() + 1);
-        }
-        steps += 1;
-    }
+    let steps = r.step_for(seconds, &|| t0.elapsed().as_secs_f64());
     steps as f64 / t0.elapsed().as_secs_f64()
 }
 

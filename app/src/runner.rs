@@ -466,6 +466,28 @@ impl Runner {
         }
     }
 
+    /// Steps in lockstep for `seconds` by the clock `now` (seconds), each
+    /// finished episode reset with the next seed, and returns the lockstep
+    /// steps made: the simulation alone, without the UI, as the viewer's
+    /// benchmarks measure it (`fast_forward` on the desktop, the page's
+    /// `tjunction_bench_simulation` in a browser). Stops early if a driver
+    /// fails (its message is in [`Self::errors`]).
+    pub fn step_for(&mut self, seconds: f64, now: &dyn Fn() -> f64) -> u64 {
+        let t0 = now();
+        let mut steps = 0u64;
+        while now() - t0 < seconds {
+            if self.step_once() {
+                steps += 1;
+            } else if self.step_error.is_some() {
+                break;
+            } else {
+                // Every episode finished: the reset is not a step.
+                self.reset(self.seed() + 1);
+            }
+        }
+        steps
+    }
+
     /// Every world's ego action and social actions (`MAX_SOCIAL` per world).
     fn actions(&mut self) -> Result<(Vec<u8>, Vec<u8>), String> {
         let n = self.worlds.len();
@@ -657,6 +679,31 @@ mod tests {
             &Catalogue::default(),
         )
         .unwrap()
+    }
+
+    #[test]
+    fn step_for_steps_until_its_clock_runs_out_across_episodes() {
+        let mut r = runner();
+        // A clock that moves 1/8 s (exact in binary) each time it is read:
+        // 0 at the start, then once per loop, so 150 s are 1199 loops: more
+        // than two episodes of a standing ego (500 steps each), each reset
+        // with the next seed, and the two resets are not steps.
+        let t = std::cell::Cell::new(-0.125);
+        let now = || {
+            t.set(t.get() + 0.125);
+            t.get()
+        };
+        let seed = r.seed();
+        let before = r.total_steps();
+        let steps = r.step_for(150.0, &now);
+        assert_eq!(steps, 1197);
+        assert_eq!(r.total_steps() - before, steps, "the count is the steps made");
+        assert_eq!(
+            r.seed(),
+            seed + 2,
+            "two finished episodes, each reset with the next seed"
+        );
+        assert_eq!(r.errors().count(), 0);
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The browser entry (wasm32 only): [`start`] fetches the shipped
 //! checkpoints and runs eframe's web runner on the page's canvas with the app
-//! built from the URL query and those checkpoints; [`tjunction_status`] and [`tjunction_set_beta`] are the
-//! page's hooks (the page puts them on `window`). A panic shows its message
+//! built from the URL query and those checkpoints; [`tjunction_status`],
+//! [`tjunction_set_beta`] and [`tjunction_bench_simulation`] are the page's
+//! hooks (the page puts them on `window`). A panic shows its message
 //! in the page's `#error` element.
 
 use crate::query::{self, Backend};
@@ -9,14 +10,17 @@ use crate::shipped::{self, Fetched};
 use crate::status::{self, PageInfo};
 use std::cell::RefCell;
 use std::rc::Rc;
-use tjunction_app::SandboxApp;
 use tjunction_app::command::Command;
+use tjunction_app::runner::Runner;
+use tjunction_app::{AppOptions, SandboxApp};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
 /// The app and what the page knows about it, shared by the frame and the hooks.
 struct Page {
     app: SandboxApp,
+    /// The options the app started with (the benchmark's scene).
+    options: AppOptions,
     info: PageInfo,
     pending: Vec<Command>,
     ctx: Option<egui::Context>,
@@ -91,7 +95,7 @@ async fn run(canvas_id: &str) -> Result<(), JsValue> {
         .map_err(|_| format!("#{canvas_id} is not a canvas"))?;
     let options = query::parse(&search);
     let (fetched, fetch_errors) = fetch_checkpoints(&window).await?;
-    let mut app = SandboxApp::with_catalogue(options.app, shipped::catalogue(fetched));
+    let mut app = SandboxApp::with_catalogue(options.app.clone(), shipped::catalogue(fetched));
     // The frame's simulation steps stop after the app's time budget, so
     // fast-forward stays smooth (Date.now: whole milliseconds, enough for it).
     app.set_clock(Box::new(|| js_sys::Date::now() / 1000.0));
@@ -103,6 +107,7 @@ async fn run(canvas_id: &str) -> Result<(), JsValue> {
     }
     let page = Rc::new(RefCell::new(Page {
         app,
+        options: options.app,
         info: PageInfo::default(),
         pending: Vec::new(),
         ctx: None,
@@ -242,5 +247,43 @@ pub fn tjunction_set_beta(slot: f64, beta: f64) -> Result<(), JsError> {
             ctx.request_repaint();
         }
         Ok(())
+    })
+}
+
+/// How fast the simulation alone runs in this browser, without the UI: a
+/// fresh runner of the page's scene (its egos side by side, its social
+/// drivers, from the fetched checkpoints) and the same scene with its first
+/// ego alone, each stepped for `seconds` (`Runner::step_for`; this blocks the
+/// page meanwhile). Returns JSON: `compare` and `one_ego`, each with
+/// `worlds`, `lockstep_steps_per_s` and `errors`. `web/browser_test.py
+/// --measure` prints it beside the frame rates.
+#[wasm_bindgen]
+pub fn tjunction_bench_simulation(seconds: f64) -> Result<String, JsError> {
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 60.0) {
+        return Err(JsError::new(&format!("seconds must be in (0, 60], got {seconds}")));
+    }
+    with_page(|p| {
+        let egos = p.options.egos();
+        let mut rows = serde_json::Map::new();
+        for (key, egos) in [("compare", egos.clone()), ("one_ego", egos[..1].to_vec())] {
+            let worlds = egos.len();
+            let mut r = Runner::with_egos(
+                0,
+                egos,
+                p.options.social.clone(),
+                p.options.beta.clone(),
+                p.app.catalogue(),
+            )?;
+            let now = || js_sys::Date::now() / 1000.0;
+            let t0 = now();
+            let steps = r.step_for(seconds, &now);
+            let rate = steps as f64 / (now() - t0).max(1e-3);
+            let errors: Vec<&str> = r.errors().collect();
+            rows.insert(
+                key.into(),
+                serde_json::json!({"worlds": worlds, "lockstep_steps_per_s": rate, "errors": errors}),
+            );
+        }
+        Ok(serde_json::Value::Object(rows).to_string())
     })
 }
