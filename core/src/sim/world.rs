@@ -17,6 +17,7 @@ use crate::error::{Result, SimError};
 use crate::rng::Rng;
 use glam::DVec2;
 use std::f64::consts::FRAC_PI_2;
+use std::hint::select_unpredictable;
 
 /// Number of social vehicle slots.
 pub const MAX_SOCIAL: usize = 12;
@@ -206,6 +207,16 @@ impl EgoBox {
         let corners = geometry::car_corners(center, libm::cos(heading), libm::sin(heading));
         let (x, y) = geometry::bounds(&corners);
         Self { corners, x, y }
+    }
+
+    /// A lower bound of the distance from this box to the axis-aligned car
+    /// box at `c`: the distance between their bounding boxes (the ego's
+    /// box lies inside its own), 0 if those overlap. (Adding the gaps on
+    /// the ego's own axes skipped few more exact distances than it cost.)
+    fn distance_lower_bound(&self, c: DVec2) -> f64 {
+        let gx = self.x.gap(Interval::around(c.x, geometry::CAR_LENGTH * 0.5)).max(0.0);
+        let gy = self.y.gap(Interval::around(c.y, geometry::CAR_WIDTH * 0.5)).max(0.0);
+        (gx * gx + gy * gy).sqrt()
     }
 }
 
@@ -553,34 +564,47 @@ impl World {
     /// Recomputes every car's social-only front car for the current state
     /// (`scenario.md` §5.2).
     pub(crate) fn refresh_fronts(&mut self) {
-        for i in 1..N_SLOTS {
-            self.front[i] = NO_FRONT;
-            self.front_gap[i] = f64::INFINITY;
-            if !self.present[i] {
-                continue;
-            }
+        self.front = [NO_FRONT; N_SLOTS];
+        self.front_gap = [f64::INFINITY; N_SLOTS];
+        let (cars, n) = self.present_cars();
+        for &i in &cars[..n] {
+            let i = i as usize;
             let (xi, yi, di) = (self.x[i], self.y[i], self.dir[i]);
-            // One pass without branches (the cars' order is random, so the
-            // branches of a skip-and-compare loop mispredicted; this made
-            // `bench_sim` 1.13-1.18x faster): the first car of smallest gap
-            // wins, as before.
+            // Without branches (the cars' order is random, so a
+            // skip-and-compare loop mispredicted; `select_unpredictable`
+            // keeps LLVM from turning the selects back into branches): the
+            // first car of smallest gap wins, as before.
             let (mut best, mut arg) = (f64::INFINITY, NO_FRONT);
-            for j in 1..N_SLOTS {
-                let ahead = (self.x[j] - xi) * di;
+            for &j in &cars[..n] {
+                let ahead = (self.x[j as usize] - xi) * di;
                 // Both boxes are axis-aligned of the same size, so the
                 // end-to-end gaps are centre distances minus the extents.
                 let gap = ahead - geometry::CAR_LENGTH;
-                let front = self.present[j]
-                    & (j != i)
+                let front = (j as usize != i)
                     & (ahead > FRONT_MIN_DIST)
-                    & ((self.y[j] - yi).abs() - geometry::CAR_WIDTH < FRONT_MIN_OVERLAP);
+                    & ((self.y[j as usize] - yi).abs() - geometry::CAR_WIDTH < FRONT_MIN_OVERLAP);
                 let closer = front & (gap < best);
-                best = if closer { gap } else { best };
-                arg = if closer { j as u8 } else { arg };
+                // The select on the bits: a float select compiles to a branch.
+                best = f64::from_bits(select_unpredictable(closer, gap.to_bits(), best.to_bits()));
+                arg = select_unpredictable(closer, j, arg);
             }
             self.front_gap[i] = best;
             self.front[i] = arg;
         }
+    }
+
+    /// The slots of the social cars present, ascending, and their count:
+    /// loops over them instead of testing every slot, whose presence is
+    /// data the branch predictor cannot learn.
+    #[inline]
+    fn present_cars(&self) -> ([u8; MAX_SOCIAL], usize) {
+        let mut cars = [0u8; MAX_SOCIAL];
+        let mut n = 0;
+        for i in 1..N_SLOTS {
+            cars[n.min(MAX_SOCIAL - 1)] = i as u8;
+            n += self.present[i] as usize;
+        }
+        (cars, n)
     }
 
     fn social_front(&self, i: usize) -> Option<Front> {
@@ -680,15 +704,17 @@ impl World {
                 n: N_ACTIONS,
             });
         }
-        for i in 1..N_SLOTS {
-            let a = social_actions[i - 1];
-            if self.present[i] && self.driver[i] == Driver::External && a as usize >= N_ACTIONS {
-                return Err(SimError::InvalidAction {
-                    agent: format!("social slot {i}"),
-                    action: a,
-                    n: N_ACTIONS,
-                });
-            }
+        let bad = |i: usize| {
+            self.present[i] & (self.driver[i] == Driver::External) & (social_actions[i - 1] as usize >= N_ACTIONS)
+        };
+        if (1..N_SLOTS).fold(false, |any, i| any | bad(i))
+            && let Some(i) = (1..N_SLOTS).find(|&i| bad(i))
+        {
+            return Err(SimError::InvalidAction {
+                agent: format!("social slot {i}"),
+                action: social_actions[i - 1],
+                n: N_ACTIONS,
+            });
         }
         if self.done {
             return Err(SimError::InvalidSlot {
@@ -697,6 +723,8 @@ impl World {
             });
         }
         let dt = self.cfg.dt;
+        let (cars, n_cars) = self.present_cars();
+        let cars = &cars[..n_cars];
         let mut out = StepOutput {
             active: self.present,
             ..StepOutput::default()
@@ -710,12 +738,18 @@ impl World {
         let mut blocker = EGO;
         if self.cfg.brake_enabled {
             let reach = 2.0 * CAR_RADIUS + self.cfg.brake_concern;
-            for j in 1..N_SLOTS {
-                if !self.present[j] {
-                    continue;
-                }
+            // A car whose box is surely beyond the concern distance (by a
+            // lower bound of the distance, with a margin far above rounding)
+            // cannot fire the brake: the exact box distance is then skipped,
+            // with the same outcome.
+            let clear = self.cfg.brake_concern + 1e-9;
+            for &j in cars {
+                let j = j as usize;
                 let c = self.position(j);
                 if (c - self.position(EGO)).length_squared() > reach * reach {
+                    continue;
+                }
+                if pre.distance_lower_bound(c) > clear {
                     continue;
                 }
                 let other = geometry::aabb_corners(c);
@@ -741,19 +775,16 @@ impl World {
         };
         let mut ax = [0.0; N_SLOTS];
         let mut ay = [0.0; N_SLOTS];
-        for i in 1..N_SLOTS {
-            if self.present[i] {
-                ax[i] = self.social_accel(i, social_actions[i - 1], &pre);
-                let lane_y = Lane::of_y(self.y[i]).center_y();
-                ay[i] = (2.0 * (lane_y - self.y[i]) - 2.0 * self.vy[i]).clamp(-1.0, 1.0);
-            }
+        for &i in cars {
+            let i = i as usize;
+            ax[i] = self.social_accel(i, social_actions[i - 1], &pre);
+            let lane_y = Lane::of_y(self.y[i]).center_y();
+            ay[i] = (2.0 * (lane_y - self.y[i]) - 2.0 * self.vy[i]).clamp(-1.0, 1.0);
         }
 
         // 3. Integrate (trapezoid on position).
-        for i in 1..N_SLOTS {
-            if !self.present[i] {
-                continue;
-            }
+        for &i in cars {
+            let i = i as usize;
             let (mut nvx, mut nvy) = (self.vx[i] + ax[i] * dt, self.vy[i] + ay[i] * dt);
             let sp2 = nvx * nvx + nvy * nvy;
             if sp2 > MAX_SPEED * MAX_SPEED {
@@ -791,10 +822,8 @@ impl World {
         let ego_p = self.position(EGO);
         let mut ego_hit = false;
         let mut social_failed = [false; N_SLOTS];
-        for i in 1..N_SLOTS {
-            if !self.present[i] {
-                continue;
-            }
+        for (k, &i) in cars.iter().enumerate() {
+            let i = i as usize;
             let c = self.position(i);
             if (c - ego_p).length_squared() <= 4.0 * CAR_RADIUS * CAR_RADIUS
                 && geometry::boxes_intersect(&ego_c, &geometry::aabb_corners(c))
@@ -810,14 +839,14 @@ impl World {
                 ego_hit = true;
                 social_failed[i] = true;
             }
-            for j in (i + 1)..N_SLOTS {
-                if self.present[j]
-                    && (self.x[j] - c.x).abs() <= geometry::CAR_LENGTH
-                    && (self.y[j] - c.y).abs() <= geometry::CAR_WIDTH
-                {
-                    social_failed[i] = true;
-                    social_failed[j] = true;
-                }
+            // Without branches: which pairs touch is data the predictor
+            // cannot learn.
+            for &j in &cars[k + 1..] {
+                let j = j as usize;
+                let touch = ((self.x[j] - c.x).abs() <= geometry::CAR_LENGTH)
+                    & ((self.y[j] - c.y).abs() <= geometry::CAR_WIDTH);
+                social_failed[i] |= touch;
+                social_failed[j] |= touch;
             }
         }
         let off_road = !geometry::on_road(ego_p);
@@ -847,10 +876,8 @@ impl World {
             AgentEvent::None
         };
         out.done[EGO] = episode_done;
-        for i in 1..N_SLOTS {
-            if !out.active[i] {
-                continue;
-            }
+        for &i in cars {
+            let i = i as usize;
             let left = (self.x[i] - self.dir[i] * geometry::WINDOW_RIGHT) * self.dir[i] > 0.0;
             let (ri, ev) = if social_failed[i] {
                 (rc.fail, AgentEvent::Failed)
@@ -871,8 +898,9 @@ impl World {
 
         // 7–8. Remove finished cars and spawn, unless the episode is over.
         if !ego_terminal {
-            for i in 1..N_SLOTS {
-                if out.active[i] && out.event[i] != AgentEvent::None {
+            for &i in cars {
+                let i = i as usize;
+                if out.event[i] != AgentEvent::None {
                     self.present[i] = false;
                     self.history.forget(i);
                 }
@@ -968,10 +996,9 @@ impl World {
     fn record_history(&mut self) {
         self.history.advance();
         let pre = self.ego_box;
-        for i in 1..N_SLOTS {
-            if !self.present[i] {
-                continue;
-            }
+        let (cars, n) = self.present_cars();
+        for &i in &cars[..n] {
+            let i = i as usize;
             let d = self.dir[i];
             let mut front: Option<(f64, f64)> = None;
             let j = self.front[i];
@@ -1026,5 +1053,38 @@ impl World {
             }
         }
         h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // tests fail loudly by design
+    use super::*;
+
+    #[test]
+    fn the_brake_filter_never_exceeds_the_box_distance() {
+        let mut rng = Rng::new(5);
+        let mut met = 0;
+        for _ in 0..20_000 {
+            // Square to the road in a quarter of the placements.
+            let heading = if rng.bernoulli(0.25) {
+                std::f64::consts::FRAC_PI_2 * rng.below(4) as f64
+            } else {
+                rng.uniform_range(-3.2, 3.2)
+            };
+            let ego = EgoBox::new(
+                DVec2::new(rng.uniform_range(-3.0, 3.0), rng.uniform_range(-3.0, 3.0)),
+                heading,
+            );
+            let c = DVec2::new(rng.uniform_range(-12.0, 12.0), rng.uniform_range(-12.0, 12.0));
+            let (_, _, d) = geometry::closest_points(&ego.corners, &geometry::aabb_corners(c));
+            let lb = ego.distance_lower_bound(c);
+            assert!(lb <= d + 1e-12, "bound {lb} above the distance {d}");
+            met += usize::from(d > 0.0 && (d - lb).abs() < 1e-9);
+        }
+        // Placements with the ego square to the road are bounded exactly.
+        assert!(met > 0, "never exact");
+        let ego = EgoBox::new(DVec2::ZERO, 0.0);
+        assert!((ego.distance_lower_bound(DVec2::new(0.0, 2.5)) - 0.5).abs() < 1e-12);
     }
 }
