@@ -162,6 +162,8 @@ def report_links(name: str) -> str:
 def generate() -> str:
     manifests = []
     for path in sorted(CHECKPOINTS.glob("*.json")):
+        if ".resume" in path.name:
+            continue  # a training run's resume state, not a checkpoint
         m = json.loads(path.read_text(encoding="utf-8"))
         weights = path.with_suffix(".safetensors")
         manifests.append((path, weights, m))
