@@ -297,8 +297,7 @@ impl World {
         if self.cfg.traffic {
             self.place_initial_traffic();
         }
-        self.refresh_fronts();
-        self.record_history();
+        self.refresh_fronts_and_history();
     }
 
     /// The configuration.
@@ -564,10 +563,23 @@ impl World {
     /// Recomputes every car's social-only front car for the current state
     /// (`scenario.md` §5.2).
     pub(crate) fn refresh_fronts(&mut self) {
+        let (cars, n) = self.present_cars();
+        self.refresh_fronts_of(&cars[..n]);
+    }
+
+    /// After a reset or a step: the fronts, then the history entry of the
+    /// new state, over one list of the cars present.
+    fn refresh_fronts_and_history(&mut self) {
+        let (cars, n) = self.present_cars();
+        self.refresh_fronts_of(&cars[..n]);
+        self.record_history(&cars[..n]);
+    }
+
+    /// [`Self::refresh_fronts`] for the present cars `cars`.
+    fn refresh_fronts_of(&mut self, cars: &[u8]) {
         self.front = [NO_FRONT; N_SLOTS];
         self.front_gap = [f64::INFINITY; N_SLOTS];
-        let (cars, n) = self.present_cars();
-        for &i in &cars[..n] {
+        for &i in cars {
             let i = i as usize;
             let (xi, yi, di) = (self.x[i], self.y[i], self.dir[i]);
             // Without branches (the cars' order is random, so a
@@ -575,7 +587,7 @@ impl World {
             // keeps LLVM from turning the selects back into branches): the
             // first car of smallest gap wins, as before.
             let (mut best, mut arg) = (f64::INFINITY, NO_FRONT);
-            for &j in &cars[..n] {
+            for &j in cars {
                 let ahead = (self.x[j as usize] - xi) * di;
                 // Both boxes are axis-aligned of the same size, so the
                 // end-to-end gaps are centre distances minus the extents.
@@ -707,9 +719,7 @@ impl World {
         let bad = |i: usize| {
             self.present[i] & (self.driver[i] == Driver::External) & (social_actions[i - 1] as usize >= N_ACTIONS)
         };
-        if (1..N_SLOTS).fold(false, |any, i| any | bad(i))
-            && let Some(i) = (1..N_SLOTS).find(|&i| bad(i))
-        {
+        if let Some(i) = (1..N_SLOTS).find(|&i| bad(i)) {
             return Err(SimError::InvalidAction {
                 agent: format!("social slot {i}"),
                 action: social_actions[i - 1],
@@ -924,8 +934,7 @@ impl World {
             }
         });
         self.done = episode_done;
-        self.refresh_fronts();
-        self.record_history();
+        self.refresh_fronts_and_history();
         self.out = out;
         Ok(&self.out)
     }
@@ -991,13 +1000,13 @@ impl World {
         }
     }
 
-    /// Appends the current state to the trait-inference history. The front
-    /// search here includes the ego (`scenario.md` §8.2).
-    fn record_history(&mut self) {
+    /// Appends the current state of the present cars `cars` to the
+    /// trait-inference history. The front search here includes the ego
+    /// (`scenario.md` §8.2).
+    fn record_history(&mut self, cars: &[u8]) {
         self.history.advance();
         let pre = self.ego_box;
-        let (cars, n) = self.present_cars();
-        for &i in &cars[..n] {
+        for &i in cars {
             let i = i as usize;
             let d = self.dir[i];
             let mut front: Option<(f64, f64)> = None;
