@@ -197,17 +197,17 @@ DT = 0.1
 def measure(wd, url, args):
     """Prints the page's frames/s and simulation steps/s at 1x and at the fastest speed."""
     rows = []
+
+    def drawing():
+        s = page_status(wd)
+        return s if s.get("frames", 0) >= 10 else None
+
     for label, query in [("compare mode, 2 egos, every car learned", ""),
                          ("one ego, every car learned", "compare=none")]:
         for speed in (1, MAX_SPEED):
             page = f"{url}?speed={speed}" + (f"&{query}" if query else "")
             wd.get(page)
-
-            def running():
-                s = page_status(wd)
-                return s if s.get("frames", 0) >= 10 else None
-
-            wait_for(f"{page} to draw", running, args.timeout)
+            wait_for(f"{page} to draw", drawing, args.timeout)
             time.sleep(2)  # warm-up: the first frames load the policies' code paths
             s0, t0 = wd.js(STATUS), time.time()
             time.sleep(args.seconds)
@@ -221,8 +221,7 @@ def measure(wd, url, args):
     # The simulation alone in this browser (wasm, candle's inference; no
     # drawing), the page's first screen and its first ego alone.
     wd.get(url)
-    wait_for(f"{url} to draw", lambda: page_status(wd) if page_status(wd).get("frames", 0) >= 10 else None,
-             args.timeout)
+    wait_for(f"{url} to draw", drawing, args.timeout)
     wd.call("POST", wd.s("/timeouts"), {"script": int((4 * args.seconds + 60) * 1000)})
     bench = wd.call("POST", wd.s("/execute/sync"),
                     {"script": "return window.tjunction_bench_simulation(arguments[0]);", "args": [args.seconds]},

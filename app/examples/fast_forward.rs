@@ -68,8 +68,8 @@ fn simulation(compare: bool, seconds: f64) -> f64 {
         return f64::NAN;
     };
     let t0 = Instant::now();
-    let steps = r.step_for(seconds, &|| t0.elapsed().as_secs_f64());
-    steps as f64 / t0.elapsed().as_secs_f64()
+    let (steps, took) = r.step_for(seconds, &|| t0.elapsed().as_secs_f64());
+    steps as f64 / took
 }
 
 fn main() {

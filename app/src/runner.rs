@@ -468,24 +468,28 @@ impl Runner {
 
     /// Steps in lockstep for `seconds` by the clock `now` (seconds), each
     /// finished episode reset with the next seed, and returns the lockstep
-    /// steps made: the simulation alone, without the UI, as the viewer's
-    /// benchmarks measure it (`fast_forward` on the desktop, the page's
-    /// `tjunction_bench_simulation` in a browser). Stops early if a driver
-    /// fails (its message is in [`Self::errors`]).
-    pub fn step_for(&mut self, seconds: f64, now: &dyn Fn() -> f64) -> u64 {
+    /// steps made and the seconds they took by that clock: the simulation
+    /// alone, without the UI, as the viewer's benchmarks measure it
+    /// (`fast_forward` on the desktop, the page's `tjunction_bench_simulation`
+    /// in a browser). Stops early if a driver fails (its message is in
+    /// [`Self::errors`]).
+    pub fn step_for(&mut self, seconds: f64, now: &dyn Fn() -> f64) -> (u64, f64) {
         let t0 = now();
         let mut steps = 0u64;
-        while now() - t0 < seconds {
+        loop {
+            let elapsed = now() - t0;
+            if elapsed >= seconds {
+                return (steps, elapsed);
+            }
             if self.step_once() {
                 steps += 1;
             } else if self.step_error.is_some() {
-                break;
+                return (steps, now() - t0);
             } else {
                 // Every episode finished: the reset is not a step.
                 self.reset(self.seed() + 1);
             }
         }
-        steps
     }
 
     /// Every world's ego action and social actions (`MAX_SOCIAL` per world).
@@ -695,8 +699,9 @@ mod tests {
         };
         let seed = r.seed();
         let before = r.total_steps();
-        let steps = r.step_for(150.0, &now);
+        let (steps, seconds) = r.step_for(150.0, &now);
         assert_eq!(steps, 1197);
+        assert_eq!(seconds, 150.0, "the time of the read that ended it");
         assert_eq!(r.total_steps() - before, steps, "the count is the steps made");
         assert_eq!(
             r.seed(),

@@ -274,10 +274,8 @@ pub fn tjunction_bench_simulation(seconds: f64) -> Result<String, JsError> {
                 p.options.beta.clone(),
                 p.app.catalogue(),
             )?;
-            let now = || js_sys::Date::now() / 1000.0;
-            let t0 = now();
-            let steps = r.step_for(seconds, &now);
-            let rate = steps as f64 / (now() - t0).max(1e-3);
+            let (steps, took) = r.step_for(seconds, &|| js_sys::Date::now() / 1000.0);
+            let rate = steps as f64 / took.max(1e-3);
             let errors: Vec<&str> = r.errors().collect();
             rows.insert(
                 key.into(),
