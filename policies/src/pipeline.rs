@@ -1,7 +1,10 @@
 //! `pipeline`: reproduces every checkpoint and report of the project from
 //! nothing, stage by stage in the order of `method.md` §6, skipping stages
 //! whose outputs exist (unless `--force`), with the elapsed time and an
-//! estimate of the time left before every stage.
+//! estimate of the time left before every stage. A report counts as
+//! existing only while it is not older than the checkpoints it was made
+//! from, so retraining an ego or shipping another seed redoes the
+//! evaluations that describe it.
 //!
 //! Stages: IDM trait windows → the VAE → the baseline ego `ego_liu2022` →
 //! the social drivers and their reports (`train-social`) → mixed windows
@@ -33,7 +36,7 @@ use crate::vae::{self, CollectArgs, PretrainVaeArgs};
 use anyhow::{Context, Result};
 use clap::Parser;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant, SystemTime};
 
 /// Options of `pipeline`.
 #[derive(clap::Args, Debug, Clone)]
@@ -59,6 +62,11 @@ pub struct PipelineArgs {
     /// shipped results use 3).
     #[arg(long, default_value_t = 1)]
     pub seeds: usize,
+    /// Print every stage and whether it would run or be skipped, and run
+    /// nothing (a report after a stage that would run may be redone too,
+    /// once that stage has written its checkpoints).
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 #[derive(Parser)]
@@ -92,10 +100,63 @@ enum Output {
     /// A file, or a checkpoint made from it (collected data is not kept
     /// once the VAE trained on it exists).
     FileOr(PathBuf, &'static str),
-    /// A report file.
-    Report(PathBuf),
-    /// The dial report with rows for this ego.
-    DialWith(PathBuf, &'static str),
+    /// A report file, made from these input files (it is redone when older
+    /// than one of them: [`fresh`]).
+    Report(PathBuf, Vec<PathBuf>),
+    /// The dial report with rows for this ego, made from these input files.
+    DialWith(PathBuf, &'static str, Vec<PathBuf>),
+}
+
+/// How much older than one of its inputs a report may be and still count as
+/// made from it: a clean checkout writes every file within seconds, in no set
+/// order, while a checkpoint newer than its report by more than this was
+/// trained or shipped after the report was made.
+const STALE_SLACK: Duration = Duration::from_secs(60);
+
+/// When a file was last written, if it exists.
+fn modified(path: &Path) -> Option<SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// The first of `inputs` written more than [`STALE_SLACK`] after `output`
+/// (an input that does not exist does not count).
+fn newer_input<'a>(output: &Path, inputs: &'a [PathBuf]) -> Option<&'a Path> {
+    let made = modified(output)?;
+    inputs
+        .iter()
+        .find(|i| modified(i).is_some_and(|t| t > made + STALE_SLACK))
+        .map(PathBuf::as_path)
+}
+
+/// Whether the report `output` exists and is not older than its inputs: a
+/// cross-evaluation made before an ego was retrained or a better seed
+/// shipped is stale, and a run that skipped it would leave figures that no
+/// longer describe the shipped checkpoints.
+fn fresh(output: &Path, inputs: &[PathBuf]) -> bool {
+    output.is_file() && newer_input(output, inputs).is_none()
+}
+
+/// The manifests of checkpoints `names` in `dir`: what a report made from
+/// them depends on (each run and each shipped seed rewrites its manifest).
+fn manifests<S: AsRef<str>>(dir: &Path, names: &[S]) -> Vec<PathBuf> {
+    names.iter().map(|n| checkpoint::paths(dir, n.as_ref()).1).collect()
+}
+
+/// The social drivers that the social sets are made of.
+fn social_checkpoints() -> Vec<String> {
+    let mut v = strings(&["social_meta", "social_meta_wo_guides"]);
+    v.extend(A2C_BETAS.iter().map(|b| a2c_name(*b)));
+    v
+}
+
+/// The checkpoints an evaluation of the egos `egos` (short names, as
+/// `--egos` takes them) among the social sets reads: the egos, the trait
+/// VAEs and the social drivers.
+fn evaluation_checkpoints(egos: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = egos.iter().map(|e| format!("ego_{e}")).collect();
+    v.extend(strings(&["vae", "vae_mixed"]));
+    v.extend(social_checkpoints());
+    v
 }
 
 /// Whether the dial report `csv` has rows for the ego `ego`.
@@ -196,7 +257,8 @@ enum Job {
     /// Ship the best-validated seed of an ego.
     Ship(Ego),
     Social,
-    Dial(&'static str),
+    /// The dial check with these egos (short names).
+    Dial(&'static [&'static str]),
     CollectMixed,
     PretrainMixed,
     /// The cross-evaluation of the shipped egos (`None`) or of one seed's.
@@ -246,6 +308,12 @@ mod budget {
 
 /// The egos of a seed's cross-evaluation (short names).
 const SEEDED_EGOS: &str = "liu2022,ours_wo_guides,ours";
+/// The egos of the cross-evaluation of the shipped checkpoints.
+const SHIPPED_EGOS: [&str; 5] = ["liu2022", "ours_wo_guides", "ours", "ours_u-3_3", "ma2020"];
+/// The egos of the qualitative figure (`qualitative`'s default).
+const QUALITATIVE_EGOS: [&str; 2] = ["liu2022", "ours"];
+/// The egos of the final dial check.
+const DIAL_EGOS: [&str; 3] = ["liu2022", "ours_wo_guides", "ours"];
 
 /// Where the IDM windows are collected.
 fn idm_windows(args: &PipelineArgs) -> PathBuf {
@@ -327,8 +395,12 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
     );
     push(
         "the dial check of the social drivers with the baseline ego".into(),
-        Output::DialWith(dial_csv.clone(), "liu2022"),
-        Job::Dial("liu2022"),
+        Output::DialWith(
+            dial_csv.clone(),
+            "liu2022",
+            manifests(ck, &evaluation_checkpoints(&["liu2022"])),
+        ),
+        Job::Dial(&["liu2022"]),
         19.0,
     );
     push(
@@ -365,13 +437,16 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
     );
     push(
         "the ceiling of every social set (a clairvoyant planning ego)".into(),
-        Output::Report(args.reports.join("oracle.csv")),
+        Output::Report(args.reports.join("oracle.csv"), manifests(ck, &social_checkpoints())),
         Job::Oracle,
         600.0,
     );
     push(
         "cross-evaluation (5 egos × 6 social sets)".into(),
-        Output::Report(args.reports.join("cross_eval.csv")),
+        Output::Report(
+            args.reports.join("cross_eval.csv"),
+            manifests(ck, &evaluation_checkpoints(&SHIPPED_EGOS)),
+        ),
         Job::CrossEval(None),
         43.0,
     );
@@ -379,28 +454,42 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
         for i in 0..seeds {
             push(
                 format!("cross-evaluation of seed {} of {seeds} ({SEEDED_EGOS})", i + 1),
-                Output::Report(seeds::seed_dir(&args.reports, i).join("cross_eval.csv")),
+                Output::Report(seeds::seed_dir(&args.reports, i).join("cross_eval.csv"), {
+                    // The seed's egos from its directory, the rest shipped.
+                    let egos: Vec<String> = SEEDED_EGOS.split(',').map(|e| format!("ego_{e}")).collect();
+                    let mut inputs = manifests(&seeds::seed_dir(ck, i), &egos);
+                    inputs.extend(manifests(ck, &evaluation_checkpoints(&[])));
+                    inputs
+                }),
                 Job::CrossEval(Some(i)),
                 33.0,
             );
         }
         push(
             format!("the cross-evaluation over {seeds} seeds (mean and spread)"),
-            Output::Report(args.reports.join("cross_eval_seeds.csv")),
+            Output::Report(
+                args.reports.join("cross_eval_seeds.csv"),
+                (0..seeds)
+                    .map(|i| seeds::seed_dir(&args.reports, i).join("cross_eval.csv"))
+                    .collect(),
+            ),
             Job::CrossEvalSeeds,
             2.0,
         );
     }
     push(
         "qualitative figure".into(),
-        Output::Report(args.reports.join("qualitative.png")),
+        Output::Report(
+            args.reports.join("qualitative.png"),
+            manifests(ck, &evaluation_checkpoints(&QUALITATIVE_EGOS)),
+        ),
         Job::Qualitative,
         10.0,
     );
     push(
         "the dial check with the baseline and the robust egos".into(),
-        Output::DialWith(dial_csv, "ours"),
-        Job::Dial("liu2022,ours_wo_guides,ours"),
+        Output::DialWith(dial_csv, "ours", manifests(ck, &evaluation_checkpoints(&DIAL_EGOS))),
+        Job::Dial(&DIAL_EGOS),
         110.0,
     );
     v
@@ -455,8 +544,8 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 Output::Trained(dir, v) => v.iter().all(|(name, target)| checkpoint::finished(dir, name, *target)),
                 Output::Shipped(name, n) => seeds::shipped(&args.checkpoints, name, *n),
                 Output::FileOr(f, c) => f.is_file() || checkpoint::exists(&args.checkpoints, c),
-                Output::Report(f) => f.is_file(),
-                Output::DialWith(f, ego) => dial_has(f, ego),
+                Output::Report(f, inputs) => fresh(f, inputs),
+                Output::DialWith(f, ego, inputs) => dial_has(f, ego) && fresh(f, inputs),
             }
     };
     for (k, stage) in stages.iter().enumerate() {
@@ -488,10 +577,25 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     .join(", "),
                 Output::Shipped(name, n) => format!("{name}, chosen among {n} seeds,"),
                 Output::FileOr(f, c) => format!("{} or checkpoint `{c}`", f.display()),
-                Output::Report(f) => f.display().to_string(),
-                Output::DialWith(f, ego) => format!("{} with rows for `{ego}`", f.display()),
+                Output::Report(f, _) => f.display().to_string(),
+                Output::DialWith(f, ego, _) => format!("{} with rows for `{ego}`", f.display()),
             };
             eprintln!("skipped: {what} exists");
+            continue;
+        }
+        if let Output::Report(f, inputs) | Output::DialWith(f, _, inputs) = &stage.output
+            && let Some(newer) = newer_input(f, inputs)
+        {
+            eprintln!(
+                "redoing: {} is older than {}, which it was made from",
+                f.display(),
+                newer.display()
+            );
+        }
+        if args.dry_run {
+            eprintln!("would run");
+            spent_expected += stage.expected_s * args.scale;
+            spent_actual += stage.expected_s * args.scale;
             continue;
         }
         let t0 = Instant::now();
@@ -580,7 +684,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 oracle::run(&o)?;
             }
             Job::Dial(egos) => {
-                let mut d: DialArgs = defaults(&with_dirs(strings(&["--egos", egos]), "--checkpoints"))?;
+                let mut d: DialArgs = defaults(&with_dirs(strings(&["--egos", &egos.join(",")]), "--checkpoints"))?;
                 d.set.episodes = scaled(budget::DIAL_EPISODES).max(2) as usize;
                 dial::run(&d)?;
             }
@@ -639,4 +743,82 @@ fn pretrain(args: &PipelineArgs, data: &Path, name: &str, tiny: bool, scaled: im
         pre.hidden = pre.hidden.min(16);
     }
     vae::pretrain_vae(&pre)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// Writes `path` and sets its time of last writing `secs` after `base`.
+    fn touch(path: &Path, base: SystemTime, secs: u64) {
+        std::fs::write(path, b"x").unwrap();
+        let f = std::fs::File::options().write(true).open(path).unwrap();
+        f.set_modified(base + Duration::from_secs(secs)).unwrap();
+    }
+
+    #[test]
+    fn a_report_older_than_an_input_is_stale_and_checkout_order_is_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let base = SystemTime::UNIX_EPOCH + Duration::from_secs(1_800_000_000);
+        let (report, ego, social) = (
+            dir.path().join("r.csv"),
+            dir.path().join("e.json"),
+            dir.path().join("s.json"),
+        );
+        let inputs = vec![ego.clone(), social.clone(), dir.path().join("missing.json")];
+        assert!(!fresh(&report, &inputs), "a missing report is not fresh");
+        touch(&report, base, 100);
+        touch(&social, base, 0);
+        // Written a few seconds after the report, as a clean checkout may.
+        touch(&ego, base, 130);
+        assert!(fresh(&report, &inputs));
+        // Retrained or shipped after the report was made.
+        touch(&ego, base, 100 + 3600);
+        assert!(!fresh(&report, &inputs));
+        assert_eq!(newer_input(&report, &inputs), Some(ego.as_path()));
+        touch(&report, base, 100 + 3600 + 5);
+        assert!(fresh(&report, &inputs));
+    }
+
+    #[test]
+    fn every_report_stage_names_inputs_and_the_final_cross_evaluation_reads_the_shipped_egos() {
+        let args = PipelineArgs {
+            force: false,
+            checkpoints: "ck".into(),
+            reports: "rp".into(),
+            data: "data".into(),
+            scale: 1.0,
+            seeds: 3,
+            dry_run: true,
+        };
+        let stages = stages(&args, &|n| n);
+        let inputs_of = |file: &str| -> Vec<PathBuf> {
+            stages
+                .iter()
+                .find_map(|s| match &s.output {
+                    Output::Report(f, i) if f == &Path::new("rp").join(file) => Some(i.clone()),
+                    _ => None,
+                })
+                .unwrap()
+        };
+        for s in &stages {
+            if let Output::Report(_, i) | Output::DialWith(_, _, i) = &s.output {
+                assert!(!i.is_empty(), "{} has no inputs", s.title);
+            }
+        }
+        let shipped = inputs_of("cross_eval.csv");
+        assert!(shipped.contains(&PathBuf::from("ck/ego_ours.json")));
+        assert!(shipped.contains(&PathBuf::from("ck/social_a2c_b-3.json")));
+        let seed1 = inputs_of("seeds/s1/cross_eval.csv");
+        assert!(seed1.contains(&PathBuf::from("ck/seeds/s1/ego_ours.json")));
+        assert!(!seed1.contains(&PathBuf::from("ck/ego_ours.json")));
+        // The ceiling depends on the social drivers only: a retrained ego
+        // does not redo its ten minutes.
+        let oracle = inputs_of("oracle.csv");
+        assert!(
+            oracle.iter().all(|p| p.to_string_lossy().starts_with("ck/social_")),
+            "{oracle:?}"
+        );
+    }
 }
