@@ -14,8 +14,23 @@ fn git(args: &[&str]) -> Option<String> {
 
 fn main() {
     let rev = git(&["rev-parse", "--short", "HEAD"]).unwrap_or_else(|| "unknown".into());
-    // Tracked changes not committed: the build is not exactly `rev`.
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    // Tracked changes to the code not committed: the build is not exactly
+    // `rev`. Only what the binary is built from counts: a training run
+    // rewrites tracked checkpoints and reports, which are not code.
+    let dirty = git(&[
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        "../core",
+        ".",
+        "../Cargo.toml",
+        "../Cargo.lock",
+        "../rust-toolchain.toml",
+        ":(exclude)checkpoints",
+        ":(exclude)reports",
+    ])
+    .is_some_and(|s| !s.is_empty());
     let rev = if dirty { format!("{rev}-dirty") } else { rev };
     println!("cargo:rustc-env=TJ_GIT_REV={rev}");
     // Rebuild when HEAD moves (a commit, a checkout) or the sources change.
