@@ -5,7 +5,8 @@ tables disagrees with the report it comes from.
 Checked, each against its source:
 
 - README.md, the table under "## Results": every decimal figure of its
-  "figure" column, row by row, against policies/reports/{cross_eval,dial}.csv,
+  "figure" column, row by row, against policies/reports/{cross_eval,
+  cross_eval_seeds,dial}.csv,
   the trainer benchmark log (docs/record/bench-2026-12-16.log) and the
   simulator's table in docs/src/performance.md;
 - docs/src/results/cross_eval.md: every cell of the cross-evaluation table
@@ -13,6 +14,9 @@ Checked, each against its source:
   mark) against cross_eval.csv and cross_eval.json, the `ours` vs `liu2022`
   collision table and the baseline ego's table against cross_eval.csv, the
   ceiling table against oracle.csv and cross_eval.csv;
+- docs/src/results/cross_eval.md, the tables over seeds: every mean ± sd
+  and every 95% interval of a seed mean against cross_eval_seeds.csv (the
+  statistics recomputed from its per-seed rows) and its summary;
 - docs/src/results/dial.md: every cell of the three dial tables and the IDM
   reference above each against dial.csv and dial.json;
 - docs/src/results/validation.md: the KL, reward (with interval) and speed of
@@ -125,6 +129,23 @@ def read_csv(name: str):
 CROSS = {(r["ego"], r["social"]): r for r in read_csv("cross_eval.csv")}
 CROSS_JSON = {(c["ego"], c["social"]): c for c in json.loads((REPORTS / "cross_eval.json").read_text())["cells"]}
 DIAL = {(r["policy"], r["ego"], r["beta"]): r for r in read_csv("dial.csv")}
+SEEDS: dict = {}
+for _r in read_csv("cross_eval_seeds.csv"):
+    _c = SEEDS.setdefault((_r["ego"], _r["social"]), {"success": [], "collision": [], "ood": _r["ood"]})
+    _c["success"].append(float(_r["success"]))
+    _c["collision"].append(float(_r["collision"]))
+SEEDS_SUMMARY = {(r["ego"], r["social"]): r for r in read_csv("cross_eval_seeds_summary.csv")}
+# Student's t, 97.5% quantile, by degrees of freedom (the seed counts a
+# table may have: 2 to 5 seeds).
+T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776}
+
+
+def seed_stats(ego: str, social: str, col: str):
+    """(mean, sample sd, 95% interval of the mean clipped to [0, 1]) over seeds."""
+    v = SEEDS[(ego, social)][col]
+    m, sd = statistics.mean(v), statistics.stdev(v)
+    h = T975[len(v) - 1] * sd / len(v) ** 0.5
+    return m, sd, (max(0.0, m - h), min(1.0, m + h))
 ORACLE = {r["social"]: r for r in read_csv("oracle.csv")}
 DIAL_JSON = json.loads((REPORTS / "dial.json").read_text())
 DIAL_IDM = {c["ego"]: c["result"] for c in DIAL_JSON["cells"] if c["policy"] == "idm"}
@@ -233,6 +254,14 @@ def check_readme() -> None:
             lambda: [c("ours", "idm", "success"), c("liu2022", "idm", "success")],
             "cross_eval.csv",
         ),
+        "Over 3 training seeds, success": (
+            lambda: [rounded(seed_stats(e, "idm", "success")[i], 3) for e in ("ours", "ours_wo_guides", "liu2022") for i in (0, 1)],
+            "cross_eval_seeds.csv",
+        ),
+        "Over 3 training seeds, collision": (
+            lambda: [rounded(seed_stats(e, s, "collision")[0], 3) for s in ood for e in ("ours", "liu2022")],
+            "cross_eval_seeds.csv",
+        ),
         "The dial: success of `liu2022`": (lambda: [d("liu2022", b) for b in ("-3", "0", "2")], "dial.csv"),
         "The dial: success of `ours`": (lambda: [d("ours", b) for b in ("-3", "0", "2")], "dial.csv"),
         "The ceiling": (
@@ -318,6 +347,52 @@ def check_cross_eval() -> None:
                 continue
             for col, cell in zip(("success", "collision", "timeout"), r[1:]):
                 expect(f"{where}:{line}: `liu2022` × `{social}`", col, cell, CROSS[("liu2022", social)][col], "cross_eval.csv")
+
+
+SEED_CELL = re.compile(r"^(\d\.\d{3}) ± (\d\.\d{3}) / (\d\.\d{3}) ± (\d\.\d{3})( \*)?$")
+INTERVAL = re.compile(r"^(\d\.\d{3}) \[(\d\.\d{3}), (\d\.\d{3})\]$")
+
+
+def expect_interval(where: str, cell: str, ego: str, social: str, col: str) -> None:
+    m = INTERVAL.match(cell)
+    if not m:
+        errors.append(f"{where}: cannot read the interval `{cell}`")
+        return
+    mean, _, (lo, hi) = seed_stats(ego, social, col)
+    for what, q, v in (("mean", m.group(1), mean), ("interval, low", m.group(2), lo), ("interval, high", m.group(3), hi)):
+        expect_rounding(f"{where}: `{ego}` × `{social}`", f"{col} {what}", q, v, "cross_eval_seeds.csv")
+
+
+def check_seeds() -> None:
+    path = BOOK / "results" / "cross_eval.md"
+    where = rel(path)
+    for line, _, rows in find_table(path, ["ego \\ social, over seeds"]):
+        socials = [SETS.get(h) for h in rows[0][1:]]
+        for r in rows[1:]:
+            ego = strip_code(r[0])
+            for social, cell in zip(socials, r[1:]):
+                w = f"{where}:{line}: `{ego}` × `{social}`"
+                m = SEED_CELL.match(cell)
+                if not m or (ego, social) not in SEEDS:
+                    errors.append(f"{w}: cannot read the cell `{cell}` or no such cell in cross_eval_seeds.csv")
+                    continue
+                for col, qm, qs in (("success", m.group(1), m.group(2)), ("collision", m.group(3), m.group(4))):
+                    mean, sd, _ = seed_stats(ego, social, col)
+                    expect_rounding(w, f"{col} mean", qm, mean, "cross_eval_seeds.csv")
+                    expect_rounding(w, f"{col} sd", qs, sd, "cross_eval_seeds.csv")
+                    summary = SEEDS_SUMMARY[(ego, social)]
+                    expect_rounding(w, f"{col} mean", qm, float(summary[f"{col}_mean"]), "cross_eval_seeds_summary.csv")
+                ood = "*" if SEEDS[(ego, social)]["ood"] == "1" else "none"
+                expect(w, "out-of-distribution mark", "*" if m.group(5) else "none", ood, "cross_eval_seeds.csv")
+    for line, _, rows in find_table(path, ["set, collision over seeds", "`ours`", "`liu2022`"]):
+        for r in rows[1:]:
+            for ego, cell in (("ours", r[1]), ("liu2022", r[2])):
+                expect_interval(f"{where}:{line}", cell, ego, SETS[r[0]], "collision")
+    for line, _, rows in find_table(path, ["set, over seeds", "`ours` success"]):
+        cols = [(strip_code(h).split(" ")[0], h.split(" ")[-1]) for h in rows[0][1:]]
+        for r in rows[1:]:
+            for (ego, col), cell in zip(cols, r[1:]):
+                expect_interval(f"{where}:{line}", cell, ego, SETS[r[0]], col)
 
 
 def check_ceiling() -> None:
@@ -460,7 +535,7 @@ def check_performance() -> None:
 
 
 def main() -> int:
-    for check in (check_readme, check_cross_eval, check_ceiling, check_dial, check_validation, check_vae, check_performance):
+    for check in (check_readme, check_cross_eval, check_seeds, check_ceiling, check_dial, check_validation, check_vae, check_performance):
         try:
             check()
         except (KeyError, AttributeError, IndexError, ValueError) as e:
