@@ -254,6 +254,10 @@ def check_readme() -> None:
             lambda: [c("ours", "idm", "success"), c("liu2022", "idm", "success")],
             "cross_eval.csv",
         ),
+        "Beyond the paper, the robust ego trained over the whole dial": (
+            lambda: [c(e, s, "success") for s in ("meta_u-3_3", "a2c_u-1_3") for e in ("ours_u-3_3", "ours")],
+            "cross_eval.csv",
+        ),
         "Over 3 training seeds, success": (
             lambda: [rounded(seed_stats(e, "idm", "success")[i], 3) for e in ("ours", "ours_wo_guides", "liu2022") for i in (0, 1)],
             "cross_eval_seeds.csv",
