@@ -46,3 +46,33 @@ impl Manifest {
         serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".into())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn reading_and_writing_a_manifest_keeps_every_float_exactly() {
+        // serde_json's default parser can be one ulp off on such numbers
+        // (this one, from a shipped manifest, came back ...748); a copy made
+        // by reading and writing a manifest must not change its figures.
+        let m = Manifest {
+            name: "x".into(),
+            kind: "ego".into(),
+            model: serde_json::Value::Null,
+            command: String::new(),
+            git_rev: String::new(),
+            seed: 0,
+            samples: 1,
+            wall_time_s: 2481.829713125,
+            evaluation: serde_json::json!({"hi": 0.10259696578009747, "lo": 0.05586871073410857}),
+            notes: serde_json::Value::Null,
+        };
+        let text = m.to_json();
+        assert!(text.contains("0.10259696578009747"), "{text}");
+        let back = Manifest::from_json(&text).unwrap();
+        assert_eq!(back.to_json(), text);
+        assert_eq!(back.evaluation["hi"].as_f64(), Some(0.10259696578009747));
+    }
+}
