@@ -271,11 +271,16 @@ impl VecEnv {
         let social = social_set(social, &store, derive_seed(seed, 0x50C1), &mut cfg, keep_beta)?;
         let traits = latents.map(|name| Traits::load(name, &store, num_envs)).transpose()?;
         let seeds: Vec<u64> = (0..num_envs as u64).map(|e| seed.wrapping_add(e)).collect();
-        let worlds = seeds
+        let mut worlds = seeds
             .iter()
             .map(|s| World::new(cfg.clone(), *s))
             .collect::<Result<Vec<_>, _>>()
             .map_err(value_err)?;
+        // Only the trait inference reads the history: without latents
+        // nothing does, so the worlds skip recording it.
+        if traits.is_none() {
+            worlds.iter_mut().for_each(|w| w.set_history(false));
+        }
         let n = num_envs;
         let samplers = seeds.iter().map(|s| sampler(*s)).collect();
         let has_latents = traits.is_some();

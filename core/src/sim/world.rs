@@ -170,6 +170,8 @@ pub struct World {
     pub(crate) next_id: [usize; 2],
     pub(crate) out: StepOutput,
     pub(crate) history: History,
+    // Whether steps record `history` (see `set_history`).
+    pub(crate) keeps_history: bool,
     pub(crate) done: bool,
     // Whether this episode's spawns follow `cfg.social` (see `social_episode_prob`).
     pub(crate) episode_social: bool,
@@ -256,6 +258,7 @@ impl World {
             next_id: [0; 2],
             out: StepOutput::default(),
             history: History::default(),
+            keeps_history: true,
             done: false,
             episode_social: true,
             episode_beta: None,
@@ -402,6 +405,18 @@ impl World {
     /// The recorded trajectories.
     pub fn history(&self) -> &History {
         &self.history
+    }
+
+    /// Whether steps record the trait-inference history (on by default).
+    /// Off, [`Self::history`] stays empty from the next reset or step on:
+    /// for a caller that never reads it (no trait inference), which saves
+    /// the per-step recording. It never changes the dynamics or the state
+    /// hash.
+    pub fn set_history(&mut self, on: bool) {
+        if !on {
+            self.history.clear();
+        }
+        self.keeps_history = on;
     }
 
     /// Number of social cars present.
@@ -572,7 +587,9 @@ impl World {
     fn refresh_fronts_and_history(&mut self) {
         let (cars, n) = self.present_cars();
         self.refresh_fronts_of(&cars[..n]);
-        self.record_history(&cars[..n]);
+        if self.keeps_history {
+            self.record_history(&cars[..n]);
+        }
     }
 
     /// [`Self::refresh_fronts`] for the present cars `cars`.
@@ -1095,5 +1112,31 @@ mod tests {
         assert!(met > 0, "never exact");
         let ego = EgoBox::new(DVec2::ZERO, 0.0);
         assert!((ego.distance_lower_bound(DVec2::new(0.0, 2.5)) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_world_without_history_plays_the_same_episodes_and_records_nothing() {
+        let cfg = crate::sim::ScenarioConfig::default();
+        let (mut on, mut off) = (World::new(cfg.clone(), 7).unwrap(), World::new(cfg, 7).unwrap());
+        off.set_history(false);
+        let mut rng = Rng::new(3);
+        let social = [0u8; MAX_SOCIAL];
+        let mut recorded = 0;
+        for step in 0..3000 {
+            let a = rng.below(3) as u8;
+            let (a_on, a_off) = (
+                on.step(a, &social).unwrap().outcome,
+                off.step(a, &social).unwrap().outcome,
+            );
+            assert_eq!(a_on, a_off, "step {step}");
+            assert_eq!(on.state_hash(), off.state_hash(), "step {step}");
+            recorded += (1..N_SLOTS).filter(|&i| !on.history().is_empty(i)).count();
+            assert!((1..N_SLOTS).all(|i| off.history().is_empty(i)), "step {step}");
+            if a_on.is_some() {
+                on.reset(step as u64);
+                off.reset(step as u64);
+            }
+        }
+        assert!(recorded > 0, "the world with history recorded none");
     }
 }
