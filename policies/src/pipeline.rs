@@ -149,11 +149,15 @@ fn social_checkpoints() -> Vec<String> {
     v
 }
 
-/// The checkpoints an evaluation of the egos `egos` (short names, as
-/// `--egos` takes them) among the social sets reads: the egos, the trait
-/// VAEs and the social drivers.
-fn evaluation_checkpoints(egos: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = egos.iter().map(|e| format!("ego_{e}")).collect();
+/// The checkpoints of the egos `egos` (short names, as `--egos` takes them).
+fn ego_checkpoints<S: AsRef<str>>(egos: &[S]) -> Vec<String> {
+    egos.iter().map(|e| format!("ego_{}", e.as_ref())).collect()
+}
+
+/// The checkpoints an evaluation of the egos `egos` (short names) among the
+/// social sets reads: the egos, the trait VAEs and the social drivers.
+fn evaluation_checkpoints<S: AsRef<str>>(egos: &[S]) -> Vec<String> {
+    let mut v = ego_checkpoints(egos);
     v.extend(strings(&["vae", "vae_mixed"]));
     v.extend(social_checkpoints());
     v
@@ -307,11 +311,12 @@ mod budget {
 }
 
 /// The egos of a seed's cross-evaluation (short names).
-const SEEDED_EGOS: &str = "liu2022,ours_wo_guides,ours";
-/// The egos of the cross-evaluation of the shipped checkpoints.
-const SHIPPED_EGOS: [&str; 5] = ["liu2022", "ours_wo_guides", "ours", "ours_u-3_3", "ma2020"];
-/// The egos of the qualitative figure (`qualitative`'s default).
-const QUALITATIVE_EGOS: [&str; 2] = ["liu2022", "ours"];
+const SEEDED_EGOS: [&str; 3] = ["liu2022", "ours_wo_guides", "ours"];
+/// Every ego the pipeline trains: the cross-evaluation of the shipped
+/// checkpoints evaluates each one that has a checkpoint.
+const EGOS: [Ego; 5] = [LIU, OURS, OURS_WO_GUIDES, OURS_U33, MA2020];
+/// The egos of the first dial check, with the social drivers.
+const FIRST_DIAL_EGOS: [&str; 1] = ["liu2022"];
 /// The egos of the final dial check.
 const DIAL_EGOS: [&str; 3] = ["liu2022", "ours_wo_guides", "ours"];
 
@@ -326,7 +331,7 @@ fn mixed_windows(args: &PipelineArgs) -> PathBuf {
 }
 
 /// Every stage of a run with `seeds` seeds, in order.
-fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
+fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>> {
     let ck = &args.checkpoints;
     let seeds = args.seeds;
     let multi = seeds > 1;
@@ -398,9 +403,9 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
         Output::DialWith(
             dial_csv.clone(),
             "liu2022",
-            manifests(ck, &evaluation_checkpoints(&["liu2022"])),
+            manifests(ck, &evaluation_checkpoints(&FIRST_DIAL_EGOS)),
         ),
-        Job::Dial(&["liu2022"]),
+        Job::Dial(&FIRST_DIAL_EGOS),
         19.0,
     );
     push(
@@ -443,22 +448,26 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
     );
     push(
         "cross-evaluation (5 egos × 6 social sets)".into(),
-        Output::Report(
-            args.reports.join("cross_eval.csv"),
-            manifests(ck, &evaluation_checkpoints(&SHIPPED_EGOS)),
-        ),
+        Output::Report(args.reports.join("cross_eval.csv"), {
+            let mut inputs = manifests(ck, &EGOS.map(|e| e.name));
+            inputs.extend(manifests(ck, &evaluation_checkpoints::<&str>(&[])));
+            inputs
+        }),
         Job::CrossEval(None),
         43.0,
     );
     if multi {
         for i in 0..seeds {
             push(
-                format!("cross-evaluation of seed {} of {seeds} ({SEEDED_EGOS})", i + 1),
+                format!(
+                    "cross-evaluation of seed {} of {seeds} ({})",
+                    i + 1,
+                    SEEDED_EGOS.join(",")
+                ),
                 Output::Report(seeds::seed_dir(&args.reports, i).join("cross_eval.csv"), {
                     // The seed's egos from its directory, the rest shipped.
-                    let egos: Vec<String> = SEEDED_EGOS.split(',').map(|e| format!("ego_{e}")).collect();
-                    let mut inputs = manifests(&seeds::seed_dir(ck, i), &egos);
-                    inputs.extend(manifests(ck, &evaluation_checkpoints(&[])));
+                    let mut inputs = manifests(&seeds::seed_dir(ck, i), &ego_checkpoints(&SEEDED_EGOS));
+                    inputs.extend(manifests(ck, &evaluation_checkpoints::<&str>(&[])));
                     inputs
                 }),
                 Job::CrossEval(Some(i)),
@@ -481,7 +490,8 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
         "qualitative figure".into(),
         Output::Report(
             args.reports.join("qualitative.png"),
-            manifests(ck, &evaluation_checkpoints(&QUALITATIVE_EGOS)),
+            // The egos `qualitative` draws by default, as its stage runs it.
+            manifests(ck, &evaluation_checkpoints(&defaults::<QualitativeArgs>(&[])?.egos)),
         ),
         Job::Qualitative,
         10.0,
@@ -492,7 +502,7 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Vec<Stage> {
         Job::Dial(&DIAL_EGOS),
         110.0,
     );
-    v
+    Ok(v)
 }
 
 /// Runs `pipeline`.
@@ -532,7 +542,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         shrink_ego(&mut ego, tiny);
         train_ego::train_ego(&ego)
     };
-    let stages = stages(args, &scaled);
+    let stages = stages(args, &scaled)?;
     let n = stages.len();
     // The estimate: the remaining stages' scale-1 times, times the scale,
     // corrected by how the finished stages compared with theirs.
@@ -594,8 +604,6 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         }
         if args.dry_run {
             eprintln!("would run");
-            spent_expected += stage.expected_s * args.scale;
-            spent_actual += stage.expected_s * args.scale;
             continue;
         }
         let t0 = Instant::now();
@@ -654,7 +662,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 let mut c: CrossEvalArgs = defaults(&with_dirs(vec![], "--checkpoints"))?;
                 c.set.episodes = scaled(budget::CROSS_EVAL_EPISODES).max(2) as usize;
                 if let Some(i) = seed {
-                    c.egos = SEEDED_EGOS.split(',').map(String::from).collect();
+                    c.egos = SEEDED_EGOS.map(String::from).to_vec();
                     c.egos_from = Some(seeds::seed_dir(&args.checkpoints, *i));
                     c.reports = seeds::seed_dir(&args.reports, *i);
                 }
@@ -792,7 +800,7 @@ mod tests {
             seeds: 3,
             dry_run: true,
         };
-        let stages = stages(&args, &|n| n);
+        let stages = stages(&args, &|n| n).unwrap();
         let inputs_of = |file: &str| -> Vec<PathBuf> {
             stages
                 .iter()
