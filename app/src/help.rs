@@ -22,6 +22,7 @@ pub fn ego_about(choice: &EgoChoice) -> Option<&'static str> {
         "ego_ours" => Some("ours: trained among the learned social drivers too"),
         "ego_ours_wo_guides" => Some("ours, its social drivers trained without guides"),
         "ego_ma2020" => Some("baseline with a trait classifier, trained among IDM cars"),
+        "ego_ours_u-3_3" => Some("ours over the whole dial: its learned cars' β ~ U(−3, 3)"),
         _ => None,
     }
 }
@@ -138,7 +139,13 @@ fn scene_and_beta(ui: &mut Ui) {
     );
     ui.add_space(6.0);
     ui.strong("Drivers");
-    for name in ["ego_liu2022", "ego_ours", "ego_ours_wo_guides", "ego_ma2020"] {
+    for name in [
+        "ego_liu2022",
+        "ego_ours",
+        "ego_ours_wo_guides",
+        "ego_ma2020",
+        "ego_ours_u-3_3",
+    ] {
         if let Some(about) = ego_about(&EgoChoice::Checkpoint(name.into())) {
             ui.label(format!("{name}: {about}"));
         }
