@@ -538,8 +538,51 @@ def check_performance() -> None:
             expect_rounding(w, f"{col} (k agent-samples/s)", q, k(statistics.median(b[col])), rel(BENCH_LOG))
 
 
+SWEEP_LOG = ROOT / "docs" / "record" / "sweep-overhead-2026-12-21.log"
+
+
+def sweep_ratios():
+    """The per-round ratios of the sweep overhead log: sweep (Ray's default
+    worker priority) over the binary by hand, and over `python -m tjunction`
+    by hand. Runs 1 and 2 name Ray's default `sweep_nice15` (their `sweep`
+    ran its workers at nice 0); run 3's `sweep` is Ray's default."""
+    hand, python, run = [], [], 0
+    for line in SWEEP_LOG.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"# Run (\d+)", line)
+        if m:
+            run = int(m.group(1))
+            continue
+        m = re.match(r"round \d+ (\w+) / (\w+): (\d+\.\d+)$", line)
+        if not m:
+            continue
+        arm, base, v = m.group(1), m.group(2), float(m.group(3))
+        default = "sweep_nice15" if run in (1, 2) else "sweep"
+        if arm == default and base == "hand":
+            hand.append(v)
+        elif run == 3 and arm == "sweep" and base == "hand_python":
+            python.append(v)
+    return {"against the binary by hand": hand, "against `python -m tjunction` by hand": python}
+
+
+def check_sweep_overhead() -> None:
+    path = BOOK / "using" / "scale_out.md"
+    ratios = sweep_ratios()
+    for line, _, rows in find_table(path, ["", "rounds", "sweep / by hand, median", "range"]):
+        for r in rows[1:]:
+            v = ratios.get(r[0])
+            if not v:
+                errors.append(f"{rel(path)}:{line}: no rounds in {rel(SWEEP_LOG)} for `{r[0]}`")
+                continue
+            w = f"{rel(path)}:{line}: `{r[0]}`"
+            expect(w, "rounds", r[1], str(len(v)), rel(SWEEP_LOG))
+            expect_rounding(w, "median", strip_code(r[2]), statistics.median(v), rel(SWEEP_LOG))
+            lo, hi = NUM.findall(r[3])
+            expect_rounding(w, "low", lo, min(v), rel(SWEEP_LOG))
+            expect_rounding(w, "high", hi, max(v), rel(SWEEP_LOG))
+
+
 def main() -> int:
-    for check in (check_readme, check_cross_eval, check_seeds, check_ceiling, check_dial, check_validation, check_vae, check_performance):
+    for check in (check_readme, check_cross_eval, check_seeds, check_ceiling, check_dial, check_validation, check_vae, check_performance, check_sweep_overhead):
         try:
             check()
         except (KeyError, AttributeError, IndexError, ValueError) as e:
