@@ -579,6 +579,13 @@ def check_sweep_overhead() -> None:
             lo, hi = NUM.findall(r[3])
             expect_rounding(w, "low", lo, min(v), rel(SWEEP_LOG))
             expect_rounding(w, "high", hi, max(v), rel(SWEEP_LOG))
+    hand = ratios["against the binary by hand"]
+    m = re.search(r"a sweep takes (\d+\.\d+)× \(median of (\d+) rounds\)", (ROOT / "README.md").read_text(encoding="utf-8"))
+    if not m:
+        errors.append("README.md: the Scale-out section quotes no sweep overhead (`a sweep takes N× (median of R rounds)`)")
+    elif hand:
+        expect("README.md", "sweep overhead rounds", m.group(2), str(len(hand)), rel(SWEEP_LOG))
+        expect_rounding("README.md", "sweep overhead median", m.group(1), statistics.median(hand), rel(SWEEP_LOG))
 
 
 def main() -> int:
