@@ -17,6 +17,7 @@ use tjunction_core::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World
 use tjunction_policies::checkpoint;
 use tjunction_policies::rollout::Rollout;
 use tjunction_policies::social::collect::{GuideMatch, SocialCollector, TEACHER_COLS, Teacher};
+use tjunction_policies::social::episodes::Credit;
 use tjunction_policies::social::{GUIDE_BETAS, meta, reports, train};
 
 fn net(heads: HeadKind, seed_scale: f64) -> PolicyNet {
@@ -350,12 +351,12 @@ fn departed_cars_get_the_rest_of_their_episodes_ego_reward() {
     let n = net(HeadKind::BetaConditioned, 1.0);
     // The same seeded collection, with the ego's reward shared or not: the
     // actions do not depend on rewards, so only the rewards may differ.
-    let run = |share: bool, beta: f64| {
+    let run = |credit: Credit, beta: f64| {
         let ego = Box::new(ConstantPolicy::new(Role::Ego, 2).unwrap());
         let mut col = SocialCollector::new(learned_cfg(BetaDist::Fixed(beta)), 3, 16, 11, ego, None).unwrap();
         let xd = col.extra_dim(&n.config().heads);
         let mut r = Rollout::new(16, 3 * MAX_SOCIAL, SOCIAL_OBS_DIM, xd, 16);
-        let valid = col.collect_episodes(&n, &mut r, 0.99, 0.95, share).unwrap();
+        let valid = col.collect_episodes(&n, &mut r, 0.99, 0.95, credit).unwrap();
         assert_eq!(valid, r.valid.iter().filter(|v| **v > 0.0).count() as u64);
         // Every column holds samples of a finished episode.
         for j in 0..r.b {
@@ -363,8 +364,8 @@ fn departed_cars_get_the_rest_of_their_episodes_ego_reward() {
         }
         (r, col.shared_credit)
     };
-    let (present, none) = run(false, 1.0);
-    let (shared, credit) = run(true, 1.0);
+    let (present, none) = run(Credit::Present, 1.0);
+    let (shared, credit) = run(Credit::Shared, 1.0);
     assert_eq!(none, 0);
     assert_eq!(present.actions, shared.actions);
     assert_eq!(present.dones, shared.dones);
@@ -379,10 +380,15 @@ fn departed_cars_get_the_rest_of_their_episodes_ego_reward() {
     assert!(credit > 0 && changed > 0, "no car left before its episode ended");
     assert_ne!(present.adv, shared.adv);
     // At β = 0 the ego's reward is worth nothing to a car.
-    let (p0, _) = run(false, 0.0);
-    let (s0, _) = run(true, 0.0);
+    let (p0, _) = run(Credit::Present, 0.0);
+    let (s0, _) = run(Credit::Shared, 0.0);
     assert_eq!(p0.rewards, s0.rewards);
     assert_eq!(p0.adv, s0.adv);
+    // An ego without a critic (this constant one) expects nothing: the
+    // expected reading credits the departed cars, with 0.
+    let (expected, credited) = run(Credit::Expected, 1.0);
+    assert!(credited >= credit, "{credited} < {credit}");
+    assert_eq!(expected.rewards, present.rewards);
 }
 
 #[test]

@@ -132,6 +132,8 @@ pub struct LearnedEgo {
     labels: LabelTracker,
     hidden: Vec<f32>,
     probs: Vec<[f32; 3]>,
+    /// The critic's value of each world's last acted state.
+    values: Vec<f32>,
     obs: Vec<f32>,
 }
 
@@ -174,6 +176,7 @@ impl LearnedEgo {
             labels: LabelTracker::new(0, 0),
             hidden: Vec::new(),
             probs: Vec::new(),
+            values: Vec::new(),
             obs: Vec::new(),
         }
     }
@@ -253,6 +256,7 @@ impl Policy for LearnedEgo {
         let o = self.model.policy.step(&inp, &h0).map_err(net_err)?;
         let probs = candle_nn::ops::softmax_last_dim(&o.logits).map_err(net_err)?;
         let probs = probs.to_vec2::<f32>().map_err(net_err)?;
+        self.values = o.values.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(net_err)?;
         self.hidden = o
             .hidden
             .flatten_all()
@@ -271,6 +275,10 @@ impl Policy for LearnedEgo {
 
     fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
         (slot == 0).then(|| self.probs.get(env).copied()).flatten()
+    }
+
+    fn value(&self, env: usize) -> Option<f32> {
+        self.values.get(env).copied()
     }
 
     fn latents(&self, env: usize) -> Option<&[f32]> {

@@ -89,6 +89,12 @@ pub trait Policy: Send {
         None
     }
 
+    /// The value its critic gave the state it last acted in, in world `env`
+    /// (the ego's expected return from there), if the policy has a critic.
+    fn value(&self, _env: usize) -> Option<f32> {
+        None
+    }
+
     /// The latent traits this policy inferred for the social cars of world
     /// `env` (`[12 × 2]`, slot k + 1 at k), if it infers traits.
     fn latents(&self, _env: usize) -> Option<&[f32]> {

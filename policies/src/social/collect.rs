@@ -14,7 +14,7 @@
 //! its own state per column, recording the guide's action probabilities for
 //! the meta-policy's KL regulariser (`method.md` §6 step 3).
 
-use super::episodes::{EpisodeAssembler, StepInfo};
+use super::episodes::{Credit, EpisodeAssembler, StepInfo};
 use crate::rollout::Rollout;
 use crate::train_ego::shard_layout;
 use anyhow::Result;
@@ -165,11 +165,11 @@ impl SocialCollector {
 
     /// Fills `r` (`[T, B]`, extra width [`extra_dim`](Self::extra_dim),
     /// any `B`) with columns of finished episodes, advantages and returns
-    /// included (discount `gamma`, GAE `lambda`; `share`: the ego's reward
-    /// reaches every car that shared the episode, see [`super::episodes`]),
+    /// included (discount `gamma`, GAE `lambda`; `credit`: what cars that
+    /// left early get of the ego's reward, see [`super::episodes`]),
     /// collecting `r.t_len`-step rollouts of every world until enough
     /// episodes have ended; returns the number of valid samples. Columns
-    /// left over wait for the next call; `gamma`, `lambda` and `share` must
+    /// left over wait for the next call; `gamma`, `lambda` and `credit` must
     /// stay the same across calls.
     pub fn collect_episodes(
         &mut self,
@@ -177,7 +177,7 @@ impl SocialCollector {
         r: &mut Rollout,
         gamma: f32,
         lambda: f32,
-        share: bool,
+        credit: Credit,
     ) -> Result<u64> {
         anyhow::ensure!(
             r.obs_dim == SOCIAL_OBS_DIM && r.extra_dim == self.extra_dim(&net.config().heads),
@@ -191,7 +191,7 @@ impl SocialCollector {
         };
         for s in &mut self.shards {
             if s.asm.is_none() {
-                s.asm = Some(EpisodeAssembler::new(s.env.len(), gamma, lambda, share));
+                s.asm = Some(EpisodeAssembler::new(s.env.len(), gamma, lambda, credit));
             }
         }
         let ready = |shards: &[SocialShard]| -> usize {
@@ -374,6 +374,7 @@ impl SocialShard {
         let envs = self.env.len();
         self.info.resize(r.t_len, envs);
         let mut betas = vec![0f64; c];
+        let mut ego_values = vec![0f32; envs];
         for t in 0..r.t_len {
             self.env.write_social_obs(r.obs_at(t))?;
             let mut rows: Vec<usize> = Vec::new();
@@ -439,6 +440,10 @@ impl SocialShard {
                 self.teach(r, t, &rows, &betas, cw)?;
             }
             self.ego.act(self.env.worlds(), &mut self.ego_actions)?;
+            // The ego's critic of the state it acted in (before the step).
+            for (e, v) in ego_values.iter_mut().enumerate() {
+                *v = self.ego.value(e).unwrap_or(0.0);
+            }
             self.env.step(&self.ego_actions, &self.social_actions)?;
             for s in 0..c {
                 r.rewards[t * c + s] = 0.0;
@@ -446,6 +451,7 @@ impl SocialShard {
             }
             for e in 0..envs {
                 self.info.ego_reward[t * envs + e] = self.env.reward[e * N_SLOTS];
+                self.info.ego_value[t * envs + e] = ego_values[e];
                 self.info.ended[t * envs + e] = self.env.ended[e].is_some();
             }
             for i in 0..c {

@@ -11,6 +11,13 @@
 //! best by driving away from the ego's failure. Finished pieces go to a
 //! pool; the trainer takes its batches of `[T, B]` columns from it.
 //!
+//! A third reading ([`Credit::Expected`]) gives a departed car, in place of
+//! the rest of the episode's β·r⁰ as it happened, β·γ times the ego's own
+//! estimate of it: the value the driving ego's critic gives the step after
+//! the car left. It keeps sharing's point (a cooperative car loses nothing
+//! by leaving) without carrying the noise of an outcome the later cars
+//! decide.
+//!
 //! The samples of an episode's early pieces wait for its end, so they can
 //! be a few updates old when trained on; PPO's ratio to the behaviour
 //! policy (recorded at collection) accounts for that.
@@ -28,6 +35,8 @@ struct Piece {
     beta: Vec<f32>,
     /// The ego's reward r⁰ of every step `[T]`.
     r0: Vec<f32>,
+    /// The driving ego's value estimate of every step `[T]` (0 without one).
+    v0: Vec<f32>,
     /// Columns already taken into a batch.
     taken: [bool; MAX_SOCIAL],
 }
@@ -43,6 +52,9 @@ impl Piece {
 pub struct StepInfo {
     /// r⁰ per `[T·envs]`.
     pub ego_reward: Vec<f32>,
+    /// The driving ego's value estimate V⁰ of the step's state, per
+    /// `[T·envs]` (0 where the ego has no critic).
+    pub ego_value: Vec<f32>,
     /// Whether the world's episode ended at that step, per `[T·envs]`.
     pub ended: Vec<bool>,
     /// β of every sample `[T·envs·12]`.
@@ -54,6 +66,8 @@ impl StepInfo {
     pub fn resize(&mut self, t_len: usize, envs: usize) {
         self.ego_reward.clear();
         self.ego_reward.resize(t_len * envs, 0.0);
+        self.ego_value.clear();
+        self.ego_value.resize(t_len * envs, 0.0);
         self.ended.clear();
         self.ended.resize(t_len * envs, false);
         self.beta.clear();
@@ -61,12 +75,25 @@ impl StepInfo {
     }
 }
 
+/// Which cars the ego's reward reaches, and how (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Credit {
+    /// Only the cars present at each step get that step's β·r⁰.
+    Present,
+    /// A car that left before the episode ended also gets the rest of the
+    /// episode's β·r⁰, discounted, on its last step.
+    Shared,
+    /// A car that left before the episode ended gets β·γ·V⁰ of the next
+    /// step on its last step: the ego's own estimate of the rest.
+    Expected,
+}
+
 /// Assembles a shard's rollouts into finished episodes.
 #[derive(Clone, Debug)]
 pub struct EpisodeAssembler {
     gamma: f32,
     lambda: f32,
-    share: bool,
+    credit: Credit,
     /// Pieces of each world's running episode.
     open: Vec<Vec<Piece>>,
     /// Pieces of finished episodes, with advantages and returns.
@@ -78,13 +105,13 @@ pub struct EpisodeAssembler {
 }
 
 impl EpisodeAssembler {
-    /// An assembler for `envs` worlds; `share`: whether departed cars get
+    /// An assembler for `envs` worlds; `credit`: what departed cars get of
     /// the rest of the episode's β·r⁰.
-    pub fn new(envs: usize, gamma: f32, lambda: f32, share: bool) -> Self {
+    pub fn new(envs: usize, gamma: f32, lambda: f32, credit: Credit) -> Self {
         Self {
             gamma,
             lambda,
-            share,
+            credit,
             open: vec![Vec::new(); envs],
             ready: Default::default(),
             ready_cols: 0,
@@ -115,6 +142,7 @@ impl EpisodeAssembler {
                     len: t + 1 - t0,
                     beta: vec![0.0; t_len * MAX_SOCIAL],
                     r0: vec![0.0; t_len],
+                    v0: vec![0.0; t_len],
                     taken: [false; MAX_SOCIAL],
                 };
                 p.r.valid.fill(0.0);
@@ -138,6 +166,7 @@ impl EpisodeAssembler {
                     let sb = s * envs * MAX_SOCIAL + col0;
                     p.beta[dst..dst + n].copy_from_slice(&info.beta[sb..sb + n]);
                     p.r0[k] = info.ego_reward[s * envs + e];
+                    p.v0[k] = info.ego_value[s * envs + e];
                 }
                 // A piece that starts the rollout carries the state in; one
                 // that starts an episode starts from zeros (and keep = 0).
@@ -159,15 +188,24 @@ impl EpisodeAssembler {
         let (gamma, lambda) = (self.gamma, self.lambda);
         let mut next_value = [0f32; MAX_SOCIAL];
         let mut next_adv = [0f32; MAX_SOCIAL];
-        // The ego's discounted return from the step after the current one.
-        let mut g0 = 0f32;
+        // The ego's discounted return from the step after the current one,
+        // and its value estimate of that step (0 after the episode's last).
+        let (mut g0, mut v0_next, mut last) = (0f32, 0f32, true);
         for p in pieces.iter_mut().rev() {
             for t in (0..p.len).rev() {
+                let owed = match self.credit {
+                    Credit::Present => None,
+                    Credit::Shared => (g0 != 0.0).then_some(g0),
+                    Credit::Expected => (!last).then_some(v0_next),
+                };
                 for j in 0..MAX_SOCIAL {
                     let i = t * MAX_SOCIAL + j;
-                    if self.share && p.r.dones[i] > 0.0 && p.r.valid[i] > 0.0 && g0 != 0.0 {
+                    if let Some(g) = owed
+                        && p.r.dones[i] > 0.0
+                        && p.r.valid[i] > 0.0
+                    {
                         // A car whose life ended before the episode did.
-                        p.r.rewards[i] += p.beta[i] * gamma * g0;
+                        p.r.rewards[i] += p.beta[i] * gamma * g;
                         self.credited += 1;
                     }
                     let nonterminal = 1.0 - p.r.dones[i];
@@ -179,6 +217,8 @@ impl EpisodeAssembler {
                     next_adv[j] = a;
                 }
                 g0 = p.r0[t] + gamma * g0;
+                v0_next = p.v0[t];
+                last = false;
             }
         }
         for p in pieces {
@@ -263,7 +303,7 @@ mod tests {
         // rollout, t = 1). Car in column 0 (β = 2) leaves at step 1; car in
         // column 1 (β = 1) stays to the end. r⁰ = 0.1 per step, +3 at the end.
         let r0 = [0.1f32, 0.1, 0.1, 0.1, 3.0];
-        let mut asm = EpisodeAssembler::new(1, gamma, 1.0, true);
+        let mut asm = EpisodeAssembler::new(1, gamma, 1.0, Credit::Shared);
         for (k, range) in [(0usize, 0..3usize), (1, 3..6)] {
             let p = part(t_len, |t, j, r| {
                 let step = k * t_len + t;
@@ -314,7 +354,7 @@ mod tests {
         assert_eq!((dst.obs[2], dst.obs[b + 2], dst.valid[2 * b + 2]), (3.0, 4.0, 0.0));
         assert_eq!(asm.ready_columns(), 0);
         // Without sharing, nobody is credited and the rewards stay as collected.
-        let mut plain = EpisodeAssembler::new(1, gamma, 1.0, false);
+        let mut plain = EpisodeAssembler::new(1, gamma, 1.0, Credit::Present);
         let p = part(t_len, |t, j, r| {
             if j == 0 {
                 r.valid[t * MAX_SOCIAL] = 1.0;
@@ -327,5 +367,38 @@ mod tests {
         info.ended[2] = true;
         plain.absorb(&p, &info);
         assert_eq!(plain.credited, 0);
+    }
+
+    #[test]
+    fn expected_credit_is_the_egos_value_of_the_step_after_a_car_left() {
+        let (gamma, t_len) = (0.5f32, 4);
+        // One rollout, the episode ends at its last step (t = 3). Car 0
+        // (β = 2) leaves at t = 1; car 1 (β = 1) leaves with the episode.
+        let p = part(t_len, |t, j, r| {
+            let i = t * MAX_SOCIAL + j;
+            if (j == 0 && t <= 1) || j == 1 {
+                r.valid[i] = 1.0;
+                r.dones[i] = ((j == 0 && t == 1) || t == 3) as u8 as f32;
+            }
+        });
+        let mut info = StepInfo::default();
+        info.resize(t_len, 1);
+        info.ego_reward.copy_from_slice(&[0.1, 0.1, 0.1, 3.0]);
+        info.ego_value.copy_from_slice(&[0.5, 0.6, 0.7, 0.8]);
+        info.ended[3] = true;
+        for t in 0..t_len {
+            info.beta[t * MAX_SOCIAL] = 2.0;
+            info.beta[t * MAX_SOCIAL + 1] = 1.0;
+        }
+        let mut asm = EpisodeAssembler::new(1, gamma, 1.0, Credit::Expected);
+        asm.absorb(&p, &info);
+        assert_eq!(asm.credited, 1, "only the car that left before the end");
+        let mut dst = Rollout::new(t_len, 2, 1, 0, 2);
+        assert_eq!(asm.take_into(&mut dst, 0, 2), 2);
+        // Car 0's last step took β·γ·V⁰(t = 2), not the realised return.
+        assert!((dst.rewards[dst.b] - 2.0 * gamma * 0.7).abs() < 1e-6, "{}", dst.rewards[dst.b]);
+        assert_eq!(dst.rewards[0], 0.0);
+        // Car 1, present to the end, keeps its collected rewards.
+        assert!((0..t_len).all(|t| dst.rewards[t * dst.b + 1] == 0.0));
     }
 }

@@ -24,6 +24,7 @@
 //! batch.
 
 use super::collect::{GuideMatch, SocialCollector, Teacher, cond_width};
+use super::episodes::Credit;
 use super::meta::{self, GUIDE_DISTANCE, W_REG};
 use super::{A2C_BETAS, GUIDE_BETAS, a2c_name, load_ego, load_guides};
 use crate::adam::Adam;
@@ -101,6 +102,9 @@ pub struct SocialCommon {
     /// rarely decides: guides trained with it for 5 M agent-samples let
     /// the baseline ego succeed at most 0.19 at any β, against 0.67 with
     /// `present` (the book, *Drivers → Learned social drivers*).
+    /// `expected`: present, and a car that left first gets β·γ times the
+    /// driving ego's own value of the next step (its critic's estimate of
+    /// the rest), sharing's incentive without the noise of the outcome.
     #[arg(long, value_enum, default_value_t = EgoReward::Present)]
     pub ego_reward: EgoReward,
     /// Share of training episodes whose learned cars all get one β (drawn
@@ -187,6 +191,9 @@ pub enum EgoReward {
     Shared,
     /// The cars present at each step.
     Present,
+    /// The cars present at each step, and a car that left early β·γ times
+    /// the driving ego's own value estimate of the rest of its episode.
+    Expected,
 }
 
 /// Options of `train-social-guides`.
@@ -571,7 +578,11 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         |_| load_ego(&c.checkpoints, &c.ego),
         teacher,
     )?;
-    let share = c.ego_reward == EgoReward::Shared;
+    let credit = match c.ego_reward {
+        EgoReward::Shared => Credit::Shared,
+        EgoReward::Present => Credit::Present,
+        EgoReward::Expected => Credit::Expected,
+    };
     let cw = cond_width(&job.heads);
     let xd = col.extra_dim(&job.heads);
     let mut rollout = Rollout::new(job.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
@@ -629,7 +640,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     while state.samples < job.samples {
         let t0 = Instant::now();
         let rnet = detached_net(&varmap, &model.policy, "policy")?;
-        state.samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, share)?;
+        state.samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, credit)?;
         let t1 = Instant::now();
         state.rollout_s += (t1 - t0).as_secs_f64();
         let progress = (state.samples as f64 / job.samples as f64).min(1.0);
