@@ -256,7 +256,11 @@ impl Policy for LearnedEgo {
         let o = self.model.policy.step(&inp, &h0).map_err(net_err)?;
         let probs = candle_nn::ops::softmax_last_dim(&o.logits).map_err(net_err)?;
         let probs = probs.to_vec2::<f32>().map_err(net_err)?;
-        self.values = o.values.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(net_err)?;
+        self.values = o
+            .values
+            .flatten_all()
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(net_err)?;
         self.hidden = o
             .hidden
             .flatten_all()

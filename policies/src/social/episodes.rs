@@ -396,7 +396,11 @@ mod tests {
         let mut dst = Rollout::new(t_len, 2, 1, 0, 2);
         assert_eq!(asm.take_into(&mut dst, 0, 2), 2);
         // Car 0's last step took β·γ·V⁰(t = 2), not the realised return.
-        assert!((dst.rewards[dst.b] - 2.0 * gamma * 0.7).abs() < 1e-6, "{}", dst.rewards[dst.b]);
+        assert!(
+            (dst.rewards[dst.b] - 2.0 * gamma * 0.7).abs() < 1e-6,
+            "{}",
+            dst.rewards[dst.b]
+        );
         assert_eq!(dst.rewards[0], 0.0);
         // Car 1, present to the end, keeps its collected rewards.
         assert!((0..t_len).all(|t| dst.rewards[t * dst.b + 1] == 0.0));
