@@ -2,7 +2,7 @@
 # Issue 15 experiment: --ego-reward expected (departed cars get beta*gamma*V0 of the ego's critic).
 # usage (from the repository root, the release binary built): docs/record/social-credit-2026-12-21/run.sh SEED [present|expected]
 set -euo pipefail
-seed=$1; credit=${2:-expected}
+seed=$1; credit=${2:-expected}  # as run: seeds 60, 61, 62, each with present and expected
 TJP=${TJP:-target/release/tjunction-policies}
 out=${OUT:-runs/social-credit}; ck=$out/ck-$credit-$seed; rep=$out/rep-$credit-$seed
 mkdir -p $ck $rep
