@@ -206,7 +206,7 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             update_threads: args.update_threads,
             rollout_threads: args.rollout_threads,
             rollout_shards: args.rollout_shards,
-            ego_reward: st::EgoReward::Present,
+            ego_reward: crate::social::episodes::Credit::Present,
             shared_beta_prob: 0.0,
             fresh: false,
             quiet: true,

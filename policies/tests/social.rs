@@ -177,7 +177,7 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
         update_threads: 2,
         rollout_threads: 2,
         rollout_shards: 2,
-        ego_reward: train::EgoReward::Present,
+        ego_reward: Credit::Present,
         shared_beta_prob: 0.0,
         fresh: false,
         quiet: true,

@@ -374,7 +374,6 @@ impl SocialShard {
         let envs = self.env.len();
         self.info.resize(r.t_len, envs);
         let mut betas = vec![0f64; c];
-        let mut ego_values = vec![0f32; envs];
         for t in 0..r.t_len {
             self.env.write_social_obs(r.obs_at(t))?;
             let mut rows: Vec<usize> = Vec::new();
@@ -441,8 +440,8 @@ impl SocialShard {
             }
             self.ego.act(self.env.worlds(), &mut self.ego_actions)?;
             // The ego's critic of the state it acted in (before the step).
-            for (e, v) in ego_values.iter_mut().enumerate() {
-                *v = self.ego.value(e).unwrap_or(0.0);
+            for e in 0..envs {
+                self.info.ego_value[t * envs + e] = self.ego.value(e).unwrap_or(0.0);
             }
             self.env.step(&self.ego_actions, &self.social_actions)?;
             for s in 0..c {
@@ -451,7 +450,6 @@ impl SocialShard {
             }
             for e in 0..envs {
                 self.info.ego_reward[t * envs + e] = self.env.reward[e * N_SLOTS];
-                self.info.ego_value[t * envs + e] = ego_values[e];
                 self.info.ended[t * envs + e] = self.env.ended[e].is_some();
             }
             for i in 0..c {

@@ -75,8 +75,10 @@ impl StepInfo {
     }
 }
 
-/// Which cars the ego's reward reaches, and how (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which cars the ego's reward reaches, and how (see the module docs;
+/// `train-social-*`'s `--ego-reward`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Credit {
     /// Only the cars present at each step get that step's β·r⁰.
     Present,
@@ -189,14 +191,14 @@ impl EpisodeAssembler {
         let mut next_value = [0f32; MAX_SOCIAL];
         let mut next_adv = [0f32; MAX_SOCIAL];
         // The ego's discounted return from the step after the current one,
-        // and its value estimate of that step (0 after the episode's last).
-        let (mut g0, mut v0_next, mut last) = (0f32, 0f32, true);
+        // and its value estimate of that step (none after the episode's last).
+        let (mut g0, mut v0_next) = (0f32, None);
         for p in pieces.iter_mut().rev() {
             for t in (0..p.len).rev() {
                 let owed = match self.credit {
                     Credit::Present => None,
                     Credit::Shared => (g0 != 0.0).then_some(g0),
-                    Credit::Expected => (!last).then_some(v0_next),
+                    Credit::Expected => v0_next,
                 };
                 for j in 0..MAX_SOCIAL {
                     let i = t * MAX_SOCIAL + j;
@@ -217,8 +219,7 @@ impl EpisodeAssembler {
                     next_adv[j] = a;
                 }
                 g0 = p.r0[t] + gamma * g0;
-                v0_next = p.v0[t];
-                last = false;
+                v0_next = Some(p.v0[t]);
             }
         }
         for p in pieces {

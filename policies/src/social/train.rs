@@ -105,8 +105,8 @@ pub struct SocialCommon {
     /// `expected`: present, and a car that left first gets β·γ times the
     /// driving ego's own value of the next step (its critic's estimate of
     /// the rest), sharing's incentive without the noise of the outcome.
-    #[arg(long, value_enum, default_value_t = EgoReward::Present)]
-    pub ego_reward: EgoReward,
+    #[arg(long, value_enum, default_value_t = Credit::Present)]
+    pub ego_reward: Credit,
     /// Share of training episodes whose learned cars all get one β (drawn
     /// from the stage's β distribution, so each car's β keeps that
     /// distribution); in the others every car draws its own. The dial check
@@ -181,19 +181,6 @@ mod outcome_codes {
             })
             .collect()
     }
-}
-
-/// Which cars the ego's reward reaches (see [`SocialCommon::ego_reward`]).
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum EgoReward {
-    /// Every car that shared the episode, until the episode's end.
-    Shared,
-    /// The cars present at each step.
-    Present,
-    /// The cars present at each step, and a car that left early β·γ times
-    /// the driving ego's own value estimate of the rest of its episode.
-    Expected,
 }
 
 /// Options of `train-social-guides`.
@@ -578,11 +565,6 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         |_| load_ego(&c.checkpoints, &c.ego),
         teacher,
     )?;
-    let credit = match c.ego_reward {
-        EgoReward::Shared => Credit::Shared,
-        EgoReward::Present => Credit::Present,
-        EgoReward::Expected => Credit::Expected,
-    };
     let cw = cond_width(&job.heads);
     let xd = col.extra_dim(&job.heads);
     let mut rollout = Rollout::new(job.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
@@ -640,7 +622,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     while state.samples < job.samples {
         let t0 = Instant::now();
         let rnet = detached_net(&varmap, &model.policy, "policy")?;
-        state.samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, credit)?;
+        state.samples += col.collect_episodes(&rnet, &mut rollout, job.ppo.gamma, job.ppo.lambda, c.ego_reward)?;
         let t1 = Instant::now();
         state.rollout_s += (t1 - t0).as_secs_f64();
         let progress = (state.samples as f64 / job.samples as f64).min(1.0);
