@@ -12,19 +12,24 @@ use egui::{Color32, RichText, Ui};
 /// The help panel's title (and its accessible label).
 pub const HELP_TITLE: &str = "Help";
 
+/// The shipped egos and what each is, in a few words, in the help panel's order.
+const EGOS_ABOUT: [(&str, &str); 5] = [
+    ("ego_liu2022", "baseline: trained among IDM cars only"),
+    ("ego_ours", "ours: trained among the learned social drivers too"),
+    ("ego_ours_wo_guides", "ours, its social drivers trained without guides"),
+    ("ego_ma2020", "baseline with a trait classifier, trained among IDM cars"),
+    (
+        "ego_ours_u-3_3",
+        "ours over the whole dial: its learned cars' β ~ U(−3, 3)",
+    ),
+];
+
 /// What a shipped ego is, in a few words.
 pub fn ego_about(choice: &EgoChoice) -> Option<&'static str> {
     let EgoChoice::Checkpoint(name) = choice else {
         return None;
     };
-    match name.as_str() {
-        "ego_liu2022" => Some("baseline: trained among IDM cars only"),
-        "ego_ours" => Some("ours: trained among the learned social drivers too"),
-        "ego_ours_wo_guides" => Some("ours, its social drivers trained without guides"),
-        "ego_ma2020" => Some("baseline with a trait classifier, trained among IDM cars"),
-        "ego_ours_u-3_3" => Some("ours over the whole dial: its learned cars' β ~ U(−3, 3)"),
-        _ => None,
-    }
+    EGOS_ABOUT.iter().find(|(n, _)| n == name).map(|(_, about)| *about)
 }
 
 /// The caption's text for what `runner` shows.
@@ -139,16 +144,8 @@ fn scene_and_beta(ui: &mut Ui) {
     );
     ui.add_space(6.0);
     ui.strong("Drivers");
-    for name in [
-        "ego_liu2022",
-        "ego_ours",
-        "ego_ours_wo_guides",
-        "ego_ma2020",
-        "ego_ours_u-3_3",
-    ] {
-        if let Some(about) = ego_about(&EgoChoice::Checkpoint(name.into())) {
-            ui.label(format!("{name}: {about}"));
-        }
+    for (name, about) in EGOS_ABOUT {
+        ui.label(format!("{name}: {about}"));
     }
     ui.label("The ego can also be driven by hand (manual: keys 1/2/3), at a constant speed or at random.");
     ui.label(
