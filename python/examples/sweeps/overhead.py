@@ -35,7 +35,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-MALLOC_TUNABLES = ""
+import tjunction
+from tjunction.sweep import trainer_env
 
 
 def train_args(samples: int) -> list[str]:
@@ -57,7 +58,7 @@ def by_hand(cmd: list[str], deps: Path, root: Path, seeds: list[int], samples: i
         argv += ["--checkpoints", str(d), "--reports", str(d / "reports")]
         argv += ["--update-threads", "1", "--rollout-threads", "1", "--quiet"]
         # The trainer's process settings, as the binary and the sweep set them.
-        env = dict(os.environ, RAYON_NUM_THREADS="1", GLIBC_TUNABLES=MALLOC_TUNABLES)
+        env = dict(os.environ, **trainer_env())
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
 
     t0 = time.perf_counter()
@@ -94,7 +95,7 @@ def main() -> int:
     p.add_argument("--binary", default="target/release/tjunction-policies", help="the release trainer binary")
     p.add_argument("--runs", type=int, default=4, help="runs per arm (default 4)")
     p.add_argument("--samples", type=int, default=1_000_000, help="samples per run (default 1M)")
-    p.add_argument("--rounds", type=int, default=3, help="rounds of both arms (default 3)")
+    p.add_argument("--rounds", type=int, default=3, help="rounds of every arm (default 3)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at a time by hand (default: CPUs)")
     p.add_argument("--json", help="also write the rounds here")
     p.add_argument("--python-by-hand", action="store_true",
@@ -103,18 +104,13 @@ def main() -> int:
     a = p.parse_args()
     if not Path(a.binary).exists():
         p.error(f"{a.binary}: no such binary (cargo build --release -p tjunction-policies)")
-    import tjunction
-
-    global MALLOC_TUNABLES
-    MALLOC_TUNABLES = tjunction._core.MALLOC_TUNABLES
 
     seeds = list(range(1, a.runs + 1))
     rounds = []
     with tempfile.TemporaryDirectory(prefix="tjunction-overhead-") as tmp:
         deps = Path(tmp) / "deps"
         deps.mkdir()
-        for name in ("vae",):
-            tjunction._core.export_checkpoint(name, str(deps))
+        tjunction._core.export_checkpoint("vae", str(deps))
         for r in range(a.rounds):
             order = ["hand", "sweep"] + (["sweep_niced"] if a.worker_niceness is not None else [])
             order += ["hand_python"] if a.python_by_hand else []

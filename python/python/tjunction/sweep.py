@@ -260,6 +260,13 @@ def cross_eval_task(seed: int, out: str, source: str | None, runs: list[TrainRun
     return {"run": f"cross_eval/seed{seed}", "status": "evaluated", "table": str(table), "wall_s": time.time() - t0}
 
 
+def trainer_env() -> dict[str, str]:
+    """The trainer's own process settings (one intra-op thread, the
+    allocator's thresholds), which an in-process run cannot set for itself:
+    a process that runs one must start with them in its environment."""
+    return {"RAYON_NUM_THREADS": "1", "GLIBC_TUNABLES": _core.MALLOC_TUNABLES}
+
+
 def _run(argv: list[str]) -> None:
     from . import run
 
@@ -286,10 +293,12 @@ def sweep(spec: Spec, address: str | None = None, reports: str | None = None, ma
             ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False)
     spec.out.mkdir(parents=True, exist_ok=True)
     out, src = str(spec.out.resolve()), (str(spec.checkpoints.resolve()) if spec.checkpoints else None)
-    # The trainer's own process settings (one intra-op thread, the allocator's
-    # thresholds), which an in-process run cannot set for itself.
-    env = {"RAYON_NUM_THREADS": "1", "GLIBC_TUNABLES": _core.MALLOC_TUNABLES}
-    opts = dict(num_cpus=spec.cpus_per_run, max_retries=max_retries, retry_exceptions=False, runtime_env={"env_vars": env})
+    opts = dict(
+        num_cpus=spec.cpus_per_run,
+        max_retries=max_retries,
+        retry_exceptions=False,
+        runtime_env={"env_vars": trainer_env()},
+    )
     train_remote = ray.remote(**opts)(train_task)
     eval_remote = ray.remote(**opts)(cross_eval_task)
     t0 = time.time()
