@@ -123,6 +123,52 @@ pub(crate) fn max_mean_forward(src: &[f32], starts: &[usize], dst: &[f32], n: us
     out
 }
 
+/// [`max_mean_forward`] and [`argmax_runs`] in one pass over the data (the
+/// same outputs as the two calls): the forward of a pass that will be
+/// differentiated, which then reads `src` once instead of twice.
+pub(crate) fn max_mean_forward_arg(
+    src: &[f32],
+    starts: &[usize],
+    dst: &[f32],
+    n: usize,
+    h: usize,
+) -> (Vec<f32>, Vec<u32>) {
+    let r = starts.len() - 1;
+    let mut out = vec![0f32; r * 2 * h];
+    let mut args = vec![u32::MAX; r * h];
+    let mut best = vec![0f32; h];
+    let inv_n = 1.0 / n as f32;
+    for (i, (o, arg)) in out
+        .chunks_exact_mut(2 * h)
+        .zip(args.chunks_exact_mut(h.max(1)))
+        .enumerate()
+    {
+        let d = &dst[i * h..(i + 1) * h];
+        let (mx, mean) = o.split_at_mut(h);
+        best.fill(0.0);
+        for (p, s) in src[starts[i] * h..starts[i + 1] * h].chunks_exact(h).enumerate() {
+            let p = p as u32;
+            let lanes = mx
+                .iter_mut()
+                .zip(mean.iter_mut())
+                .zip(best.iter_mut().zip(arg.iter_mut()));
+            for (((m, a), (b, ag)), (&sv, &dv)) in lanes.zip(s.iter().zip(d)) {
+                let v = sv + dv;
+                let relu = v.max(0.0);
+                *m = m.max(relu);
+                *a += relu;
+                // As in `argmax_runs`: the first node strictly above the
+                // running best, selects so that the loop vectorises.
+                let better = v > *b;
+                *b = if better { v } else { *b };
+                *ag = if better { p } else { *ag };
+            }
+        }
+        mean.iter_mut().for_each(|v| *v *= inv_n);
+    }
+    (out, args)
+}
+
 /// The aggregation backward on compact rows (as [`max_mean_forward`]):
 /// from the output gradient `g [R, 2H]`, the gradients of `src [P, H]` and
 /// of `dst [R, H]`. The max's gradient goes to the first node attaining it
@@ -225,6 +271,31 @@ mod tests {
         let max = msg.max(1).unwrap();
         let mean = (msg.sum(1).unwrap() / n as f64).unwrap();
         Tensor::cat(&[max, mean], D::Minus1).unwrap()
+    }
+
+    #[test]
+    fn the_one_pass_forward_gives_the_two_passes_outputs_bit_for_bit() {
+        let mut rng = crate::rng::Rng::new(11);
+        let (h, n) = (16, 12);
+        // Runs of 0..=12 nodes, one of them empty; values rounded to quarters
+        // so that ties (the first node must win) and exact zeros occur.
+        let lens = [3usize, 0, 12, 1, 7, 5];
+        let mut starts = vec![0];
+        for l in lens {
+            starts.push(starts.last().unwrap() + l);
+        }
+        let p = *starts.last().unwrap();
+        let src: Vec<f32> = (0..p * h).map(|_| (rng.normal() * 4.0).round() as f32 / 4.0).collect();
+        let dst: Vec<f32> = (0..lens.len() * h)
+            .map(|_| (rng.normal() * 4.0).round() as f32 / 4.0)
+            .collect();
+        let (out, args) = max_mean_forward_arg(&src, &starts, &dst, n, h);
+        let out2 = max_mean_forward(&src, &starts, &dst, n, h);
+        let args2 = argmax_runs(&src, &starts, &dst, h);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&out), bits(&out2));
+        assert_eq!(args, args2);
+        assert!(args.contains(&u32::MAX) && args.iter().any(|&a| a > 0 && a != u32::MAX));
     }
 
     #[test]

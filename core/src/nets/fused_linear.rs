@@ -9,8 +9,7 @@
 //! GRU's input projection go through this op.
 
 use super::fused_agg::contiguous;
-use super::gru::gemm_t;
-use candle_core::{CpuStorage, CustomOp3, DType, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp3, DType, Layout, Result, Shape, Storage, Tensor};
 
 /// How the weight is stored.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,29 +83,41 @@ impl CustomOp3 for LinearOp {
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        use candle_core::backend::BackendStorage;
         let (r, i, o) = self.dims(x.dims(), w.dims(), b.dims())?;
-        let xs = CpuStorage::F32(x.flatten_all()?.to_vec1::<f32>()?);
-        let ws = CpuStorage::F32(w.flatten_all()?.to_vec1::<f32>()?);
-        let gv = grad.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let grad = grad.contiguous()?;
+        // The gemms read x, W and the gradient in place, through their
+        // layouts (copying them out was a third of an update's memmoves).
+        let (xs, xl) = x.storage_and_layout();
+        let (ws, wl) = w.storage_and_layout();
+        let (gs, gl) = grad.storage_and_layout();
+        let (Storage::Cpu(xs), Storage::Cpu(ws), Storage::Cpu(gs)) = (&*xs, &*ws, &*gs) else {
+            candle_core::bail!("fused linear: backward needs CPU tensors")
+        };
+        let gv = contiguous(gs, gl, "gradient")?;
         let mut db = vec![0f32; o];
         for row in gv.chunks_exact(o.max(1)) {
             for (d, g) in db.iter_mut().zip(row) {
                 *d += g;
             }
         }
-        let gs = CpuStorage::F32(gv);
+        let f32s = |s: CpuStorage| match s {
+            CpuStorage::F32(v) => Ok(v),
+            other => candle_core::bail!("fused linear: gemm returned {:?}", other.dtype()),
+        };
         let (dx, dw) = match self.0 {
             // y = x Wᵀ: dx = g W, dW = gᵀ x.
             WeightLayout::OutIn => (
-                gemm_t(&gs, false, &ws, false, r, o, i)?,
-                gemm_t(&gs, true, &xs, false, o, r, i)?,
+                gs.matmul(ws, (1, r, i, o), gl, wl)?,
+                gs.matmul(xs, (1, o, i, r), &gl.transpose(0, 1)?, xl)?,
             ),
             // y = x W: dx = g Wᵀ, dW = xᵀ g.
             WeightLayout::InOut => (
-                gemm_t(&gs, false, &ws, true, r, o, i)?,
-                gemm_t(&xs, true, &gs, false, i, r, o)?,
+                gs.matmul(ws, (1, r, i, o), gl, &wl.transpose(0, 1)?)?,
+                xs.matmul(gs, (1, i, o, r), &xl.transpose(0, 1)?, gl)?,
             ),
         };
+        let (dx, dw) = (f32s(dx)?, f32s(dw)?);
         let dev = x.device();
         Ok((
             Some(Tensor::from_vec(dx, (r, i), dev)?),

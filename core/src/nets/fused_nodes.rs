@@ -11,7 +11,9 @@
 //! ride in the matmuls as a row of ones, and everything is two gemms forward
 //! and four backward. The node features are data (no gradient).
 
-use super::fused_agg::{argmax_runs, contiguous, max_mean_backward_with_arg, max_mean_forward, present_runs};
+use super::fused_agg::{
+    argmax_runs, contiguous, max_mean_backward_with_arg, max_mean_forward, max_mean_forward_arg, present_runs,
+};
 use super::gru::{gemm, gemm_t};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
@@ -122,15 +124,17 @@ impl CustomOp3 for NodePath {
             contiguous(s3, l3, "weights")?,
         );
         let parts = self.parts(nodes, w, r)?;
-        let out = max_mean_forward(&parts.src, &parts.starts, dst, self.nodes, self.hidden);
         // Kept for the backward pass, when there will be one (inference
-        // skips the argmax scan).
-        if self.keep_for_backward {
-            let args = argmax_runs(&parts.src, &parts.starts, dst, self.hidden);
+        // skips the argmax).
+        let out = if self.keep_for_backward {
+            let (out, args) = max_mean_forward_arg(&parts.src, &parts.starts, dst, self.nodes, self.hidden);
             if let Ok(mut saved) = self.saved.lock() {
                 *saved = Some((parts, args));
             }
-        }
+            out
+        } else {
+            max_mean_forward(&parts.src, &parts.starts, dst, self.nodes, self.hidden)
+        };
         Ok((CpuStorage::F32(out), Shape::from((r, 2 * self.hidden))))
     }
 

@@ -276,7 +276,14 @@ impl CustomOp3 for GruSeq {
         let (h3, rows) = (3 * h, t_len * b);
         let h0v = h0.flatten_all()?.to_vec1::<f32>()?;
         let wbv = wb.flatten_all()?.to_vec1::<f32>()?;
-        let outv = res.flatten_all()?.to_vec1::<f32>()?;
+        // The forward's output (states and gates) read in place: copying it
+        // out was a sixth of an update's memmoves.
+        let res = res.contiguous()?;
+        let (res_storage, res_layout) = res.storage_and_layout();
+        let candle_core::Storage::Cpu(res_cpu) = &*res_storage else {
+            candle_core::bail!("gru sequence: backward needs CPU tensors")
+        };
+        let outv = super::fused_agg::contiguous(res_cpu, res_layout, "gru sequence output")?;
         // Only the states' gradient: the gate slots are never exposed.
         let go = grad.narrow(0, SLOT_H, 1)?.flatten_all()?.to_vec1::<f32>()?;
         let slot = |s: usize| &outv[s * rows * h..(s + 1) * rows * h];
