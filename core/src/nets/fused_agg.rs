@@ -123,6 +123,14 @@ pub(crate) fn max_mean_forward(src: &[f32], starts: &[usize], dst: &[f32], n: us
     out
 }
 
+/// All ones where `on`, else all zeros: a lane mask for branch-free selects.
+/// The loops store every lane unconditionally; written as `if`, LLVM made
+/// the stores conditional and the loops scalar.
+#[inline(always)]
+fn lane_mask(on: bool) -> u32 {
+    (on as u32).wrapping_neg()
+}
+
 /// [`max_mean_forward`] and [`argmax_runs`] in one pass over the data (the
 /// same outputs as the two calls): the forward of a pass that will be
 /// differentiated, which then reads `src` once instead of twice.
@@ -158,10 +166,10 @@ pub(crate) fn max_mean_forward_arg(
                 *m = m.max(relu);
                 *a += relu;
                 // As in `argmax_runs`: the first node strictly above the
-                // running best, selects so that the loop vectorises.
-                let better = v > *b;
-                *b = if better { v } else { *b };
-                *ag = if better { p } else { *ag };
+                // running best.
+                let keep = lane_mask(v > *b);
+                *b = f32::from_bits((v.to_bits() & keep) | (b.to_bits() & !keep));
+                *ag = (p & keep) | (*ag & !keep);
             }
         }
         mean.iter_mut().for_each(|v| *v *= inv_n);
@@ -191,7 +199,7 @@ pub(crate) fn max_mean_backward(
 pub(crate) fn argmax_runs(src: &[f32], starts: &[usize], dst: &[f32], h: usize) -> Vec<u32> {
     let r = starts.len() - 1;
     let mut best = vec![0f32; h];
-    // u32 like the f32 lanes, and selects instead of branches, so that the
+    // u32 like the f32 lanes, and masks instead of branches, so that the
     // loop vectorises (this backward was 8% of an update with branches).
     let mut args = vec![u32::MAX; r * h];
     for (i, arg) in args.chunks_exact_mut(h.max(1)).enumerate() {
@@ -202,9 +210,9 @@ pub(crate) fn argmax_runs(src: &[f32], starts: &[usize], dst: &[f32], h: usize) 
             let p = p as u32;
             for ((b, a), (&sv, &dv)) in best.iter_mut().zip(arg.iter_mut()).zip(s.iter().zip(di)) {
                 let v = sv + dv;
-                let better = v > *b;
-                *b = if better { v } else { *b };
-                *a = if better { p } else { *a };
+                let keep = lane_mask(v > *b);
+                *b = f32::from_bits((v.to_bits() & keep) | (b.to_bits() & !keep));
+                *a = (p & keep) | (*a & !keep);
             }
         }
     }
@@ -238,13 +246,16 @@ pub(crate) fn max_mean_backward_with_arg(
             .zip(gs[lo * h..hi * h].chunks_exact_mut(h));
         for (p, (s, gsp)) in rows.enumerate() {
             let p = p as u32;
-            for k in 0..h {
-                let v = gmean[k] * inv_n + if arg[k] == p { gmax[k] } else { 0.0 };
+            let lanes = gsp.iter_mut().zip(gdi.iter_mut()).zip(s.iter().zip(di));
+            for (((gs, gd), (&sv, &dv)), ((&gm, &gx), &a)) in lanes.zip(gmean.iter().zip(gmax).zip(arg)) {
+                // Masks, not branches (+0 where a lane is off), so that the
+                // loop vectorises.
+                let v = gm * inv_n + f32::from_bits(gx.to_bits() & lane_mask(a == p));
                 // Where the ReLU is flat the gradient is +0, and adding +0
                 // leaves every partial sum of `gdi` (which starts at +0) as is.
-                let v = if s[k] + di[k] > 0.0 { v } else { 0.0 };
-                gsp[k] = v;
-                gdi[k] += v;
+                let v = f32::from_bits(v.to_bits() & lane_mask(sv + dv > 0.0));
+                *gs = v;
+                *gd += v;
             }
         }
     }

@@ -175,11 +175,11 @@ impl CustomOp3 for NodePath {
             let w2 = CpuStorage::F32(w2[..nh * h].to_vec());
             let mut gz = gemm_t(&gs, false, &w2, true, p, h, nh)?;
             let a = a.as_slice::<f32>()?;
-            for row in 0..p {
-                for c in 0..nh {
-                    if a[row * (nh + 1) + c] <= 0.0 {
-                        gz[row * nh + c] = 0.0;
-                    }
+            for (gzr, ar) in gz.chunks_exact_mut(nh.max(1)).zip(a.chunks_exact(nh + 1)) {
+                // A mask, not a conditional store (which kept this loop
+                // scalar): +0 where the ReLU was off, as before.
+                for (g, &av) in gzr.iter_mut().zip(ar) {
+                    *g = f32::from_bits(g.to_bits() & (u32::from(av > 0.0)).wrapping_neg());
                 }
             }
             let gw1 = gemm_t(

@@ -194,6 +194,52 @@ impl GruSeq {
     }
 }
 
+/// One row's lanes of the sequence backward: from the state's gradient
+/// `dh = go + carry` and the forward's gates, the gate gradients (into
+/// `dx`, the input projection's, and `dg`, the recurrent one's), the masked
+/// previous state `hp` and `dh ⊙ z`. Its own function so that its slices are
+/// arguments, which LLVM knows do not overlap: inline, the loop stayed
+/// scalar.
+#[inline(never)]
+fn bwd_lanes(
+    kp: f32,
+    prev: &[f32],
+    [go, carry, r, z, n, gn]: [&[f32]; 6],
+    hp: &mut [f32],
+    [xr, xz, xn]: [&mut [f32]; 3],
+    [gr, gz, gnn]: [&mut [f32]; 3],
+    dzh: &mut [f32],
+) {
+    let h = hp.len();
+    let (prev, go, carry, r, z, n, gn) = (&prev[..h], &go[..h], &carry[..h], &r[..h], &z[..h], &n[..h], &gn[..h]);
+    let (xr, xz, xn, gr, gz, gnn, dzh) = (
+        &mut xr[..h],
+        &mut xz[..h],
+        &mut xn[..h],
+        &mut gr[..h],
+        &mut gz[..h],
+        &mut gnn[..h],
+        &mut dzh[..h],
+    );
+    for k in 0..h {
+        let dh = go[k] + carry[k];
+        let (r, z, n, gn) = (r[k], z[k], n[k], gn[k]);
+        let hpk = kp * prev[k];
+        hp[k] = hpk;
+        let dz = dh * (hpk - n);
+        let dn = dh * (1.0 - z) * (1.0 - n * n);
+        let dr = dn * gn * r * (1.0 - r);
+        let dzp = dz * z * (1.0 - z);
+        xr[k] = dr;
+        xz[k] = dzp;
+        xn[k] = dn;
+        gr[k] = dr;
+        gz[k] = dzp;
+        gnn[k] = dn * r;
+        dzh[k] = dh * z;
+    }
+}
+
 impl CustomOp3 for GruSeq {
     fn name(&self) -> &'static str {
         "gru-sequence"
@@ -297,8 +343,8 @@ impl CustomOp3 for GruSeq {
         let wt = CpuStorage::F32(wt);
         let mut dxi = vec![0f32; rows * h3];
         // The recurrent weights' gradient Σ_t hp_tᵀ dg_t is one gemm after
-        // the loop, from every step's hp (transposed, [H, T·B]) and dg.
-        let mut hp_t = vec![0f32; h * rows];
+        // the loop, from every step's hp ([T·B, H], read transposed) and dg.
+        let mut hp_all = vec![0f32; rows * h];
         let mut dg_all = vec![0f32; rows * h3];
         // carry: dL/dh_t from the later steps, already through their keep mask.
         let mut carry = vec![0f32; b * h];
@@ -308,27 +354,28 @@ impl CustomOp3 for GruSeq {
             for i in 0..b {
                 let row = t * b + i;
                 let kp = self.keep[row];
-                let prev = GruSeq::prev_state(t, b, h, i, &h0v, states);
-                let x = &mut dxi[row * h3..(row + 1) * h3];
-                let gi = &mut dg[i * h3..(i + 1) * h3];
-                for k in 0..h {
-                    let o = row * h + k;
-                    let dh = go[o] + carry[i * h + k];
-                    let (r, z, n, gn) = (rs[o], zs[o], ns[o], gns[o]);
-                    let hpk = kp * prev[k];
-                    hp_t[k * rows + row] = hpk;
-                    let dz = dh * (hpk - n);
-                    let dn = dh * (1.0 - z) * (1.0 - n * n);
-                    let dr = dn * gn * r * (1.0 - r);
-                    let dzp = dz * z * (1.0 - z);
-                    x[k] = dr;
-                    x[h + k] = dzp;
-                    x[2 * h + k] = dn;
-                    gi[k] = dr;
-                    gi[h + k] = dzp;
-                    gi[2 * h + k] = dn * r;
-                    dz_h[i * h + k] = dh * z;
-                }
+                let prev = &GruSeq::prev_state(t, b, h, i, &h0v, states)[..h];
+                let (o, c) = (row * h, i * h);
+                let (xr, x) = dxi[row * h3..][..h3].split_at_mut(h);
+                let (xz, xn) = x.split_at_mut(h);
+                let (gr, g) = dg[i * h3..][..h3].split_at_mut(h);
+                let (gz, gnn) = g.split_at_mut(h);
+                bwd_lanes(
+                    kp,
+                    prev,
+                    [
+                        &go[o..][..h],
+                        &carry[c..][..h],
+                        &rs[o..][..h],
+                        &zs[o..][..h],
+                        &ns[o..][..h],
+                        &gns[o..][..h],
+                    ],
+                    &mut hp_all[o..][..h],
+                    [xr, xz, xn],
+                    [gr, gz, gnn],
+                    &mut dz_h[c..][..h],
+                );
             }
             dg_all[t * b * h3..(t + 1) * b * h3].copy_from_slice(&dg);
             // dL/dhp = dh ⊙ z + dg Uᵀ, then through this step's keep mask.
@@ -346,7 +393,15 @@ impl CustomOp3 for GruSeq {
                 *d += g;
             }
         }
-        let mut dwb = gemm(&CpuStorage::F32(hp_t), &CpuStorage::F32(dg_all), h, rows, h3)?;
+        let mut dwb = gemm_t(
+            &CpuStorage::F32(hp_all),
+            true,
+            &CpuStorage::F32(dg_all),
+            false,
+            h,
+            rows,
+            h3,
+        )?;
         dwb.extend_from_slice(&db);
         let dev = xi.device();
         Ok((
