@@ -420,3 +420,45 @@ fn liu2022_reward_charges_the_waiting_ego() {
         }
     }
 }
+
+/// \[K\]'s anti-stall term: with it on, a learned car's own reward drops by
+/// exactly 0.1 on the steps where it is slower than 1 m/s with 18 m or more
+/// free ahead, and nothing else changes (the dynamics ignore rewards).
+#[test]
+fn the_anti_stall_term_fines_slow_cars_with_an_empty_lane_ahead_and_nothing_else() {
+    let cfg = |anti_stall: bool| ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 1.0,
+            beta: BetaDist::Fixed(1.0),
+        },
+        reward: tjunction_core::sim::RewardConfig {
+            anti_stall,
+            ..Default::default()
+        },
+        ..ScenarioConfig::default()
+    };
+    let (mut on, mut off) = (World::new(cfg(true), 11).unwrap(), World::new(cfg(false), 11).unwrap());
+    // Every learned car asks for 0 m/s, the ego waits: the cars slow down
+    // and the lane ahead of the leading ones is empty.
+    let stop = [0u8; MAX_SOCIAL];
+    let (mut fined, mut steps) = (0, 0);
+    for _ in 0..120 {
+        let a = on.step(WAIT, &stop).unwrap().clone();
+        let b = off.step(WAIT, &stop).unwrap().clone();
+        for slot in 1..N_SLOTS {
+            if !a.active[slot] {
+                continue;
+            }
+            let d = a.base_reward[slot] - b.base_reward[slot];
+            assert!(d == 0.0 || (d + 0.1).abs() < 1e-12, "slot {slot}: difference {d}");
+            assert_eq!(a.reward[slot] - b.reward[slot], d, "β·r⁰ is the same");
+            fined += usize::from(d != 0.0);
+        }
+        assert_eq!(a.base_reward[EGO], b.base_reward[EGO]);
+        steps += 1;
+        if a.episode_done {
+            break;
+        }
+    }
+    assert!(steps > 60 && fined > 0, "{fined} fines in {steps} steps");
+}

@@ -208,6 +208,7 @@ fn bench_social(args: &BenchTrainArgs) -> Result<()> {
             rollout_shards: args.rollout_shards,
             ego_reward: crate::social::episodes::Credit::Present,
             shared_beta_prob: 0.0,
+            anti_stall: false,
             fresh: false,
             quiet: true,
         };

@@ -179,6 +179,7 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
         rollout_shards: 2,
         ego_reward: Credit::Present,
         shared_beta_prob: 0.0,
+        anti_stall: false,
         fresh: false,
         quiet: true,
     }
@@ -457,4 +458,30 @@ fn a_social_stage_resumes_from_its_last_checkpoint() {
     assert_eq!(m3.notes["history"].as_array().unwrap().len(), 1);
     let other = try_run(300, &train::SocialCommon { hidden: 8, ..c.clone() }).unwrap_err();
     assert!(format!("{other:#}").contains("--fresh"), "{other:#}");
+}
+
+#[test]
+fn the_anti_stall_option_reaches_the_cars_reward_and_the_manifest() {
+    let train = |anti_stall: bool| {
+        let tmp = tempfile::tempdir().unwrap();
+        tiny_ego(tmp.path());
+        let c = train::SocialCommon {
+            anti_stall,
+            ..tiny_common(tmp.path())
+        };
+        train::train_guides(&train::TrainGuidesArgs {
+            common: c,
+            name: "g".into(),
+            samples: 300,
+            ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
+        })
+        .unwrap();
+        checkpoint::read(&tmp.path().join("ckpt"), "g").unwrap()
+    };
+    let (m_on, w_on) = train(true);
+    let (m_off, w_off) = train(false);
+    assert_eq!(m_on.notes["anti_stall"], serde_json::json!(true));
+    assert_eq!(m_off.notes["anti_stall"], serde_json::json!(false));
+    // Same seed, same episodes: only the fines differ, and they move the weights.
+    assert_ne!(w_on, w_off, "the term changed nothing the cars learn from");
 }

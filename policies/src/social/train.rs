@@ -48,7 +48,7 @@ use tjunction_core::nets::manifest::Manifest;
 use tjunction_core::nets::policy_net::{HeadKind, PolicyNet};
 use tjunction_core::obs::SOCIAL_OBS_DIM;
 use tjunction_core::rng::{Rng, derive_seed};
-use tjunction_core::sim::{BetaDist, Outcome, ScenarioConfig, SocialMix};
+use tjunction_core::sim::{BetaDist, Outcome, RewardConfig, ScenarioConfig, SocialMix};
 
 /// Options shared by every social training stage.
 #[derive(clap::Args, Debug, Clone)]
@@ -114,6 +114,12 @@ pub struct SocialCommon {
     /// usually decides the ego's outcome, whatever a cooperative one does.
     #[arg(long, default_value_t = 0.0)]
     pub shared_beta_prob: f64,
+    /// [K]'s anti-stall term in the cars' own reward: −0.1 on every step a
+    /// car is slower than 1 m/s with a gap of at least 18 m ahead (also
+    /// when it waits for the ego, which is not its front car). [K]'s code
+    /// has it; `method.md` keeps it off by default.
+    #[arg(long)]
+    pub anti_stall: bool,
     /// Start every stage from scratch even if a resume state exists (by
     /// default a stage goes on from its last checkpoint: a killed one where
     /// it stopped, a finished one to a larger `--samples`).
@@ -516,6 +522,10 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             beta: job.beta.clone(),
         },
         shared_beta_prob: c.shared_beta_prob,
+        reward: RewardConfig {
+            anti_stall: c.anti_stall,
+            ..RewardConfig::default()
+        },
         ..ScenarioConfig::default()
     };
     cfg.validate().context("scenario (--shared-beta-prob)")?;
@@ -765,6 +775,7 @@ fn manifest(
             "rollout_threads": c.rollout_threads,
             "ego_reward": c.ego_reward,
             "shared_beta_prob": c.shared_beta_prob,
+            "anti_stall": c.anti_stall,
             "lr": job.lr,
             "ppo": job.ppo,
             "entropy_final": job.entropy_final,
