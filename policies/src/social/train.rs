@@ -114,9 +114,9 @@ pub struct SocialCommon {
     /// usually decides the ego's outcome, whatever a cooperative one does.
     #[arg(long, default_value_t = 0.0)]
     pub shared_beta_prob: f64,
-    /// [K]'s anti-stall term in the cars' own reward: −0.1 on every step a
+    /// `[K]`'s anti-stall term in the cars' own reward: −0.1 on every step a
     /// car is slower than 1 m/s with a gap of at least 18 m ahead (also
-    /// when it waits for the ego, which is not its front car). [K]'s code
+    /// when it waits for the ego, which is not its front car). `[K]`'s code
     /// has it; `method.md` keeps it off by default.
     #[arg(long)]
     pub anti_stall: bool,
