@@ -588,8 +588,50 @@ def check_sweep_overhead() -> None:
         expect_rounding("README.md", "sweep overhead median", m.group(1), statistics.median(hand), rel(SWEEP_LOG))
 
 
+VECTORISE_LOG = ROOT / "docs" / "record" / "bench-2026-12-21b.log"
+
+
+def vectorise_rounds():
+    """Per benchmark (`ego`, `social`) and build (`base`, `new3`): each
+    round's samples/s, from the log of the 2026-12-21 vectorisation."""
+    out, cur = {}, None
+    for line in VECTORISE_LOG.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"== round (\d+) (\w+) (\w+)", line)
+        if m:
+            cur = (m.group(3), m.group(2), int(m.group(1)))
+            continue
+        m = re.match(r"train_(?:agent_)?samples_per_s: (\d+)", line)
+        if m and cur:
+            out.setdefault(cur[0], {}).setdefault(cur[1], {})[cur[2]] = float(m.group(1))
+    return out
+
+
+def check_vectorise() -> None:
+    """The performance page's before/after table of 2026-12-21."""
+    path = BOOK / "performance.md"
+    runs = vectorise_rounds()
+    kinds = {"`bench-train --updates 30`": "ego", "`bench-train --social`": "social"}
+    for line, _, rows in find_table(path, ["benchmark", "a7d24e9 (median, range)"]):
+        for r in rows[1:]:
+            kind = kinds.get(r[0])
+            if kind is None:
+                errors.append(f"{rel(path)}:{line}: unknown benchmark row `{r[0]}`")
+                continue
+            w, src = f"{rel(path)}:{line}: {r[0]}", rel(VECTORISE_LOG)
+            base, new = runs[kind]["base"], runs[kind]["new3"]
+            if len(base) != 8 or sorted(base) != sorted(new):
+                errors.append(f"{src}: expected 8 paired rounds of `{kind}`, found {len(base)} / {len(new)}")
+            for cell, v in ((r[1], list(base.values())), (r[2], list(new.values()))):
+                q = NUM.findall(cell)
+                for qq, x in zip(q, (statistics.median(v), min(v), max(v))):
+                    expect_rounding(w, "k samples/s (median, low, high)", qq, k(x), src)
+            ratios = [new[i] / base[i] for i in base if i in new]
+            for qq, x in zip(NUM.findall(r[3]), (statistics.median(ratios), min(ratios), max(ratios))):
+                expect_rounding(w, "per-round ratio (median, low, high)", qq, x, src)
+
+
 def main() -> int:
-    for check in (check_readme, check_cross_eval, check_seeds, check_ceiling, check_dial, check_validation, check_vae, check_performance, check_sweep_overhead):
+    for check in (check_readme, check_cross_eval, check_seeds, check_ceiling, check_dial, check_validation, check_vae, check_performance, check_sweep_overhead, check_vectorise):
         try:
             check()
         except (KeyError, AttributeError, IndexError, ValueError) as e:
