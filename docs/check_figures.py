@@ -239,8 +239,9 @@ def check_readme() -> None:
     rows = {
         "Simulator speed": (lambda: [sim_speed_in_performance()], "docs/src/performance.md"),
         "Trainer speed": (
-            lambda: [rounded(k(statistics.median(BENCH["current"]["end"])), 1)],
-            rel(BENCH_LOG) + " (median of the `ego new` rounds)",
+            lambda: [rounded(k(statistics.median(BENCH["current"]["end"])), 1)]
+            + [rounded(vectorise_ratio(kind), 2) for kind in ("ego", "social")],
+            rel(BENCH_LOG) + " (median of the `ego new` rounds) and " + rel(VECTORISE_LOG) + " (median per-round ratios)",
         ),
         "Baseline ego": (
             lambda: [c("liu2022", "idm", x) for x in ("success", "collision", "timeout")],
@@ -604,6 +605,12 @@ def vectorise_rounds():
         if m and cur:
             out.setdefault(cur[0], {}).setdefault(cur[1], {})[cur[2]] = float(m.group(1))
     return out
+
+
+def vectorise_ratio(kind: str) -> float:
+    """The median per-round ratio of `kind` (`ego`, `social`): new3 over base."""
+    r = vectorise_rounds()[kind]
+    return statistics.median(r["new3"][i] / r["base"][i] for i in r["base"] if i in r["new3"])
 
 
 def check_vectorise() -> None:
