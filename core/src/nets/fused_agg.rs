@@ -127,8 +127,18 @@ pub(crate) fn max_mean_forward(src: &[f32], starts: &[usize], dst: &[f32], n: us
 /// The loops store every lane unconditionally; written as `if`, LLVM made
 /// the stores conditional and the loops scalar.
 #[inline(always)]
-fn lane_mask(on: bool) -> u32 {
+pub(crate) fn lane_mask(on: bool) -> u32 {
     (on as u32).wrapping_neg()
+}
+
+/// One node's step of the argmax scan, per lane: where `v` is strictly
+/// above the running best `b`, it becomes the best and `p` its node. Masks,
+/// not branches, for the reason [`lane_mask`] gives.
+#[inline(always)]
+fn argmax_step(b: &mut f32, a: &mut u32, v: f32, p: u32) {
+    let keep = lane_mask(v > *b);
+    *b = f32::from_bits((v.to_bits() & keep) | (b.to_bits() & !keep));
+    *a = (p & keep) | (*a & !keep);
 }
 
 /// [`max_mean_forward`] and [`argmax_runs`] in one pass over the data (the
@@ -165,11 +175,8 @@ pub(crate) fn max_mean_forward_arg(
                 let relu = v.max(0.0);
                 *m = m.max(relu);
                 *a += relu;
-                // As in `argmax_runs`: the first node strictly above the
-                // running best.
-                let keep = lane_mask(v > *b);
-                *b = f32::from_bits((v.to_bits() & keep) | (b.to_bits() & !keep));
-                *ag = (p & keep) | (*ag & !keep);
+                // As in `argmax_runs`.
+                argmax_step(b, ag, v, p);
             }
         }
         mean.iter_mut().for_each(|v| *v *= inv_n);
@@ -209,10 +216,7 @@ pub(crate) fn argmax_runs(src: &[f32], starts: &[usize], dst: &[f32], h: usize) 
         for (p, s) in src[lo * h..hi * h].chunks_exact(h).enumerate() {
             let p = p as u32;
             for ((b, a), (&sv, &dv)) in best.iter_mut().zip(arg.iter_mut()).zip(s.iter().zip(di)) {
-                let v = sv + dv;
-                let keep = lane_mask(v > *b);
-                *b = f32::from_bits((v.to_bits() & keep) | (b.to_bits() & !keep));
-                *a = (p & keep) | (*a & !keep);
+                argmax_step(b, a, sv + dv, p);
             }
         }
     }

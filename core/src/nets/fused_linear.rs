@@ -9,6 +9,7 @@
 //! GRU's input projection go through this op.
 
 use super::fused_agg::contiguous;
+use super::gru::gemm_layouts;
 use candle_core::{CpuStorage, CustomOp3, DType, Layout, Result, Shape, Storage, Tensor};
 
 /// How the weight is stored.
@@ -55,7 +56,6 @@ impl CustomOp3 for LinearOp {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        use candle_core::backend::BackendStorage;
         let (r, i, o) = self.dims(l1.shape().dims(), l2.shape().dims(), l3.shape().dims())?;
         let b = contiguous(s3, l3, "bias")?;
         // The gemm reads x and W in place, through their layouts.
@@ -63,10 +63,7 @@ impl CustomOp3 for LinearOp {
             WeightLayout::OutIn => l2.transpose(0, 1)?,
             WeightLayout::InOut => l2.clone(),
         };
-        let mut y = match s1.matmul(s2, (1, r, o, i), l1, &wl)? {
-            CpuStorage::F32(v) => v,
-            other => candle_core::bail!("fused linear: gemm returned {:?}", other.dtype()),
-        };
+        let mut y = gemm_layouts(s1, l1, s2, &wl, r, i, o)?;
         for row in y.chunks_exact_mut(o.max(1)) {
             for (v, bv) in row.iter_mut().zip(b) {
                 *v += bv;
@@ -83,7 +80,6 @@ impl CustomOp3 for LinearOp {
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        use candle_core::backend::BackendStorage;
         let (r, i, o) = self.dims(x.dims(), w.dims(), b.dims())?;
         let grad = grad.contiguous()?;
         // The gemms read x, W and the gradient in place, through their
@@ -101,23 +97,18 @@ impl CustomOp3 for LinearOp {
                 *d += g;
             }
         }
-        let f32s = |s: CpuStorage| match s {
-            CpuStorage::F32(v) => Ok(v),
-            other => candle_core::bail!("fused linear: gemm returned {:?}", other.dtype()),
-        };
         let (dx, dw) = match self.0 {
             // y = x Wᵀ: dx = g W, dW = gᵀ x.
             WeightLayout::OutIn => (
-                gs.matmul(ws, (1, r, i, o), gl, wl)?,
-                gs.matmul(xs, (1, o, i, r), &gl.transpose(0, 1)?, xl)?,
+                gemm_layouts(gs, gl, ws, wl, r, o, i)?,
+                gemm_layouts(gs, &gl.transpose(0, 1)?, xs, xl, o, r, i)?,
             ),
             // y = x W: dx = g Wᵀ, dW = xᵀ g.
             WeightLayout::InOut => (
-                gs.matmul(ws, (1, r, i, o), gl, &wl.transpose(0, 1)?)?,
-                xs.matmul(gs, (1, i, o, r), &xl.transpose(0, 1)?, gl)?,
+                gemm_layouts(gs, gl, ws, &wl.transpose(0, 1)?, r, o, i)?,
+                gemm_layouts(xs, &xl.transpose(0, 1)?, gs, gl, i, r, o)?,
             ),
         };
-        let (dx, dw) = (f32s(dx)?, f32s(dw)?);
         let dev = x.device();
         Ok((
             Some(Tensor::from_vec(dx, (r, i), dev)?),

@@ -12,7 +12,8 @@
 //! and four backward. The node features are data (no gradient).
 
 use super::fused_agg::{
-    argmax_runs, contiguous, max_mean_backward_with_arg, max_mean_forward, max_mean_forward_arg, present_runs,
+    argmax_runs, contiguous, lane_mask, max_mean_backward_with_arg, max_mean_forward, max_mean_forward_arg,
+    present_runs,
 };
 use super::gru::{gemm, gemm_t};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
@@ -179,7 +180,7 @@ impl CustomOp3 for NodePath {
                 // A mask, not a conditional store (which kept this loop
                 // scalar): +0 where the ReLU was off, as before.
                 for (g, &av) in gzr.iter_mut().zip(ar) {
-                    *g = f32::from_bits(g.to_bits() & (u32::from(av > 0.0)).wrapping_neg());
+                    *g = f32::from_bits(g.to_bits() & lane_mask(av > 0.0));
                 }
             }
             let gw1 = gemm_t(

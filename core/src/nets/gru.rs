@@ -153,7 +153,6 @@ pub(crate) fn gemm_t(
     k: usize,
     n: usize,
 ) -> Result<Vec<f32>> {
-    use candle_core::backend::BackendStorage;
     let layout = |rows: usize, cols: usize, t: bool| -> Result<Layout> {
         if t {
             Layout::contiguous((cols, rows)).transpose(0, 1)
@@ -161,9 +160,25 @@ pub(crate) fn gemm_t(
             Ok(Layout::contiguous((rows, cols)))
         }
     };
-    match lhs.matmul(rhs, (1, m, n, k), &layout(m, k, lhs_t)?, &layout(k, n, rhs_t)?)? {
+    gemm_layouts(lhs, &layout(m, k, lhs_t)?, rhs, &layout(k, n, rhs_t)?, m, k, n)
+}
+
+/// `[m, k] × [k, n]` with each operand read through its own layout (offsets
+/// and strides, a transposed view included): storages borrowed from
+/// tensors, no copy.
+pub(crate) fn gemm_layouts(
+    lhs: &CpuStorage,
+    lhs_layout: &Layout,
+    rhs: &CpuStorage,
+    rhs_layout: &Layout,
+    m: usize,
+    k: usize,
+    n: usize,
+) -> Result<Vec<f32>> {
+    use candle_core::backend::BackendStorage;
+    match lhs.matmul(rhs, (1, m, n, k), lhs_layout, rhs_layout)? {
         CpuStorage::F32(v) => Ok(v),
-        other => candle_core::bail!("gru sequence: gemm returned {:?}", other.dtype()),
+        other => candle_core::bail!("fused op: gemm returned {:?}", other.dtype()),
     }
 }
 
