@@ -607,16 +607,23 @@ def vectorise_rounds():
     return out
 
 
+VECTORISE = vectorise_rounds()
+
+
+def vectorise_ratios(kind: str) -> list[float]:
+    """The per-round ratios of `kind` (`ego`, `social`): new3 over base."""
+    r = VECTORISE[kind]
+    return [r["new3"][i] / r["base"][i] for i in r["base"] if i in r["new3"]]
+
+
 def vectorise_ratio(kind: str) -> float:
-    """The median per-round ratio of `kind` (`ego`, `social`): new3 over base."""
-    r = vectorise_rounds()[kind]
-    return statistics.median(r["new3"][i] / r["base"][i] for i in r["base"] if i in r["new3"])
+    """The median per-round ratio of `kind`."""
+    return statistics.median(vectorise_ratios(kind))
 
 
 def check_vectorise() -> None:
     """The performance page's before/after table of 2026-12-21."""
     path = BOOK / "performance.md"
-    runs = vectorise_rounds()
     kinds = {"`bench-train --updates 30`": "ego", "`bench-train --social`": "social"}
     for line, _, rows in find_table(path, ["benchmark", "a7d24e9 (median, range)"]):
         for r in rows[1:]:
@@ -625,14 +632,14 @@ def check_vectorise() -> None:
                 errors.append(f"{rel(path)}:{line}: unknown benchmark row `{r[0]}`")
                 continue
             w, src = f"{rel(path)}:{line}: {r[0]}", rel(VECTORISE_LOG)
-            base, new = runs[kind]["base"], runs[kind]["new3"]
+            base, new = VECTORISE[kind]["base"], VECTORISE[kind]["new3"]
             if len(base) != 8 or sorted(base) != sorted(new):
                 errors.append(f"{src}: expected 8 paired rounds of `{kind}`, found {len(base)} / {len(new)}")
             for cell, v in ((r[1], list(base.values())), (r[2], list(new.values()))):
                 q = NUM.findall(cell)
                 for qq, x in zip(q, (statistics.median(v), min(v), max(v))):
                     expect_rounding(w, "k samples/s (median, low, high)", qq, k(x), src)
-            ratios = [new[i] / base[i] for i in base if i in new]
+            ratios = vectorise_ratios(kind)
             for qq, x in zip(NUM.findall(r[3]), (statistics.median(ratios), min(ratios), max(ratios))):
                 expect_rounding(w, "per-round ratio (median, low, high)", qq, x, src)
 
