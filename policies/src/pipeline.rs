@@ -291,13 +291,28 @@ struct Stage {
 mod budget {
     pub const VAE_WINDOWS: u64 = 500_000;
     pub const EGO_LIU: u64 = 10_000_000;
-    /// The social budgets, from the curves of 2026-12-16: the meta-policy's
-    /// training success stopped rising after about 2 M agent-samples of a
-    /// 5 M run (the book, *Drivers → Learned social drivers*); at 2 M every A2C driver (learning
-    /// rate 3e-3) is a trained policy (entropy 0.01–0.58 of ln 3 = 1.10).
+    /// The social budgets. The guides: 3 M agent-samples (the curves of
+    /// 2026-12-16).
     pub const GUIDES: u64 = 3_000_000;
-    pub const META: u64 = 3_000_000;
-    pub const A2C: u64 = 2_000_000;
+    /// The meta-policy and its ablation, each. Fresh runs with [K]'s
+    /// anti-stall term lifted the baseline ego's success among β = 2 cars
+    /// from 0.556 ± 0.169 (3 M) to 0.730 ± 0.070 (6 M) and 0.769 ± 0.055
+    /// (12 M) over three seeds; seed 60, the weakest at 12 M (0.707), gave
+    /// 0.833 at 24 M, with all three properties of a working dial
+    /// (`docs/record/social-anti-stall-2026-12-21`).
+    pub const META: u64 = 24_000_000;
+    /// Seeds of each, the validated best shipping (`social::seeds`): at
+    /// 3 M one seed in nine collapsed, and at 12 M three seeds spread over
+    /// 0.71–0.81 at β = 2.
+    pub const META_SEEDS: usize = 3;
+    /// Validation episodes per β of that choice.
+    pub const META_SELECT_EPISODES: u64 = 300;
+    /// Each A2C driver: at 2 M every one (learning rate 3e-3) is a trained
+    /// policy (entropy 0.01–0.58 of ln 3 = 1.10), but with the anti-stall
+    /// term the driver of β = 3 still beat the baseline ego at 2 M (its
+    /// success 0.060) and let it through 0.733 at 8 M (probe of
+    /// 2026-12-21); 8 M take about a minute per driver.
+    pub const A2C: u64 = 8_000_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
     /// The robust egos: at 12 M their training success still rose by
     /// about 0.04 per million samples (0.78 → 0.84 over the last 2 M).
@@ -395,8 +410,10 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>
     push(
         "train the social drivers (guides, meta-policy, ablation, A2C) and their reports".into(),
         Output::Trained(ck.clone(), social_outputs),
+        // Guides 3 M, six meta-policy runs of 24 M (960 s each, the probe
+        // of 2026-12-21), the A2C set and the reports.
         Job::Social,
-        825.0,
+        6300.0,
     );
     push(
         "the dial check of the social drivers with the baseline ego".into(),
@@ -633,6 +650,10 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 s.meta_samples = scaled(budget::META);
                 s.a2c_samples = scaled(budget::A2C);
                 s.eval_samples = scaled(budget::SOCIAL_EVAL);
+                s.meta_seeds = budget::META_SEEDS;
+                s.select_episodes = scaled(budget::META_SELECT_EPISODES) as usize;
+                // [K]'s anti-stall term in every social car's reward: see `budget::META`.
+                s.common.anti_stall = true;
                 s.skip_existing = !args.force;
                 if tiny {
                     s.common.envs = s.common.envs.min(4);

@@ -67,6 +67,19 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         serde_json::from_str(&std::fs::read_to_string(ck.join("ego_ours.json")).unwrap()).unwrap();
     assert_eq!(ours["notes"]["social"], "meta");
     assert_eq!(ours["notes"]["vae"], "vae_mixed");
+    // The meta-policy and its ablation ship the validated best of their
+    // seeds, trained with the anti-stall term.
+    for name in ["social_meta", "social_meta_wo_guides"] {
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(ck.join(format!("{name}.json"))).unwrap()).unwrap();
+        assert_eq!(
+            m["notes"]["seed_choice"]["seeds"].as_array().map(Vec::len),
+            Some(3),
+            "{name}: {m}"
+        );
+        assert_eq!(m["notes"]["anti_stall"], true, "{name}");
+        assert!(ck.join("social-seeds/s2").join(format!("{name}.safetensors")).is_file());
+    }
     for f in [
         "vae_mixed_separation.csv",
         "kl_vs_beta.csv",

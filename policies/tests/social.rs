@@ -186,9 +186,13 @@ fn tiny_common(dir: &std::path::Path) -> train::SocialCommon {
 }
 
 fn tiny_ego(dir: &std::path::Path) {
+    tiny_ego_named(dir, "ego_tiny");
+}
+
+fn tiny_ego_named(dir: &std::path::Path, name: &str) {
     let tr = tjunction_policies::train_ego::EgoTrainer::new(16, None, 1e-3).unwrap();
     let m = Manifest {
-        name: "ego_tiny".into(),
+        name: name.into(),
         kind: "ego".into(),
         model: serde_json::to_value(&tr.cfg).unwrap(),
         command: "test".into(),
@@ -214,6 +218,8 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
         meta_samples: 300,
         a2c_samples: 100,
         eval_samples: 100,
+        meta_seeds: 1,
+        select_episodes: 1,
         skip_existing: false,
     })
     .unwrap();
@@ -484,4 +490,92 @@ fn the_anti_stall_option_reaches_the_cars_reward_and_the_manifest() {
     assert_eq!(m_off.notes["anti_stall"], serde_json::json!(false));
     // Same seed, same episodes: only the fines differ, and they move the weights.
     assert_ne!(w_on, w_off, "the term changed nothing the cars learn from");
+}
+
+#[test]
+fn meta_policy_seeds_train_apart_and_the_validated_best_ships() {
+    use tjunction_policies::social::seeds;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    // The validation dial drives the baseline ego: here a tiny one of that name.
+    tiny_ego_named(dir, "ego_liu2022");
+    let c = train::SocialCommon {
+        ego: "ego_liu2022".into(),
+        ..tiny_common(dir)
+    };
+    let args = train::TrainSocialArgs {
+        common: c.clone(),
+        guide_samples: 200,
+        meta_samples: 200,
+        a2c_samples: 50,
+        eval_samples: 50,
+        meta_seeds: 2,
+        select_episodes: 3,
+        skip_existing: true,
+    };
+    train::train_social(&args).unwrap();
+    let ck = dir.join("ckpt");
+    let rep = dir.join("reports");
+    for name in ["social_meta", "social_meta_wo_guides"] {
+        let (shipped, bytes) = checkpoint::read(&ck, name).unwrap();
+        let choice = &shipped.notes["seed_choice"];
+        let scores = choice["seeds"].as_array().unwrap();
+        assert_eq!(scores.len(), 2, "{name}");
+        // Seed index i trains with --seed + 100·i, in a directory of its own.
+        assert_eq!(scores[0]["seed"], c.seed);
+        assert_eq!(scores[1]["seed"], c.seed + 100);
+        let (m0, b0) = checkpoint::read(&seeds::seed_dir(&ck, 0), name).unwrap();
+        let (m1, b1) = checkpoint::read(&seeds::seed_dir(&ck, 1), name).unwrap();
+        assert_ne!(m0.seed, m1.seed, "{name}: the seeds share a seed");
+        assert_ne!(b0, b1, "{name}: the seeds trained the same weights");
+        // The shipped checkpoint is the chosen seed's, byte for byte, and the
+        // rule's choice among the noted scores.
+        let parsed: Vec<seeds::SeedScore> = scores
+            .iter()
+            .map(|s| seeds::SeedScore {
+                index: s["index"].as_u64().unwrap() as usize,
+                seed: s["seed"].as_u64().unwrap(),
+                cooperative: s["cooperative"].as_f64().unwrap(),
+                adversarial: s["adversarial"].as_f64().unwrap(),
+                keeps_adversarial_end: s["keeps_adversarial_end"].as_bool().unwrap(),
+            })
+            .collect();
+        let best = seeds::best(&parsed).unwrap().index;
+        assert_eq!(choice["chosen_index"], best);
+        assert_eq!(
+            bytes,
+            [b0, b1][best],
+            "{name}: shipped weights are not the chosen seed's"
+        );
+        assert_eq!(choice["validation"]["seed_base"], seeds::VALIDATION_SEED_BASE);
+        assert_eq!(
+            std::fs::read(rep.join(format!("{name}_train.csv"))).unwrap(),
+            std::fs::read(seeds::seed_dir(&rep, best).join(format!("{name}_train.csv"))).unwrap(),
+            "{name}: the shipped curve is not the chosen seed's"
+        );
+        // Every seed's directory holds the guides it trained from.
+        for i in 0..2 {
+            assert_eq!(
+                checkpoint::read(&seeds::seed_dir(&ck, i), "social_guides").unwrap().1,
+                checkpoint::read(&ck, "social_guides").unwrap().1
+            );
+        }
+    }
+    // A second run with --skip-existing trains nothing again.
+    let before = std::fs::read(ck.join("social_meta.json")).unwrap();
+    let seed_before = std::fs::read(seeds::seed_dir(&ck, 1).join("social_meta.json")).unwrap();
+    train::train_social(&args).unwrap();
+    assert_eq!(std::fs::read(ck.join("social_meta.json")).unwrap(), before);
+    assert_eq!(
+        std::fs::read(seeds::seed_dir(&ck, 1).join("social_meta.json")).unwrap(),
+        seed_before
+    );
+    // No seeds is a clear error.
+    let err = train::train_social(&train::TrainSocialArgs {
+        meta_seeds: 0,
+        skip_existing: false,
+        ..args
+    })
+    .unwrap_err();
+    assert!(format!("{err:#}").contains("--meta-seeds"), "{err:#}");
 }

@@ -14,6 +14,7 @@ pub mod collect;
 pub mod episodes;
 pub mod meta;
 pub mod reports;
+pub mod seeds;
 pub mod train;
 
 use crate::checkpoint;

@@ -26,6 +26,7 @@
 use super::collect::{GuideMatch, SocialCollector, Teacher, cond_width};
 use super::episodes::Credit;
 use super::meta::{self, GUIDE_DISTANCE, W_REG};
+use super::seeds;
 use super::{A2C_BETAS, GUIDE_BETAS, a2c_name, load_ego, load_guides};
 use crate::adam::Adam;
 use crate::checkpoint;
@@ -316,6 +317,15 @@ pub struct TrainSocialArgs {
     /// Agent-samples per β of the KL and reward evaluations.
     #[arg(long, default_value_t = 100_000)]
     pub eval_samples: u64,
+    /// Seeds of the meta-policy and of its ablation (each). With more than
+    /// one, seed index i trains with `--seed` + 100·i into
+    /// `CHECKPOINTS/social-seeds/s{i}` and the seed a validation dial
+    /// prefers ships (see the `social::seeds` module).
+    #[arg(long, default_value_t = 1)]
+    pub meta_seeds: usize,
+    /// Episodes per β of that validation dial.
+    #[arg(long, default_value_t = 300)]
+    pub select_episodes: usize,
     /// Skip stages whose checkpoint exists.
     #[arg(long)]
     pub skip_existing: bool,
@@ -463,6 +473,11 @@ pub fn train_a2c(args: &TrainA2cArgs) -> Result<Vec<StageSummary>> {
 /// Runs `train-social`: guides, meta-policy, ablation, A2C drivers, reports.
 pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
     let c = &args.common;
+    anyhow::ensure!(args.meta_seeds >= 1, "--meta-seeds must be at least 1");
+    anyhow::ensure!(
+        args.meta_seeds == 1 || args.select_episodes >= 1,
+        "--select-episodes must be at least 1"
+    );
     // A checkpoint counts as done only when its run reached its budget
     // (trainers also checkpoint along the way).
     let skip = |name: &str, target: u64| args.skip_existing && checkpoint::finished(&c.checkpoints, name, target);
@@ -475,19 +490,64 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
         })?;
     }
     for (name, w_reg) in [("social_meta", W_REG), ("social_meta_wo_guides", 0.0)] {
-        if !skip(name, args.meta_samples) {
-            train_meta(&TrainMetaArgs {
-                common: c.clone(),
-                name: name.into(),
-                samples: args.meta_samples,
-                ppo: SocialPpoArgs::default(),
-                guides: "social_guides".into(),
-                w_reg,
-                guide_distance: GUIDE_DISTANCE,
-                beta_lo: -1.0,
-                beta_hi: 3.0,
-            })?;
+        let meta = |common: SocialCommon| TrainMetaArgs {
+            common,
+            name: name.into(),
+            samples: args.meta_samples,
+            ppo: SocialPpoArgs::default(),
+            guides: "social_guides".into(),
+            w_reg,
+            guide_distance: GUIDE_DISTANCE,
+            beta_lo: -1.0,
+            beta_hi: 3.0,
+        };
+        if args.meta_seeds == 1 {
+            if !skip(name, args.meta_samples) {
+                train_meta(&meta(c.clone()))?;
+            }
+            continue;
         }
+        if skip(name, args.meta_samples) && seeds::shipped(&c.checkpoints, name, args.meta_seeds) {
+            continue;
+        }
+        let mut scores = Vec::new();
+        for i in 0..args.meta_seeds {
+            let mut ci = c.clone();
+            ci.checkpoints = seeds::seed_dir(&c.checkpoints, i);
+            ci.reports = seeds::seed_dir(&c.reports, i);
+            ci.seed = crate::seeds::seed_of(c.seed, i);
+            if !(args.skip_existing && checkpoint::finished(&ci.checkpoints, name, args.meta_samples)) {
+                let mut inputs = vec!["social_guides", c.ego.as_str()];
+                let validation_ego = crate::cross_eval::ego_checkpoint(seeds::VALIDATION_EGO)?;
+                if !inputs.contains(&validation_ego) {
+                    inputs.push(validation_ego);
+                }
+                seeds::copy_inputs(&c.checkpoints, &ci.checkpoints, &inputs)?;
+                eprintln!(
+                    "== `{name}`, seed {} of {} (--seed {})",
+                    i + 1,
+                    args.meta_seeds,
+                    ci.seed
+                );
+                train_meta(&meta(ci.clone()))?;
+            }
+            let cells = seeds::validation_cells(&ci.checkpoints, name, args.select_episodes, c.update_threads)?;
+            let s = seeds::SeedScore::from_cells(i, ci.seed, &cells)?;
+            eprintln!(
+                "   validation of `{name}` seed {}: success {:.3} at beta = 2 and 3 (mean), {:.3} at beta = -1",
+                i + 1,
+                s.cooperative,
+                s.adversarial
+            );
+            scores.push(s);
+        }
+        let chosen = seeds::ship_best(&c.checkpoints, &c.reports, name, &scores, args.select_episodes)?;
+        eprintln!(
+            "   ships `{name}` seed {} of {} (--seed {})",
+            chosen.index + 1,
+            args.meta_seeds,
+            chosen.seed
+        );
     }
     let betas: Vec<i32> = A2C_BETAS
         .iter()
