@@ -29,6 +29,8 @@ fn main() {
         "../rust-toolchain.toml",
         ":(exclude)checkpoints",
         ":(exclude)reports",
+        // The chain being retrained (`policies/next`): data, like the two above.
+        ":(exclude)next",
     ])
     .is_some_and(|s| !s.is_empty());
     let rev = if dirty { format!("{rev}-dirty") } else { rev };
