@@ -81,24 +81,47 @@ pub fn ship_best(checkpoints: &Path, reports: &Path, name: &str, n: usize) -> Re
         .cloned()
         .with_context(|| format!("no seed of `{name}` to ship"))?;
     let from = seed_dir(checkpoints, chosen.index);
-    let (mut manifest, bytes) = checkpoint::read(&from, name)?;
-    manifest.notes["seed_choice"] = serde_json::json!({
+    let choice = serde_json::json!({
         "rule": "the seed whose chosen candidate scored the highest validation success, then the fewest validation collisions, then the lowest index; fixed before the runs, never an evaluation episode",
         "chosen_index": chosen.index,
         "from": from.display().to_string(),
         "seeds": all,
     });
+    ship_seed(
+        &from,
+        &seed_dir(reports, chosen.index),
+        checkpoints,
+        reports,
+        name,
+        choice,
+    )?;
+    Ok(chosen)
+}
+
+/// Copies checkpoint `name` from a seed's directory `from` to
+/// `checkpoints`, its manifest's `notes.seed_choice` set to `choice` (what
+/// [`shipped`] reads), and that seed's training curves
+/// (`{name}_train.{csv,png}`, where its run wrote them) from `from_reports`
+/// to `reports`.
+pub fn ship_seed(
+    from: &Path,
+    from_reports: &Path,
+    checkpoints: &Path,
+    reports: &Path,
+    name: &str,
+    choice: serde_json::Value,
+) -> Result<()> {
+    let (mut manifest, bytes) = checkpoint::read(from, name)?;
+    manifest.notes["seed_choice"] = choice;
     for ext in ["csv", "png"] {
         let file = format!("{name}_train.{ext}");
-        let curve = seed_dir(reports, chosen.index).join(&file);
-        if let Ok(b) = std::fs::read(&curve) {
+        if let Ok(b) = std::fs::read(from_reports.join(&file)) {
             write_atomic(&reports.join(&file), &b)?;
         }
     }
     let (w, m) = checkpoint::paths(checkpoints, name);
     write_atomic(&w, &bytes)?;
-    write_atomic(&m, manifest.to_json().as_bytes())?;
-    Ok(chosen)
+    write_atomic(&m, manifest.to_json().as_bytes())
 }
 
 /// Whether the shipped `name` in `checkpoints` is the choice among exactly

@@ -164,8 +164,7 @@ pub fn ship_best(
         .cloned()
         .with_context(|| format!("no seed of `{name}` to ship"))?;
     let from = seed_dir(checkpoints, chosen.index);
-    let (mut manifest, bytes) = checkpoint::read(&from, name)?;
-    manifest.notes["seed_choice"] = serde_json::json!({
+    let choice = serde_json::json!({
         "rule": RULE,
         "validation": {
             "ego": VALIDATION_EGO,
@@ -176,23 +175,15 @@ pub fn ship_best(
         "from": from.display().to_string(),
         "seeds": scores,
     });
-    for ext in ["csv", "png"] {
-        let file = format!("{name}_train.{ext}");
-        if let Ok(b) = std::fs::read(seed_dir(reports, chosen.index).join(&file)) {
-            write_atomic(&reports.join(&file), &b)?;
-        }
-    }
-    let (w, m) = checkpoint::paths(checkpoints, name);
-    write_atomic(&w, &bytes)?;
-    write_atomic(&m, manifest.to_json().as_bytes())?;
+    crate::seeds::ship_seed(
+        &from,
+        &seed_dir(reports, chosen.index),
+        checkpoints,
+        reports,
+        name,
+        choice,
+    )?;
     Ok(chosen)
-}
-
-/// Whether the shipped `name` in `checkpoints` is the choice among exactly
-/// `n` seeds.
-pub fn shipped(checkpoints: &Path, name: &str, n: usize) -> bool {
-    checkpoint::read_manifest(checkpoints, name)
-        .is_ok_and(|m| m.notes["seed_choice"]["seeds"].as_array().is_some_and(|s| s.len() == n))
 }
 
 #[cfg(test)]

@@ -507,8 +507,14 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             }
             continue;
         }
-        if skip(name, args.meta_samples) && seeds::shipped(&c.checkpoints, name, args.meta_seeds) {
+        if skip(name, args.meta_samples) && crate::seeds::shipped(&c.checkpoints, name, args.meta_seeds) {
             continue;
+        }
+        // What every seed trains from, and the ego of its validation dial.
+        let mut inputs = vec!["social_guides", c.ego.as_str()];
+        let validation_ego = crate::cross_eval::ego_checkpoint(seeds::VALIDATION_EGO)?;
+        if !inputs.contains(&validation_ego) {
+            inputs.push(validation_ego);
         }
         let mut scores = Vec::new();
         for i in 0..args.meta_seeds {
@@ -517,11 +523,6 @@ pub fn train_social(args: &TrainSocialArgs) -> Result<()> {
             ci.reports = seeds::seed_dir(&c.reports, i);
             ci.seed = crate::seeds::seed_of(c.seed, i);
             if !(args.skip_existing && checkpoint::finished(&ci.checkpoints, name, args.meta_samples)) {
-                let mut inputs = vec!["social_guides", c.ego.as_str()];
-                let validation_ego = crate::cross_eval::ego_checkpoint(seeds::VALIDATION_EGO)?;
-                if !inputs.contains(&validation_ego) {
-                    inputs.push(validation_ego);
-                }
                 seeds::copy_inputs(&c.checkpoints, &ci.checkpoints, &inputs)?;
                 eprintln!(
                     "== `{name}`, seed {} of {} (--seed {})",
