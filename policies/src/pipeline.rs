@@ -535,15 +535,25 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
         a.extend([ckpt_flag.to_string(), ck.clone(), "--reports".into(), rp.clone()]);
         a
     };
-    // One `train-ego` run: fresh, `samples` scaled, into the pipeline's
-    // directories or into those of seed index `i`.
+    // One `train-ego` run, `samples` scaled, into the pipeline's directories
+    // or into those of seed index `i`: fresh, unless it resumes a run of
+    // this stage that was cut off (a finished run of another budget is
+    // retrained from the start, not continued).
     let train = |e: &Ego, i: Option<usize>| -> Result<()> {
-        let mut a = strings(&["--fresh", "--name", e.name]);
+        let seed = seeds::seed_of(e.seed, i.unwrap_or(0));
+        let dir = match i {
+            None => args.checkpoints.clone(),
+            Some(i) => seeds::seed_dir(&args.checkpoints, i),
+        };
+        let resume = !args.force && train_ego::cut_off(&dir, e.name, scaled(e.samples), seed);
+        let mut a = strings(&["--name", e.name]);
+        if !resume {
+            a.push("--fresh".into());
+        }
         a.extend(strings(e.flags));
         if let Some(set) = e.social {
             a.extend(["--social".to_string(), set.to_string()]);
         }
-        let seed = seeds::seed_of(e.seed, i.unwrap_or(0));
         a.extend(["--seed".to_string(), seed.to_string()]);
         match i {
             None => a = with_dirs(a, "--checkpoints"),

@@ -196,6 +196,26 @@ struct ResumeMeta {
     /// Validation scores so far (`--select-from`).
     #[serde(default)]
     selection: Selection,
+    /// The budget (`--samples`) of the run that wrote this state, and its
+    /// seed: what tells a run cut off from a finished run of another budget
+    /// ([`cut_off`]). States written before these were kept have neither.
+    #[serde(default)]
+    target_samples: Option<u64>,
+    #[serde(default)]
+    seed: Option<u64>,
+}
+
+/// Whether checkpoint `name` in `dir` has the resume state of a run of
+/// `target` samples and this `seed` that was cut off before it finished.
+/// The pipeline resumes such a run; any other state (a finished run, one of
+/// another budget or seed, one that cannot be read) is no run of its recipe,
+/// and the pipeline starts over with `--fresh` rather than continue it.
+pub fn cut_off(dir: &Path, name: &str, target: u64, seed: u64) -> bool {
+    let (_, m) = crate::resume::paths(dir, name);
+    std::fs::read_to_string(m)
+        .ok()
+        .and_then(|t| serde_json::from_str::<ResumeMeta>(&t).ok())
+        .is_some_and(|r| r.target_samples == Some(target) && r.seed == Some(seed) && r.samples < target)
 }
 
 /// The ego trainer's model and optimiser.
@@ -690,6 +710,8 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         label_adam_t: 0,
         history: Vec::new(),
         selection: Selection::default(),
+        target_samples: None,
+        seed: None,
     };
     if !args.fresh
         && let Some(m) = load_resume(&args.checkpoints, &args.name, &mut tr)?
@@ -709,6 +731,8 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         meta.history.push((0, m.command));
     }
     meta.history.push((meta.updates, checkpoint::command_line()));
+    meta.target_samples = Some(args.samples);
+    meta.seed = Some(args.seed);
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
     let mut header = vec![
         "update",
@@ -1118,6 +1142,41 @@ mod tests {
     struct Wrap {
         #[command(flatten)]
         args: TrainEgoArgs,
+    }
+
+    #[test]
+    fn only_a_run_of_the_same_budget_and_seed_cut_off_is_resumable() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |samples: u64, target: Option<u64>, seed: Option<u64>| {
+            let meta = ResumeMeta {
+                updates: samples / 64,
+                samples,
+                wall_time_s: 1.0,
+                adam_t: 0,
+                label_adam_t: 0,
+                history: Vec::new(),
+                selection: Selection::default(),
+                target_samples: target,
+                seed,
+            };
+            let (_, m) = crate::resume::paths(dir.path(), "e");
+            std::fs::write(m, serde_json::to_string(&meta).unwrap()).unwrap();
+        };
+        assert!(!cut_off(dir.path(), "e", 1000, 51), "no state");
+        write(640, Some(1000), Some(51));
+        assert!(cut_off(dir.path(), "e", 1000, 51));
+        assert!(!cut_off(dir.path(), "e", 2000, 51), "another budget");
+        assert!(!cut_off(dir.path(), "e", 1000, 151), "another seed");
+        write(1024, Some(1000), Some(51));
+        assert!(!cut_off(dir.path(), "e", 1000, 51), "finished");
+        write(640, None, None);
+        assert!(
+            !cut_off(dir.path(), "e", 1000, 51),
+            "a state that does not say its recipe"
+        );
+        let (_, m) = crate::resume::paths(dir.path(), "e");
+        std::fs::write(m, "{").unwrap();
+        assert!(!cut_off(dir.path(), "e", 1000, 51), "unreadable");
     }
 
     fn parse(extra: &[&str]) -> TrainEgoArgs {

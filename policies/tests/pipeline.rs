@@ -2,12 +2,12 @@
 //! collects windows, pretrains the VAE, trains and evaluates the egos (two
 //! seeds of each seeded ego, the best-validated one shipped), writes
 //! checkpoints with manifests, merges the cross-evaluation over seeds,
-//! skips finished stages on a second run, and the `eval` subcommand loads
-//! the result.
+//! resumes a run killed midway, skips finished stages on a second run, and
+//! the `eval` subcommand loads the result.
 
 #![allow(clippy::unwrap_used)] // tests fail loudly by design
 
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_tjunction-policies"));
@@ -36,9 +36,43 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
+    // Killed in the middle of a robust ego's run (the first seed of
+    // `ego_ours`): the next run resumes that run instead of starting over.
+    let s0 = ck.join("seeds").join("s0");
+    let state = s0.join("ego_ours.resume.json");
+    let mut killed = bin()
+        .args(args(&[]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    while !state.is_file() {
+        assert!(
+            killed.try_wait().unwrap().is_none(),
+            "the pipeline ended before `ego_ours` started"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    killed.kill().unwrap();
+    killed.wait().unwrap();
+    let cut: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
+    let cut_at = cut["updates"].as_u64().unwrap();
+    assert!(cut["samples"].as_u64().unwrap() < 24_000, "killed too late: {cut}");
+
     let out = bin().args(args(&[])).output().unwrap();
     let log = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{log}");
+    assert!(
+        log.contains(&format!("resuming `ego_ours` from update {cut_at} ")),
+        "the killed run was not resumed:\n{log}"
+    );
+    // Every other seeded ego starts over: none was cut off.
+    assert_eq!(log.matches("resuming `").count(), 1, "{log}");
+    let resumed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s0.join("ego_ours.json")).unwrap()).unwrap();
+    let history = resumed["notes"]["history"].as_array().unwrap();
+    assert_eq!(history.len(), 2, "{resumed}");
+    assert_eq!(history[1][0].as_u64(), Some(cut_at));
     for name in [
         "vae",
         "ego_liu2022",
