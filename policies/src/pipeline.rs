@@ -671,6 +671,38 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     s.common.hidden = s.common.hidden.min(16);
                     s.common.quiet = true;
                 }
+                // A run of the social stage killed midway resumes; any other
+                // resume state (a finished run of another budget) is dropped
+                // so that its run starts over instead of continuing it.
+                let mut stages = vec![(
+                    s.common.checkpoints.clone(),
+                    "social_guides".to_string(),
+                    s.guide_samples,
+                )];
+                for name in ["social_meta", "social_meta_wo_guides"] {
+                    stages.push((s.common.checkpoints.clone(), name.to_string(), s.meta_samples));
+                    if s.meta_seeds > 1 {
+                        for i in 0..s.meta_seeds {
+                            let dir = crate::social::seeds::seed_dir(&s.common.checkpoints, i);
+                            stages.push((dir, name.to_string(), s.meta_samples));
+                        }
+                    }
+                }
+                stages.extend(
+                    A2C_BETAS
+                        .iter()
+                        .map(|b| (s.common.checkpoints.clone(), a2c_name(*b), s.a2c_samples)),
+                );
+                for (dir, name, target) in &stages {
+                    if !checkpoint::finished(dir, name, *target)
+                        && social_train::discard_unless_cut_off(dir, name, *target)?
+                    {
+                        eprintln!(
+                            "`{name}` in {} starts over: its resume state is not of a run of {target} agent-samples cut off",
+                            dir.display()
+                        );
+                    }
+                }
                 social_train::train_social(&s)?;
             }
             Job::CollectMixed => {

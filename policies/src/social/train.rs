@@ -41,7 +41,7 @@ use candle_core::{D, DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use indicatif::ProgressStyle;
 use plotters::style::full_palette::{BLUE, RED};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tjunction_core::agents::learned_social::SocialModelConfig;
 use tjunction_core::nets::inputs::{social_config, social_inputs};
@@ -149,6 +149,37 @@ struct SocialResume {
     /// The ego's outcomes in the window (as [`outcome_code`]s).
     #[serde(with = "outcome_codes")]
     outcomes: Vec<Outcome>,
+    /// The budget (`--samples`) of the run that wrote this state: what tells
+    /// a run cut off from a finished run of another budget
+    /// ([`discard_unless_cut_off`]). States written before it was kept lack it.
+    #[serde(default)]
+    target_samples: Option<u64>,
+}
+
+/// Removes the resume state of stage `name` in `dir` unless it is that of a
+/// run of `target` agent-samples cut off before it finished; returns whether
+/// it removed one. `pipeline` calls it before a stage it trains, so that a
+/// killed run resumes but a finished run of another budget is retrained from
+/// the start rather than continued (its checkpoint stays until the new run
+/// writes its first).
+pub fn discard_unless_cut_off(dir: &Path, name: &str, target: u64) -> Result<bool> {
+    let (w, m) = crate::resume::paths(dir, name);
+    if !m.is_file() {
+        return Ok(false);
+    }
+    let cut_off = std::fs::read_to_string(&m)
+        .ok()
+        .and_then(|t| serde_json::from_str::<SocialResume>(&t).ok())
+        .is_some_and(|r| r.target_samples == Some(target) && r.samples < target);
+    if cut_off {
+        return Ok(false);
+    }
+    for f in [&m, &w] {
+        if f.is_file() {
+            std::fs::remove_file(f).with_context(|| format!("removing {}", f.display()))?;
+        }
+    }
+    Ok(true)
 }
 
 /// An outcome as a small integer (resume state).
@@ -615,6 +646,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         state = st;
     }
     state.history.push((state.updates, checkpoint::command_line()));
+    state.target_samples = Some(job.samples);
     // A resumed run draws new episodes and minibatches: the same seeds would
     // replay the first run's.
     let stream = |salt: u64| match state.updates {
@@ -875,4 +907,39 @@ fn plot_curve(csv: &std::path::Path, png: &std::path::Path, title: &str) -> Resu
             },
         ],
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_run_of_the_same_budget_cut_off_keeps_its_resume_state() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, m) = crate::resume::paths(dir.path(), "s");
+        let write = |samples: u64, target: Option<u64>| {
+            let st = SocialResume {
+                samples,
+                target_samples: target,
+                ..SocialResume::default()
+            };
+            std::fs::write(&m, serde_json::to_string(&st).unwrap()).unwrap();
+            std::fs::write(&w, b"tensors").unwrap();
+        };
+        assert!(!discard_unless_cut_off(dir.path(), "s", 1000).unwrap(), "no state");
+        write(600, Some(1000));
+        assert!(!discard_unless_cut_off(dir.path(), "s", 1000).unwrap());
+        assert!(m.is_file() && w.is_file(), "a cut-off run keeps its state");
+        for (samples, target, what) in [
+            (600, Some(2000), "another budget"),
+            (1000, Some(1000), "finished"),
+            (600, None, "a state that does not say its budget"),
+        ] {
+            write(samples, target);
+            assert!(discard_unless_cut_off(dir.path(), "s", 1000).unwrap(), "{what}");
+            assert!(!m.exists() && !w.exists(), "{what}");
+        }
+        std::fs::write(&m, "{").unwrap();
+        assert!(discard_unless_cut_off(dir.path(), "s", 1000).unwrap(), "unreadable");
+    }
 }
