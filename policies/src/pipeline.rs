@@ -311,8 +311,13 @@ mod budget {
     /// policy (entropy 0.01–0.58 of ln 3 = 1.10), but with the anti-stall
     /// term the driver of β = 3 still beat the baseline ego at 2 M (its
     /// success 0.060) and let it through 0.733 at 8 M (probe of
-    /// 2026-12-21); 8 M take about a minute per driver.
-    pub const A2C: u64 = 8_000_000;
+    /// 2026-12-21). At 8 M the returns of the drivers of β ≥ 1 still rose
+    /// (β = 1: 3.3 → 4.9 over the last third); at 24 M those of β = 1 and
+    /// 2 flatten after 16–20 M, and the baseline ego's success among the
+    /// drivers of β = 1, 2, 3 is 0.794, 0.776, 0.778 (0.786, 0.620, 0.720
+    /// at 8 M; `docs/record/social-a2c-24m-2026-12-21`). About 6 min a
+    /// driver.
+    pub const A2C: u64 = 24_000_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
     /// The robust egos: at 12 M their training success still rose by
     /// about 0.04 per million samples (0.78 → 0.84 over the last 2 M).
@@ -410,10 +415,10 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>
     push(
         "train the social drivers (guides, meta-policy, ablation, A2C) and their reports".into(),
         Output::Trained(ck.clone(), social_outputs),
-        // Guides 3 M, six meta-policy runs of 24 M (960 s each, the probe
-        // of 2026-12-21), the A2C set and the reports.
+        // Guides 3 M, six meta-policy runs of 24 M and the A2C set at 8 M
+        // took 7930 s (2026-12-21); the A2C set at 24 M adds about 7 × 300 s.
         Job::Social,
-        6300.0,
+        10000.0,
     );
     push(
         "the dial check of the social drivers with the baseline ego".into(),
