@@ -25,6 +25,7 @@ use crate::eval::{self, EvalResult};
 use crate::rollout::Rollout;
 use crate::train_ego::trainable;
 use anyhow::Result;
+use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor, Var};
 use candle_nn::VarMap;
 use std::collections::HashMap;
@@ -64,6 +65,7 @@ pub fn notes(
             "classifier": tr.cfg.labels,
             "sup_lr": args.sup_lr,
             "sup_steps_per_update": l.steps,
+            "sup_threads": l.threads,
             "sup_data": "each PPO rollout [T, B], masked NLL over present slots, own Adam",
             "heldout_infer_accuracy": heldout_accuracy,
             "heldout_infer_accuracy_note": "argmax accuracy over every present car at every step of the final evaluation's held-out episodes (null: not evaluated)",
@@ -95,6 +97,12 @@ pub struct LabelRecorder {
 }
 
 impl LabelRecorder {
+    /// The classifier state after the rollout the learner last trained on
+    /// (the next rollout starts from it) `[B·state_dim]`.
+    pub fn next_state(&self) -> &[f32] {
+        &self.next_state
+    }
+
     /// Storage for rollouts of `t_len` steps of `b` worlds and a classifier
     /// with `state_dim` state per world.
     pub fn new(t_len: usize, b: usize, state_dim: usize) -> Self {
@@ -192,15 +200,46 @@ pub struct LabelLearner {
     pub opt: Adam,
     /// Supervised steps per PPO update.
     pub steps: usize,
+    /// Threads of each step: the rollout's envs are split into this many
+    /// contiguous parts whose gradients are computed in parallel and summed
+    /// in part order (1: the whole rollout on the calling thread). Results
+    /// agree up to float rounding across thread counts.
+    pub threads: usize,
+}
+
+/// One part's share of a supervised step: the gradients of its share of
+/// the loss (its NLL sum divided by the whole rollout's present count) and
+/// what the statistics need.
+struct SupPart {
+    grads: Option<GradStore>,
+    loss: f32,
+    correct: f64,
+    last: Tensor,
+}
+
+/// The rollout's tensors for the envs `cols` (all of them: the tensors as
+/// they are).
+struct SupInputs {
+    rows: Tensor,
+    mask: Tensor,
+    prev: Tensor,
+    keep: Tensor,
+    classes: Tensor,
+    s0: Tensor,
 }
 
 impl LabelLearner {
-    /// The learner of the `infer.*` variables of `varmap`.
+    /// The learner of the `infer.*` variables of `varmap` (one thread).
     pub fn new(varmap: &VarMap, lr: f64, steps: usize) -> Result<Self> {
         let vars = trainable(varmap, "infer.")?;
         anyhow::ensure!(!vars.is_empty(), "the model has no trait classifier (`infer.*`)");
         let opt = Adam::new(&vars, lr, 1e-8)?;
-        Ok(Self { vars, opt, steps })
+        Ok(Self {
+            vars,
+            opt,
+            steps,
+            threads: 1,
+        })
     }
 
     /// Supervised steps on `rollout` with the labels of `rec`; stores the
@@ -214,20 +253,92 @@ impl LabelLearner {
             "the label recorder does not match the rollout or the classifier"
         );
         let rows = Tensor::from_slice(&rollout.obs, (n, EGO_OBS_DIM), &dev)?;
-        let mask = rows.narrow(1, EGO_MASK_OFFSET, EGO_NODES)?.contiguous()?;
-        let prev = Tensor::from_slice(&rec.prev_action, (n, N_ACTIONS), &dev)?;
-        let keep = Tensor::from_slice(&rec.keep, (n, KEEP_DIM), &dev)?;
-        let classes = Tensor::from_slice(&rec.classes, (n, MAX_SOCIAL), &dev)?;
-        let s0 = Tensor::from_slice(&rec.state0, (b, rec.state_dim), &dev)?;
+        let whole = SupInputs {
+            mask: rows.narrow(1, EGO_MASK_OFFSET, EGO_NODES)?.contiguous()?,
+            rows,
+            prev: Tensor::from_slice(&rec.prev_action, (n, N_ACTIONS), &dev)?,
+            keep: Tensor::from_slice(&rec.keep, (n, KEEP_DIM), &dev)?,
+            classes: Tensor::from_slice(&rec.classes, (n, MAX_SOCIAL), &dev)?,
+            s0: Tensor::from_slice(&rec.state0, (b, rec.state_dim), &dev)?,
+        };
+        // Contiguous env ranges whose sizes differ by at most one.
+        let k = self.threads.clamp(1, b.max(1));
+        let parts: Vec<SupInputs> = if k == 1 {
+            vec![whole]
+        } else {
+            (0..k)
+                .map(|p| {
+                    let (lo, hi) = (p * b / k, (p + 1) * b / k);
+                    let idx: Vec<u32> = (0..t_len)
+                        .flat_map(|t| (lo..hi).map(move |c| (t * b + c) as u32))
+                        .collect();
+                    let idx = Tensor::from_vec(idx, t_len * (hi - lo), &dev)?;
+                    let sel = |x: &Tensor| x.index_select(&idx, 0);
+                    Ok(SupInputs {
+                        rows: sel(&whole.rows)?,
+                        mask: sel(&whole.mask)?,
+                        prev: sel(&whole.prev)?,
+                        keep: sel(&whole.keep)?,
+                        classes: sel(&whole.classes)?,
+                        s0: whole.s0.narrow(0, lo, hi - lo)?,
+                    })
+                })
+                .collect::<Result<_>>()?
+        };
+        // Every part divides by the present slots of the whole rollout.
+        let mut count = 0f64;
+        for i in 0..n {
+            let m = &rollout.obs[i * EGO_OBS_DIM + EGO_MASK_OFFSET..i * EGO_OBS_DIM + EGO_MASK_OFFSET + EGO_NODES];
+            count += m.iter().map(|&v| v as f64).sum::<f64>();
+        }
+        let one = parts.len() == 1;
+        let train = self.steps > 0;
+        let part_step = |x: &SupInputs| -> Result<SupPart> {
+            let (logits, last) = infer.unroll(&x.rows, &x.prev, &x.keep, &x.s0, t_len)?;
+            let (loss, correct, part_count) = label_nll(&logits, &x.classes, &x.mask)?;
+            // One part: the loss as it is (the single-thread result exactly).
+            let loss = if one {
+                loss
+            } else {
+                (loss * (part_count / count.max(1.0)))?
+            };
+            let value = loss.to_scalar::<f32>()?;
+            let grads = if train && value.is_finite() {
+                Some(loss.backward()?)
+            } else {
+                None
+            };
+            Ok(SupPart {
+                grads,
+                loss: value,
+                correct,
+                last,
+            })
+        };
         let mut stats = SupStats::default();
         for i in 0..self.steps.max(1) {
-            let (logits, last) = infer.unroll(&rows, &prev, &keep, &s0, t_len)?;
-            let (loss, correct, count) = label_nll(&logits, &classes, &mask)?;
-            let value = loss.to_scalar::<f32>()?;
+            let mut outs: Vec<SupPart> = if one {
+                vec![part_step(&parts[0])?]
+            } else {
+                std::thread::scope(|scope| {
+                    let handles: Vec<_> = parts[1..].iter().map(|x| scope.spawn(move || part_step(x))).collect();
+                    let mut out = vec![part_step(&parts[0])];
+                    for h in handles {
+                        out.push(
+                            h.join()
+                                .unwrap_or_else(|_| Err(anyhow::anyhow!("a classifier update thread panicked"))),
+                        );
+                    }
+                    out.into_iter().collect::<Result<Vec<_>>>()
+                })?
+            };
+            let value: f32 = outs.iter().map(|o| o.loss).sum();
             anyhow::ensure!(value.is_finite(), "the trait classifier's loss became {value}");
             if i == 0 {
-                rec.next_state = last.detach().flatten_all()?.to_vec1::<f32>()?;
+                let last: Vec<&Tensor> = outs.iter().map(|o| &o.last).collect();
+                rec.next_state = Tensor::cat(&last, 0)?.detach().flatten_all()?.to_vec1::<f32>()?;
                 stats.loss = value;
+                let correct: f64 = outs.iter().map(|o| o.correct).sum();
                 stats.accuracy = if count > 0.0 {
                     (correct / count) as f32
                 } else {
@@ -235,10 +346,11 @@ impl LabelLearner {
                 };
             }
             stats.last_loss = value;
-            if self.steps == 0 {
+            if !train {
                 break;
             }
-            let mut grads = loss.backward()?;
+            let stores = outs.iter_mut().filter_map(|o| o.grads.take()).collect();
+            let mut grads = crate::ppo::sum_grads(&self.vars, stores)?;
             self.opt.clip_grad_norm(&self.vars, &mut grads, SUP_MAX_GRAD_NORM)?;
             self.opt.step(&self.vars, &grads)?;
         }

@@ -291,17 +291,21 @@ fn parts(s: &Shared, cols: &[usize], threads: usize) -> Result<Vec<Part>> {
 /// loss is already divided by the whole minibatch's valid count, so the sum
 /// is the whole minibatch's gradient however the parts are sized.
 fn combine(vars: &[Var], parts: &mut [Part]) -> Result<GradStore> {
-    let (first, rest) = parts
-        .split_first_mut()
-        .ok_or_else(|| anyhow::anyhow!("a minibatch without parts"))?;
-    if rest.is_empty() {
-        return Ok(std::mem::take(&mut first.grads));
+    sum_grads(vars, parts.iter_mut().map(|p| std::mem::take(&mut p.grads)).collect())
+}
+
+/// Sums the gradient stores of the parts of one batch, variable by variable
+/// in part order (one part: its store unchanged). The update threads of PPO
+/// and of the Ma et al. 2020 classifier both combine their parts this way.
+pub(crate) fn sum_grads(vars: &[Var], mut stores: Vec<GradStore>) -> Result<GradStore> {
+    if stores.len() <= 1 {
+        return stores.pop().ok_or_else(|| anyhow::anyhow!("a batch without parts"));
     }
     let mut out = GradStore::default();
     for var in vars {
-        let mut sum: Option<Tensor> = first.grads.remove(var.as_tensor());
-        for p in rest.iter_mut() {
-            if let Some(g) = p.grads.remove(var.as_tensor()) {
+        let mut sum: Option<Tensor> = None;
+        for st in stores.iter_mut() {
+            if let Some(g) = st.remove(var.as_tensor()) {
                 sum = Some(match sum {
                     Some(acc) => (acc + g)?,
                     None => g,

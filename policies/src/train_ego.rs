@@ -696,6 +696,11 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         None => load_vae(args.inputs_dir(), &args.vae)?,
     };
     let mut tr = EgoTrainer::with_traits(args.hidden, vae, labels, args.ppo.lr, derive_seed(args.seed, 0x1417))?;
+    // The classifier's supervised steps use the update's threads (they were
+    // three quarters of `ego_ma2020`'s time on one core).
+    if let Some(l) = tr.labels.as_mut() {
+        l.threads = args.update_threads;
+    }
     let ppo_cfg = args
         .ppo
         .config(args.update_threads, crate::ppo_args::DEFAULT_VALUE_CLIP);

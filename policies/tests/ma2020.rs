@@ -84,6 +84,69 @@ fn supervised_inference_loss_on_labelled_toy_data_goes_down() {
     assert_eq!(learner.opt.t, 80);
 }
 
+#[test]
+fn the_classifier_update_on_two_threads_matches_one() {
+    // An odd env count, so the two parts differ in size and present count.
+    let (t_len, b) = (6, 5);
+    let cfg = StgConfig::default();
+    let learner = |threads: usize| {
+        let vm = VarMap::new();
+        let infer =
+            StgInference::new(&cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu).pp("infer")).unwrap();
+        seeded_init(&vm, "infer.", 11).unwrap();
+        let mut l = LabelLearner::new(&vm, 1e-2, 1).unwrap();
+        l.threads = threads;
+        (infer, l)
+    };
+    let mut rollout = Rollout::new(t_len, b, EGO_OBS_DIM, 0, 1);
+    let mut rec = LabelRecorder::new(
+        t_len,
+        b,
+        StgInference::new(&cfg, VarBuilder::from_varmap(&VarMap::new(), DType::F32, &Device::Cpu))
+            .unwrap()
+            .state_dim(),
+    );
+    toy_batch(&mut Rng::new(8), t_len, b, &mut rollout, &mut rec);
+    // A start state that is not zero, so each part must take its own rows.
+    for (i, v) in rec.state0.iter_mut().enumerate() {
+        *v = ((i % 7) as f32 - 3.0) * 0.1;
+    }
+    let run = |threads: usize| {
+        let (infer, mut l) = learner(threads);
+        let mut r = rec.clone();
+        let stats = l.update(&infer, &rollout, &mut r).unwrap();
+        (stats, r.next_state().to_vec(), l.opt.state())
+    };
+    let (s1, next1, m1) = run(1);
+    let (s2, next2, m2) = run(2);
+    assert!((s1.loss - s2.loss).abs() < 1e-5, "{} vs {}", s1.loss, s2.loss);
+    assert_eq!(s1.accuracy, s2.accuracy);
+    assert_eq!(next1.len(), next2.len());
+    let d = next1
+        .iter()
+        .zip(&next2)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    assert!(d < 1e-5, "the state after the rollout differs by {d}");
+    // Adam's first moments after one step are 0.1 × the (clipped) gradient.
+    assert_eq!(m1.len(), m2.len());
+    let mut scale = 0f32;
+    let mut worst = 0f32;
+    for (k, a) in &m1 {
+        let a = a.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let c = m2[k].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for (x, y) in a.iter().zip(&c) {
+            scale = scale.max(x.abs());
+            worst = worst.max((x - y).abs());
+        }
+    }
+    assert!(scale > 0.0, "no gradient reached the moments");
+    assert!(
+        worst <= 1e-4 * scale,
+        "gradients differ by {worst} (largest moment {scale})"
+    );
+}
+
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_tjunction-policies"));
     c.env("RAYON_NUM_THREADS", "1");
