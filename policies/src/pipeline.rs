@@ -638,6 +638,13 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             eprintln!("would run");
             continue;
         }
+        // A training stage that starts with checkpoints in place (a run cut
+        // off, or finished parts that it skips) takes less than a whole
+        // stage: it says nothing about how fast this machine runs stages.
+        let partial = match &stage.output {
+            Output::Trained(dir, v) => v.iter().any(|(name, _)| checkpoint::exists(dir, name)),
+            _ => false,
+        };
         let t0 = Instant::now();
         match &stage.job {
             Job::CollectIdm => {
@@ -770,8 +777,10 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 qualitative::run(&q)?;
             }
         }
-        spent_expected += stage.expected_s * args.scale;
-        spent_actual += t0.elapsed().as_secs_f64();
+        if !partial {
+            spent_expected += stage.expected_s * args.scale;
+            spent_actual += t0.elapsed().as_secs_f64();
+        }
     }
     eprintln!("\npipeline done in {:.0} s", start.elapsed().as_secs_f64());
     Ok(())
