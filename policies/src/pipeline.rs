@@ -350,6 +350,17 @@ fn mixed_windows(args: &PipelineArgs) -> PathBuf {
     args.data.join("vae_mixed_windows.safetensors")
 }
 
+/// The social stage's runs and their budgets (agent-samples), scaled.
+fn social_outputs(scaled: &dyn Fn(u64) -> u64) -> Vec<(String, u64)> {
+    let mut v = vec![
+        ("social_guides".to_string(), scaled(budget::GUIDES)),
+        ("social_meta".to_string(), scaled(budget::META)),
+        ("social_meta_wo_guides".to_string(), scaled(budget::META)),
+    ];
+    v.extend(A2C_BETAS.iter().map(|b| (a2c_name(*b), scaled(budget::A2C))));
+    v
+}
+
 /// Every stage of a run with `seeds` seeds, in order.
 fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>> {
     let ck = &args.checkpoints;
@@ -406,15 +417,9 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>
         162.0,
     );
     ego(&mut push, LIU, "the baseline ego against IDM traffic:", 545.0);
-    let mut social_outputs = vec![
-        ("social_guides".to_string(), scaled(budget::GUIDES)),
-        ("social_meta".to_string(), scaled(budget::META)),
-        ("social_meta_wo_guides".to_string(), scaled(budget::META)),
-    ];
-    social_outputs.extend(A2C_BETAS.iter().map(|b| (a2c_name(*b), scaled(budget::A2C))));
     push(
         "train the social drivers (guides, meta-policy, ablation, A2C) and their reports".into(),
-        Output::Trained(ck.clone(), social_outputs),
+        Output::Trained(ck.clone(), social_outputs(scaled)),
         // Guides 3 M, six meta-policy runs of 24 M and the A2C set at 8 M
         // took 7930 s (2026-12-21); the A2C set at 24 M adds about 7 × 300 s.
         Job::Social,
@@ -686,25 +691,17 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                 // A run of the social stage killed midway resumes; any other
                 // resume state (a finished run of another budget) is dropped
                 // so that its run starts over instead of continuing it.
-                let mut stages = vec![(
-                    s.common.checkpoints.clone(),
-                    "social_guides".to_string(),
-                    s.guide_samples,
-                )];
-                for name in ["social_meta", "social_meta_wo_guides"] {
-                    stages.push((s.common.checkpoints.clone(), name.to_string(), s.meta_samples));
-                    if s.meta_seeds > 1 {
+                let mut stages = Vec::new();
+                for (name, target) in social_outputs(&scaled) {
+                    // The meta-policies train each seed in a directory of its own.
+                    if name.starts_with("social_meta") && s.meta_seeds > 1 {
                         for i in 0..s.meta_seeds {
                             let dir = crate::social::seeds::seed_dir(&s.common.checkpoints, i);
-                            stages.push((dir, name.to_string(), s.meta_samples));
+                            stages.push((dir, name.clone(), target));
                         }
                     }
+                    stages.push((s.common.checkpoints.clone(), name, target));
                 }
-                stages.extend(
-                    A2C_BETAS
-                        .iter()
-                        .map(|b| (s.common.checkpoints.clone(), a2c_name(*b), s.a2c_samples)),
-                );
                 for (dir, name, target) in &stages {
                     if !checkpoint::finished(dir, name, *target)
                         && social_train::discard_unless_cut_off(dir, name, *target)?

@@ -41,6 +41,14 @@ pub fn save<M: serde::Serialize>(
     Ok(())
 }
 
+/// The counters of `name`'s resume state alone, if its JSON exists and
+/// parses (`None` otherwise): enough to tell what run wrote it without
+/// reading its tensors.
+pub fn read_meta<M: serde::de::DeserializeOwned>(dir: &Path, name: &str) -> Option<M> {
+    let (_, m) = paths(dir, name);
+    serde_json::from_str(&std::fs::read_to_string(m).ok()?).ok()
+}
+
 /// Reads `name`'s resume state, if both files exist: every tensor (the
 /// caller restores the variables with [`crate::selection::set_vars`]) and
 /// the counters. A corrupt or mismatched state is an error naming the file,

@@ -211,10 +211,7 @@ struct ResumeMeta {
 /// another budget or seed, one that cannot be read) is no run of its recipe,
 /// and the pipeline starts over with `--fresh` rather than continue it.
 pub fn cut_off(dir: &Path, name: &str, target: u64, seed: u64) -> bool {
-    let (_, m) = crate::resume::paths(dir, name);
-    std::fs::read_to_string(m)
-        .ok()
-        .and_then(|t| serde_json::from_str::<ResumeMeta>(&t).ok())
+    crate::resume::read_meta::<ResumeMeta>(dir, name)
         .is_some_and(|r| r.target_samples == Some(target) && r.seed == Some(seed) && r.samples < target)
 }
 

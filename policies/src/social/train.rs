@@ -167,9 +167,7 @@ pub fn discard_unless_cut_off(dir: &Path, name: &str, target: u64) -> Result<boo
     if !m.is_file() {
         return Ok(false);
     }
-    let cut_off = std::fs::read_to_string(&m)
-        .ok()
-        .and_then(|t| serde_json::from_str::<SocialResume>(&t).ok())
+    let cut_off = crate::resume::read_meta::<SocialResume>(dir, name)
         .is_some_and(|r| r.target_samples == Some(target) && r.samples < target);
     if cut_off {
         return Ok(false);
