@@ -31,6 +31,27 @@ pub fn bar_unless(quiet: bool, len: u64) -> ProgressBar {
     if quiet { ProgressBar::hidden() } else { bar(len) }
 }
 
+/// [`bar_unless`] for a run that resumes at `pos` of `len`: the bar starts
+/// there, and its rate and ETA count only the steps made from then on (set
+/// after the bar was created, the resumed steps would read as one jump in no
+/// time: a first line of billions of samples per second).
+pub fn bar_from(quiet: bool, len: u64, pos: u64) -> ProgressBar {
+    let b = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden());
+    b.set_position(pos.min(len));
+    // Records the position with the rate estimator, then restarts its clock
+    // (it keeps the recorded position as its baseline).
+    b.tick();
+    b.reset_eta();
+    if !quiet {
+        b.set_draw_target(if io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::term_like(Box::new(LogLines::new(LOG_EVERY)))
+        });
+    }
+    b
+}
+
 /// Prints `msg` above `bar`, or to stderr when the bar is hidden
 /// (`--quiet` hides the bar, not what a run reports along the way).
 pub fn println(bar: &ProgressBar, msg: String) {
@@ -114,6 +135,19 @@ impl TermLike for LogLines {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_resumed_bar_counts_only_new_steps() {
+        let b = bar_from(true, 1_000_000, 500_000);
+        assert_eq!(b.position(), 500_000);
+        std::thread::sleep(Duration::from_millis(20));
+        b.set_position(500_010);
+        b.tick();
+        // 10 steps in ~20 ms: ~500/s. Counting the resumed 500k steps would
+        // read as millions per second.
+        let rate = b.per_sec();
+        assert!(rate > 0.0 && rate < 10_000.0, "rate {rate}");
+    }
 
     #[test]
     fn lines_are_rate_limited() {

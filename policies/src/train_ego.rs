@@ -782,12 +782,11 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     }
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
-    let bar = progress::bar_unless(args.quiet, args.samples);
+    let bar = progress::bar_from(args.quiet, args.samples, meta.samples);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} samples  {per_sec}  eta {eta}  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_position(meta.samples.min(args.samples));
     let start = Instant::now();
     let wall0 = meta.wall_time_s;
     let mut recent: Vec<(Outcome, u32, f64)> = Vec::new();

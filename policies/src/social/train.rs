@@ -689,7 +689,7 @@ fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         "departed_credited",
     ];
     let mut log = CsvLog::open(&csv_path, &header, state.updates > 0)?;
-    let bar = progress::bar_unless(c.quiet, job.samples);
+    let bar = progress::bar_from(c.quiet, job.samples, state.samples);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} agent-samples  {per_sec}  eta {eta}  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
