@@ -4,8 +4,10 @@
 //! and a same-run comparison of the fused and the stepwise GRU unroll on one
 //! minibatch's shape, and of the update on one and on `--update-threads`
 //! threads (the machine is shared, so only ratios within a run are
-//! trustworthy).
+//! trustworthy), and the ceiling the matrix kernel sets at the loop's own
+//! shapes ([`crate::gemm_ceiling`]).
 
+use crate::gemm_ceiling::{self, LoopShape};
 use crate::ppo::{self, PpoConfig};
 use crate::rollout::Rollout;
 use crate::train_ego::{EgoCollector, EgoTrainer};
@@ -455,6 +457,34 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
             "two-core roofline: {:.1} GFLOP/s ({cores} × the measured sgemm per thread); the loop reaches {:.1}% of it",
             cores * per_core,
             100.0 * gflops / (cores * per_core)
+        );
+        // How much of that gap the matrix kernel itself sets, at the loop's
+        // own (small) shapes.
+        let cfg = tr.model.policy.config();
+        let shape = LoopShape {
+            envs: args.envs,
+            steps: args.steps,
+            epochs: args.epochs,
+            minibatches: args.minibatches,
+            update_threads: args.update_threads,
+            rollout_shards: args.rollout_shards,
+            hidden: cfg.hidden,
+            node_hidden: cfg.node_hidden,
+            self_dim: cfg.graph.self_dim,
+            node_dim: cfg.graph.node_dim,
+            present,
+            actions: cfg.actions,
+        };
+        let ceiling = gemm_ceiling::measure(&gemm_ceiling::loop_products(&shape), args.sgemm_reps)?;
+        let per_iteration = total / args.updates as f64;
+        println!(
+            "the loop's matrix products alone, at its shapes: {:.1} GFLOP/s on one thread = {:.1}% of the sgemm \
+             (the most a loop of nothing but them would reach); {:.3} s of them per iteration on {cores} cores against \
+             the loop's {per_iteration:.3} s: {:.0}% of its time",
+            ceiling.gflops(),
+            100.0 * ceiling.gflops() / per_core,
+            ceiling.seconds / cores,
+            100.0 * ceiling.seconds / cores / per_iteration
         );
     }
     print_threads(args);

@@ -10,6 +10,7 @@ pub mod cross_eval;
 pub mod cross_eval_seeds;
 pub mod dial;
 pub mod eval;
+pub mod gemm_ceiling;
 pub mod ma2020;
 pub mod oracle;
 pub mod pipeline;
