@@ -315,8 +315,9 @@ mod budget {
     /// (β = 1: 3.3 → 4.9 over the last third); at 24 M those of β = 1 and
     /// 2 flatten after 16–20 M, and the baseline ego's success among the
     /// drivers of β = 1, 2, 3 is 0.794, 0.776, 0.778 (0.786, 0.620, 0.720
-    /// at 8 M; `docs/record/social-a2c-24m-2026-12-21`). About 6 min a
-    /// driver.
+    /// at 8 M; `docs/record/social-a2c-24m-2026-12-21`). At 48 M the
+    /// driver of β = 3 gains return but not cooperation (0.736;
+    /// `docs/record/social-a2c-b3-48m-2026-12-21`). About 6 min a driver.
     pub const A2C: u64 = 24_000_000;
     pub const SOCIAL_EVAL: u64 = 100_000;
     /// The robust egos: at 12 M their training success still rose by
