@@ -476,15 +476,28 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
             actions: cfg.actions,
         };
         let ceiling = gemm_ceiling::measure(&gemm_ceiling::loop_products(&shape), args.sgemm_reps)?;
+        let update = gemm_ceiling::measure(&gemm_ceiling::update_products(&shape), args.sgemm_reps)?;
         let per_iteration = total / args.updates as f64;
         println!(
             "the loop's matrix products alone, at its shapes: {:.1} GFLOP/s on one thread = {:.1}% of the sgemm \
-             (the most a loop of nothing but them would reach); {:.3} s of them per iteration on {cores} cores against \
-             the loop's {per_iteration:.3} s: {:.0}% of its time",
+             (the most a loop of nothing but them would reach); {:.1} ms of them per iteration on {cores} cores against \
+             the loop's {:.1} ms: {:.0}% of its time",
             ceiling.gflops(),
             100.0 * ceiling.gflops() / per_core,
-            ceiling.seconds / cores,
+            1e3 * ceiling.seconds / cores,
+            1e3 * per_iteration,
             100.0 * ceiling.seconds / cores / per_iteration
+        );
+        // The bound on what rewriting the update can give: this rollout, and
+        // an update that is nothing but its products (no element-wise work,
+        // loss, optimizer or autograd bookkeeping), split over the cores.
+        let ideal = t_rollout / args.updates as f64 + update.seconds / cores;
+        println!(
+            "with an update that were its products alone ({:.1} ms) and this rollout ({:.1} ms), the loop would reach \
+             {:.1}% of the two-core roofline",
+            1e3 * update.seconds / cores,
+            1e3 * t_rollout / args.updates as f64,
+            100.0 * gflops * per_iteration / ideal / (cores * per_core)
         );
     }
     print_threads(args);

@@ -105,17 +105,31 @@ fn pass(s: &LoopShape, rows: usize, steps: usize, count: usize, backward: bool, 
     }
 }
 
-/// Every product of one iteration: the rollout's per-step inference on each
-/// shard, and per epoch, minibatch and update thread the forward and
-/// backward pass over that thread's part.
-pub fn loop_products(s: &LoopShape) -> Vec<Product> {
+/// The products of one rollout: the per-step inference on each shard.
+pub fn rollout_products(s: &LoopShape) -> Vec<Product> {
     let mut v = Vec::new();
     let shard_rows = s.envs / s.rollout_shards.max(1);
     pass(s, shard_rows, 1, s.steps * s.rollout_shards.max(1), false, &mut v);
+    v.retain(|p| p.m > 0 && p.k > 0 && p.n > 0 && p.count > 0);
+    v
+}
+
+/// The products of one update: per epoch, minibatch and update thread, the
+/// forward and backward pass over that thread's part.
+pub fn update_products(s: &LoopShape) -> Vec<Product> {
+    let mut v = Vec::new();
     let part_envs = s.envs / (s.minibatches * s.update_threads).max(1);
     let parts = s.epochs * s.minibatches * s.update_threads;
     pass(s, part_envs * s.steps, s.steps, parts, true, &mut v);
     v.retain(|p| p.m > 0 && p.k > 0 && p.n > 0 && p.count > 0);
+    v
+}
+
+/// Every product of one iteration: [`rollout_products`], then
+/// [`update_products`].
+pub fn loop_products(s: &LoopShape) -> Vec<Product> {
+    let mut v = rollout_products(s);
+    v.extend(update_products(s));
     v
 }
 
