@@ -145,11 +145,13 @@ fn dragging_a_cars_beta_changes_whether_it_yields_to_the_ego() {
     // reward) leaves the ego at least MIN_GAP_DIFFERENCE more room than an
     // aggressive one (β = −3) does. This holds for any social driver whose
     // β matters in the intended sense, and fails if β has no effect (both
-    // runs are then identical). With the shipped checkpoints of 2026-12-16
-    // (measured on seed 0, car 4): at β = −3 the car drives on and hits the
-    // ego (step 47, clearance 0 m); at β = +3 it stops short of the
-    // crossing, the ego crosses first and reaches its goal (step 82,
-    // clearance 1.97 m).
+    // runs are then identical). With the shipped checkpoints of 2026-12-21
+    // (the 24M meta-policy; measured on seed 0, car 4): at β = −3 the car
+    // crosses first, passing 0.61 m from the ego, which then collides with
+    // another car (step 103); at β = +3 it holds back, the ego crosses first
+    // and reaches its goal (step 83, clearance 1.93 m). With those of
+    // 2026-12-16: at β = −3 the car hit the ego (step 47, 0 m); at β = +3 the
+    // ego crossed first (step 82, 1.97 m).
     assert!(
         cooperative.min_clearance >= aggressive.min_clearance + MIN_GAP_DIFFERENCE,
         "β = +3 should leave the ego a larger gap than β = −3: {:.2} m vs {:.2} m",

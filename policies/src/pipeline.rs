@@ -448,31 +448,34 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>
         Job::PretrainMixed,
         162.0,
     );
-    // 24 M samples at the rate of the 12 M runs, plus 24 validations.
-    ego(&mut push, OURS, "the robust ego (IDM or meta-policy episodes):", 1780.0);
+    // 24 M samples with 24 validations: the seven runs of the staged chain
+    // of 2026-12-21 took 1398–1788 s (median 1472 s).
+    ego(&mut push, OURS, "the robust ego (IDM or meta-policy episodes):", 1470.0);
     ego(
         &mut push,
         OURS_WO_GUIDES,
         "the ablation (IDM or ablation episodes):",
-        1780.0,
+        1470.0,
     );
     ego(
         &mut push,
         OURS_U33,
         "beyond the paper, the robust ego over the whole dial (IDM or meta-policy episodes, β ~ U(−3, 3)):",
-        1780.0,
+        1470.0,
     );
     ego(
         &mut push,
         MA2020,
         "the Ma et al. 2020 baseline (supervised trait labels, IDM traffic):",
-        1600.0,
+        // The staged chain of 2026-12-21, its classifier on both cores.
+        1110.0,
     );
     push(
         "the ceiling of every social set (a clairvoyant planning ego)".into(),
         Output::Report(args.reports.join("oracle.csv"), manifests(ck, &social_checkpoints())),
         Job::Oracle,
-        600.0,
+        // 77 s in the staged chain of 2026-12-21 (919 s on 2026-12-17).
+        80.0,
     );
     push(
         "cross-evaluation (5 egos × 6 social sets)".into(),
