@@ -475,8 +475,9 @@ pub fn bench_train(args: &BenchTrainArgs) -> Result<()> {
             present,
             actions: cfg.actions,
         };
-        let ceiling = gemm_ceiling::measure(&gemm_ceiling::loop_products(&shape), args.sgemm_reps)?;
         let update = gemm_ceiling::measure(&gemm_ceiling::update_products(&shape), args.sgemm_reps)?;
+        let rollout = gemm_ceiling::measure(&gemm_ceiling::rollout_products(&shape), args.sgemm_reps)?;
+        let ceiling = rollout.plus(update);
         let per_iteration = total / args.updates as f64;
         println!(
             "the loop's matrix products alone, at its shapes: {:.1} GFLOP/s on one thread = {:.1}% of the sgemm \

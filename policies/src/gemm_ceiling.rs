@@ -69,8 +69,9 @@ pub struct LoopShape {
 /// `steps` steps of `rows / steps` rows, each `count` times, with (when
 /// `backward`) those of its backward pass: `dX = dY Wᵀ` and `dW = Xᵀ dY` for
 /// every layer, except the input gradients of the layers that read the
-/// observations.
-fn pass(s: &LoopShape, rows: usize, steps: usize, count: usize, backward: bool, out: &mut Vec<Product>) {
+/// observations. Products with an empty dimension are left out.
+fn pass(s: &LoopShape, rows: usize, steps: usize, count: usize, backward: bool) -> Vec<Product> {
+    let mut out = Vec::new();
     let (h, nh) = (s.hidden, s.node_hidden);
     let node_rows = (rows as f64 * s.present).round() as usize;
     // (m, k, n, whether its input gradient is needed). The node path's
@@ -103,34 +104,22 @@ fn pass(s: &LoopShape, rows: usize, steps: usize, count: usize, backward: bool, 
         out.push(Product::new(b, 3 * h, h, count * steps));
         out.push(Product::new(h, rows, 3 * h, count));
     }
+    out.retain(|p| p.m > 0 && p.k > 0 && p.n > 0 && p.count > 0);
+    out
 }
 
 /// The products of one rollout: the per-step inference on each shard.
 pub fn rollout_products(s: &LoopShape) -> Vec<Product> {
-    let mut v = Vec::new();
-    let shard_rows = s.envs / s.rollout_shards.max(1);
-    pass(s, shard_rows, 1, s.steps * s.rollout_shards.max(1), false, &mut v);
-    v.retain(|p| p.m > 0 && p.k > 0 && p.n > 0 && p.count > 0);
-    v
+    let shards = s.rollout_shards.max(1);
+    pass(s, s.envs / shards, 1, s.steps * shards, false)
 }
 
 /// The products of one update: per epoch, minibatch and update thread, the
 /// forward and backward pass over that thread's part.
 pub fn update_products(s: &LoopShape) -> Vec<Product> {
-    let mut v = Vec::new();
     let part_envs = s.envs / (s.minibatches * s.update_threads).max(1);
     let parts = s.epochs * s.minibatches * s.update_threads;
-    pass(s, part_envs * s.steps, s.steps, parts, true, &mut v);
-    v.retain(|p| p.m > 0 && p.k > 0 && p.n > 0 && p.count > 0);
-    v
-}
-
-/// Every product of one iteration: [`rollout_products`], then
-/// [`update_products`].
-pub fn loop_products(s: &LoopShape) -> Vec<Product> {
-    let mut v = rollout_products(s);
-    v.extend(update_products(s));
-    v
+    pass(s, part_envs * s.steps, s.steps, parts, true)
 }
 
 /// What [`measure`] found.
@@ -143,6 +132,14 @@ pub struct Ceiling {
 }
 
 impl Ceiling {
+    /// Both sets of products, one after the other.
+    pub fn plus(self, other: Ceiling) -> Ceiling {
+        Ceiling {
+            flops: self.flops + other.flops,
+            seconds: self.seconds + other.seconds,
+        }
+    }
+
     /// The products' rate.
     pub fn gflops(&self) -> f64 {
         self.flops / self.seconds / 1e9
@@ -214,7 +211,11 @@ mod tests {
         // passes' worth, as bench-train counts them (up to the bias columns
         // of the node path and the gradients of the inputs, left out here).
         let s = shape();
-        let total: f64 = loop_products(&s).iter().map(Product::flops).sum();
+        let total: f64 = rollout_products(&s)
+            .iter()
+            .chain(&update_products(&s))
+            .map(Product::flops)
+            .sum();
         let (h, nh, n) = (64.0, 32.0, 5.0);
         let per_row =
             2.0 * (4.0 * h + n * 6.0 * nh + n * nh * h + h * h + 9.0 * h * h + 3.0 * h * h + 2.0 * h * h + h * 3.0 + h);
@@ -229,12 +230,12 @@ mod tests {
     #[test]
     fn the_update_splits_its_rows_between_threads_and_the_recurrence_by_step() {
         let s = shape();
-        let v = loop_products(&s);
+        let (rollout, v) = (rollout_products(&s), update_products(&s));
         // Each update part: 64 envs / (2 minibatches × 2 threads) = 16 rows a step.
         assert!(v.contains(&Product::new(16, 64, 192, 32 * 20)));
         assert!(v.contains(&Product::new(512, 192, 192, 20)));
         // The rollout: 32 rows a shard, every step of both shards.
-        assert!(v.contains(&Product::new(32, 192, 192, 64)));
+        assert!(rollout.contains(&Product::new(32, 192, 192, 64)));
     }
 
     #[test]

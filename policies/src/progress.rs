@@ -16,13 +16,16 @@ pub const LOG_EVERY: Duration = Duration::from_secs(30);
 /// A bar of `len` steps: drawn in place on a terminal, as a line every
 /// [`LOG_EVERY`] otherwise.
 pub fn bar(len: u64) -> ProgressBar {
+    ProgressBar::with_draw_target(Some(len), draw_target())
+}
+
+/// Where a visible bar draws: stderr in place on a terminal, a line every
+/// [`LOG_EVERY`] otherwise.
+fn draw_target() -> ProgressDrawTarget {
     if io::stderr().is_terminal() {
-        ProgressBar::new(len)
+        ProgressDrawTarget::stderr()
     } else {
-        ProgressBar::with_draw_target(
-            Some(len),
-            ProgressDrawTarget::term_like(Box::new(LogLines::new(LOG_EVERY))),
-        )
+        ProgressDrawTarget::term_like(Box::new(LogLines::new(LOG_EVERY)))
     }
 }
 
@@ -43,11 +46,7 @@ pub fn bar_from(quiet: bool, len: u64, pos: u64) -> ProgressBar {
     b.tick();
     b.reset_eta();
     if !quiet {
-        b.set_draw_target(if io::stderr().is_terminal() {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::term_like(Box::new(LogLines::new(LOG_EVERY)))
-        });
+        b.set_draw_target(draw_target());
     }
     b
 }
