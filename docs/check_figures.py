@@ -146,7 +146,8 @@ def seed_stats(ego: str, social: str, col: str):
     m, sd = statistics.mean(v), statistics.stdev(v)
     h = T975[len(v) - 1] * sd / len(v) ** 0.5
     return m, sd, (max(0.0, m - h), min(1.0, m + h))
-ORACLE = {r["social"]: r for r in read_csv("oracle.csv")}
+ORACLE = {r["social"]: r for r in read_csv("oracle.csv") if r.get("kind", "clairvoyant") == "clairvoyant"}
+CAUSAL = {r["social"]: r for r in read_csv("oracle.csv") if r.get("kind") == "causal"}
 DIAL_JSON = json.loads((REPORTS / "dial.json").read_text())
 DIAL_IDM = {c["ego"]: c["result"] for c in DIAL_JSON["cells"] if c["policy"] == "idm"}
 

@@ -7,7 +7,7 @@ use crate::progress;
 use anyhow::{Context, Result};
 
 use std::path::PathBuf;
-use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
+use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, Shield, Shielded, load_policy};
 
 /// Options of `eval`.
 #[derive(clap::Args, Debug, Clone)]
@@ -29,6 +29,12 @@ pub struct EvalArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Put the safety layer on the ego: `go` and `creep` become `wait` while
+    /// the ego could still stop short of a lane that a car, at its top
+    /// speed, could reach before the ego has cleared it (from positions and
+    /// velocities only).
+    #[arg(long)]
+    pub shield: bool,
     /// Also write every episode's ending (seed, outcome, steps, where the
     /// ego stopped) to this CSV, to find and replay failures.
     #[arg(long)]
@@ -64,6 +70,14 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     cfg.validate().context("scenario")?;
     let mut ego = ego_policy(&args.ego, &args.checkpoints, args.set.seed)?;
+    if args.shield {
+        ego = Box::new(Shielded::new(ego, Shield::default())?);
+    }
+    let ego_name = if args.shield {
+        format!("{}+shield", args.ego)
+    } else {
+        args.ego.clone()
+    };
     let bar = progress::bar_unless(args.json, args.set.episodes as u64);
     let r = args
         .set
@@ -81,10 +95,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "ego": args.ego, "social": args.social, "result": r })
+            serde_json::json!({ "ego": ego_name, "social": args.social, "result": r })
         );
     } else {
-        println!("{}", r.table(&args.ego, &args.social));
+        println!("{}", r.table(&ego_name, &args.social));
     }
     Ok(())
 }

@@ -60,6 +60,12 @@ pub struct CrossEvalArgs {
     /// Report directory.
     #[arg(long, default_value = "policies/reports")]
     pub reports: PathBuf,
+    /// Evaluate each ego wearing the safety layer (`eval --shield`), as rows
+    /// `EGO+shield` beyond the paper (the ego's own out-of-distribution
+    /// marks), written to `cross_eval_shield.{csv,json,png}` so the paper's
+    /// table is never replaced.
+    #[arg(long)]
+    pub shield: bool,
 }
 
 impl CrossEvalArgs {
@@ -142,12 +148,22 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
         social_policy = Some(p);
     }
     let mut ego_p = ego_policy(ego_checkpoint(ego)?, args.ego_dir(), args.set.seed)?;
+    if args.shield {
+        ego_p = Box::new(tjunction_core::agents::Shielded::new(
+            ego_p,
+            tjunction_core::agents::Shield::default(),
+        )?);
+    }
     let r = args
         .set
         .evaluate(&cfg, ego_p.as_mut(), &mut social_policy, |_| {})
         .with_context(|| format!("evaluating {ego} against {social}"))?;
     Ok(Cell {
-        ego: ego.into(),
+        ego: if args.shield {
+            format!("{ego}+shield")
+        } else {
+            ego.into()
+        },
         social: social.into(),
         ood,
         collisions_by_car: crate::eval::collisions_by_car(&r.records),
@@ -158,6 +174,7 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
 /// Runs every cell, `jobs` at a time, in table order.
 pub fn run_cells(args: &CrossEvalArgs) -> Result<Vec<Cell>> {
     anyhow::ensure!(args.set.episodes > 0, "--episodes must be at least 1");
+    anyhow::ensure!(args.jobs > 0, "--jobs must be at least 1");
     anyhow::ensure!(!args.socials.is_empty(), "nothing to evaluate");
     let egos = if args.egos.is_empty() {
         trained_egos(args.ego_dir())
@@ -423,7 +440,8 @@ pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], path: &Path) -> Result<(
 pub fn run(args: &CrossEvalArgs) -> Result<()> {
     let cells = run_cells(args)?;
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
-    let csv_path = args.reports.join("cross_eval.csv");
+    let stem = if args.shield { "cross_eval_shield" } else { "cross_eval" };
+    let csv_path = args.reports.join(format!("{stem}.csv"));
     checkpoint::write_atomic(&csv_path, csv(&cells).as_bytes())?;
     let json = serde_json::json!({
         "episodes": args.set.episodes,
@@ -434,13 +452,13 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
         "cells": cells,
     });
     checkpoint::write_atomic(
-        &args.reports.join("cross_eval.json"),
+        &args.reports.join(format!("{stem}.json")),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     let ceilings = crate::oracle::read_ceilings(&args.reports)?.unwrap_or_default();
-    plot(&cells, &ceilings, &args.reports.join("cross_eval.png"))?;
+    plot(&cells, &ceilings, &args.reports.join(format!("{stem}.png")))?;
     println!("{}", markdown(&cells, &ceilings));
-    println!("wrote {} and cross_eval.json/png", csv_path.display());
+    println!("wrote {} and {stem}.json/png", csv_path.display());
     Ok(())
 }
 

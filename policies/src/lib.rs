@@ -3,6 +3,7 @@
 
 pub mod adam;
 pub mod bench;
+pub mod causal;
 pub mod checkpoint;
 pub mod cli;
 pub mod cli_eval;

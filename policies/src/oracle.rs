@@ -25,56 +25,12 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tjunction_core::agents::Policy;
+use tjunction_core::agents::plan::{CREEP, GO, Plan, WAIT};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
 
 /// Steps between the branch points of a trunk (0.5 s).
 pub const BRANCH_EVERY: u32 = 5;
-
-/// The ego's actions: stop, creep (0.5 m/s), go (3 m/s).
-const WAIT: u8 = 0;
-const CREEP: u8 = 1;
-const GO: u8 = 2;
-
-/// An open-loop plan: each phase holds an action for so many steps, then
-/// `then` holds to the end of the episode.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-pub struct Plan {
-    /// (action, steps) in order.
-    pub phases: Vec<(u8, u32)>,
-    /// The action after the phases.
-    pub then: u8,
-}
-
-impl Plan {
-    /// The action at step `t` of the episode.
-    pub fn action(&self, mut t: u32) -> u8 {
-        for &(a, n) in &self.phases {
-            if t < n {
-                return a;
-            }
-            t -= n;
-        }
-        self.then
-    }
-
-    /// A short description, for example `go 10, wait 40, go`.
-    pub fn describe(&self) -> String {
-        let name = |a: u8| match a {
-            WAIT => "wait",
-            CREEP => "creep",
-            _ => "go",
-        };
-        let mut parts: Vec<String> = self
-            .phases
-            .iter()
-            .filter(|(_, n)| *n > 0)
-            .map(|(a, n)| format!("{} {n}", name(*a)))
-            .collect();
-        parts.push(name(self.then).to_string());
-        parts.join(", ")
-    }
-}
 
 /// A trunk of the library: `prefix`, then `hold` to the end.
 struct Trunk {
@@ -384,6 +340,15 @@ pub struct OracleArgs {
     /// The plans it tries.
     #[command(flatten)]
     pub library: Library,
+    /// Plan causally instead: the causal planner, which knows the drivers'
+    /// networks and every car's present state and type but samples the
+    /// future draws itself (its options below). Its rows replace the
+    /// `causal` rows of `oracle.csv` and its details go to `oracle_causal.json`.
+    #[arg(long)]
+    pub causal: bool,
+    /// The causal planner's settings (with `--causal`).
+    #[command(flatten)]
+    pub planner: crate::causal::PlannerArgs,
     /// Sets planned at once (threads).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -395,38 +360,32 @@ pub struct OracleArgs {
     pub reports: PathBuf,
 }
 
-/// The columns of `oracle.csv`.
-pub const CSV_HEADER: &str = "social,episodes,success,collision,timeout,plans_tried_mean";
+/// The columns of `oracle.csv`: `kind` is `clairvoyant` (the oracle) or
+/// `causal` (the causal planner).
+pub const CSV_HEADER: &str = "kind,social,episodes,success,collision,timeout,plans_tried_mean";
+
+/// The header of `oracle.csv` before it had a `kind` column (all rows clairvoyant).
+const OLD_CSV_HEADER: &str = "social,episodes,success,collision,timeout,plans_tried_mean";
 
 /// One set's ceiling.
 #[derive(Clone, Debug, Serialize)]
 pub struct Ceiling {
+    /// `clairvoyant` or `causal`.
+    pub kind: String,
     /// Social set.
     pub social: String,
     /// The oracle's result.
     pub result: EvalResult,
     /// Plans simulated per episode, on average.
     pub plans_tried_mean: f64,
+    /// Copy-steps simulated per episode, on average (causal planner; 0 for the oracle).
+    pub copy_steps_mean: f64,
     /// Episodes whose drive did not end as predicted.
     pub mismatches: usize,
     /// How many episodes committed to each family's kind of plan.
     pub committed: Vec<(String, usize)>,
     /// Wall time (s).
     pub wall_s: f64,
-}
-
-fn family(p: &Plan) -> String {
-    let shape: Vec<String> = p
-        .phases
-        .iter()
-        .filter(|(_, n)| *n > 0)
-        .map(|(a, _)| ["wait", "creep", "go"][*a as usize].to_string())
-        .collect();
-    let mut s = shape.join("-");
-    if !s.is_empty() {
-        s.push('-');
-    }
-    s + ["wait", "creep", "go"][p.then as usize]
 }
 
 /// The ceiling of one set.
@@ -460,7 +419,7 @@ pub fn ceiling(args: &OracleArgs, social: &str) -> Result<Ceiling> {
     let mut committed: Vec<(String, usize)> = Vec::new();
     for (p, r) in plans.iter().zip(&result.records) {
         if r.outcome == Outcome::Success {
-            let f = family(&p.plan);
+            let f = p.plan.family();
             match committed.iter_mut().find(|(k, _)| *k == f) {
                 Some((_, n)) => *n += 1,
                 None => committed.push((f, 1)),
@@ -468,8 +427,10 @@ pub fn ceiling(args: &OracleArgs, social: &str) -> Result<Ceiling> {
         }
     }
     Ok(Ceiling {
+        kind: "clairvoyant".into(),
         social: social.into(),
         plans_tried_mean: plans.iter().map(|p| p.tried as f64).sum::<f64>() / plans.len().max(1) as f64,
+        copy_steps_mean: 0.0,
         mismatches,
         committed,
         result,
@@ -477,43 +438,75 @@ pub fn ceiling(args: &OracleArgs, social: &str) -> Result<Ceiling> {
     })
 }
 
-/// The text of `oracle.csv`.
-pub fn csv(rows: &[Ceiling]) -> String {
+/// One row of `oracle.csv`.
+fn csv_row(c: &Ceiling) -> String {
+    let r = &c.result;
+    format!(
+        "{},{},{},{:.3},{:.3},{:.3},{:.1}",
+        c.kind, c.social, r.episodes, r.success.p, r.collision.p, r.timeout.p, c.plans_tried_mean
+    )
+}
+
+/// The text of `oracle.csv` with the rows of `rows`, after the rows of
+/// `kept` (earlier lines of other kinds, already in the new layout).
+pub fn csv(kept: &[String], rows: &[Ceiling]) -> String {
     let mut s = format!("{CSV_HEADER}\n");
+    for l in kept {
+        s += l;
+        s.push('\n');
+    }
     for c in rows {
-        let r = &c.result;
-        s += &format!(
-            "{},{},{:.3},{:.3},{:.3},{:.1}\n",
-            c.social, r.episodes, r.success.p, r.collision.p, r.timeout.p, c.plans_tried_mean
-        );
+        s += &csv_row(c);
+        s.push('\n');
     }
     s
 }
 
-/// Reads the success ceiling per set from `oracle.csv` in `reports`, if
-/// it is there (`None` without the file; an error on a malformed one).
-pub fn read_ceilings(reports: &Path) -> Result<Option<Vec<(String, f64)>>> {
+/// The data lines of `oracle.csv` in `reports`, in the layout with a
+/// `kind` column (an old file's lines are its clairvoyant rows); none
+/// without the file, an error on an unknown header.
+fn read_lines(reports: &Path) -> Result<Vec<String>> {
     let path = reports.join("oracle.csv");
     let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(None);
+        return Ok(Vec::new());
     };
     let mut lines = text.lines();
     let header = lines.next().unwrap_or_default();
+    let old = header == OLD_CSV_HEADER;
     anyhow::ensure!(
-        header == CSV_HEADER,
+        old || header == CSV_HEADER,
         "{}: expected the header `{CSV_HEADER}`, found `{header}`",
         path.display()
     );
+    Ok(lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| if old { format!("clairvoyant,{l}") } else { l.to_string() })
+        .collect())
+}
+
+/// Reads the success per set of planner `kind` (`clairvoyant` or `causal`)
+/// from `oracle.csv` in `reports`, if it is there (`None` without the file
+/// or without rows of that kind; an error on a malformed one).
+pub fn read_ceilings_of(reports: &Path, kind: &str) -> Result<Option<Vec<(String, f64)>>> {
+    let path = reports.join("oracle.csv");
     let mut v = Vec::new();
-    for (i, l) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+    for (i, l) in read_lines(reports)?.iter().enumerate() {
         let f: Vec<&str> = l.split(',').collect();
+        if f.first() != Some(&kind) {
+            continue;
+        }
         let success = f
-            .get(2)
+            .get(3)
             .and_then(|s| s.parse::<f64>().ok())
             .with_context(|| format!("{}, line {}: no success rate", path.display(), i + 2))?;
-        v.push((f[0].to_string(), success));
+        v.push((f[1].to_string(), success));
     }
-    Ok(Some(v))
+    Ok((!v.is_empty()).then_some(v))
+}
+
+/// Reads the clairvoyant ceiling per set (see [`read_ceilings_of`]).
+pub fn read_ceilings(reports: &Path) -> Result<Option<Vec<(String, f64)>>> {
+    read_ceilings_of(reports, "clairvoyant")
 }
 
 /// Runs `oracle`.
@@ -522,11 +515,27 @@ pub fn run(args: &OracleArgs) -> Result<()> {
     anyhow::ensure!(!args.socials.is_empty(), "nothing to plan against");
     args.library.validate()?;
     let start = Instant::now();
-    let jobs = args.jobs.max(1);
+    anyhow::ensure!(args.jobs > 0, "--jobs must be at least 1");
+    if args.causal {
+        args.planner.config()?;
+    }
+    let jobs = args.jobs;
+    let kind = if args.causal { "causal" } else { "clairvoyant" };
     let mut rows: Vec<Ceiling> = Vec::new();
     for chunk in args.socials.chunks(jobs) {
         let results: Vec<Result<Ceiling>> = std::thread::scope(|s| {
-            let handles: Vec<_> = chunk.iter().map(|set| s.spawn(move || ceiling(args, set))).collect();
+            let handles: Vec<_> = chunk
+                .iter()
+                .map(|set| {
+                    s.spawn(move || {
+                        if args.causal {
+                            crate::causal::ceiling(args, set)
+                        } else {
+                            ceiling(args, set)
+                        }
+                    })
+                })
+                .collect();
             handles
                 .into_iter()
                 .map(|h| {
@@ -538,7 +547,7 @@ pub fn run(args: &OracleArgs) -> Result<()> {
         for r in results {
             let c = r?;
             eprintln!(
-                "oracle vs {:<15} success {:.3} collision {:.3} timeout {:.3}  ({} episodes, {:.0} plans each, {:.0} s, elapsed {:.0} s)",
+                "{kind} vs {:<15} success {:.3} collision {:.3} timeout {:.3}  ({} episodes, {:.0} plans each, {:.0} s, elapsed {:.0} s)",
                 c.social,
                 c.result.success.p,
                 c.result.collision.p,
@@ -558,17 +567,57 @@ pub fn run(args: &OracleArgs) -> Result<()> {
         }
     }
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
-    write_atomic(&args.reports.join("oracle.csv"), csv(&rows).as_bytes())?;
-    let json = serde_json::json!({
-        "what": "a clairvoyant planning ego: per episode, the first plan of its library that its copies of the world and of the social drivers saw reach the goal; an upper bound, up to the library, of any ego's success in the set",
-        "library": args.library.describe(),
-        "episodes": args.set.episodes,
-        "seed": args.set.seed,
-        "con_prob": args.set.con_prob,
-        "sets": rows,
-    });
+    // The other kind's rows stay, and so do this kind's rows of sets not rerun.
+    let kept: Vec<String> = read_lines(&args.reports)?
+        .into_iter()
+        .filter(|l| {
+            let mut f = l.split(',');
+            let (k, set) = (f.next().unwrap_or_default(), f.next().unwrap_or_default());
+            k != kind || !rows.iter().any(|c| c.social == set)
+        })
+        .collect();
+    write_atomic(&args.reports.join("oracle.csv"), csv(&kept, &rows).as_bytes())?;
+    let json_name = if args.causal {
+        "oracle_causal.json"
+    } else {
+        "oracle.json"
+    };
+    // This kind's sets not rerun stay in its JSON too.
+    let mut sets: Vec<serde_json::Value> = std::fs::read_to_string(args.reports.join(json_name))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v.get("sets").and_then(|s| s.as_array().cloned()))
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|v| {
+            let set = v.get("social").and_then(|s| s.as_str()).unwrap_or_default();
+            !rows.iter().any(|c| c.social == set)
+        })
+        .collect();
+    for c in &rows {
+        sets.push(serde_json::to_value(c)?);
+    }
+    let json = if args.causal {
+        serde_json::json!({
+            "what": "a causal planning ego: every few steps it scores each plan of its library on copies of the world whose future draws (spawns, IDM noise, the learned drivers' action samples) it samples itself, knowing the drivers' networks and every car's present state and type, and drives the best; what a driver that does not see the future can reach, up to the planner",
+            "planner": args.planner.config()?.describe(),
+            "episodes": args.set.episodes,
+            "seed": args.set.seed,
+            "con_prob": args.set.con_prob,
+            "sets": sets,
+        })
+    } else {
+        serde_json::json!({
+            "what": "a clairvoyant planning ego: per episode, the first plan of its library that its copies of the world and of the social drivers saw reach the goal; an upper bound, up to the library, of any ego's success in the set",
+            "library": args.library.describe(),
+            "episodes": args.set.episodes,
+            "seed": args.set.seed,
+            "con_prob": args.set.con_prob,
+            "sets": sets,
+        })
+    };
     write_atomic(
-        &args.reports.join("oracle.json"),
+        &args.reports.join(json_name),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     println!("wrote {}", args.reports.join("oracle.csv").display());
@@ -581,20 +630,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_plan_is_its_phases_then_its_last_action() {
-        let p = Plan {
-            phases: vec![(GO, 2), (WAIT, 3)],
-            then: GO,
-        };
-        let acts: Vec<u8> = (0..7).map(|t| p.action(t)).collect();
-        assert_eq!(acts, vec![GO, GO, WAIT, WAIT, WAIT, GO, GO]);
-        assert_eq!(p.describe(), "go 2, wait 3, go");
-        assert_eq!(family(&p), "go-wait-go");
-        let go = Plan {
-            phases: vec![(WAIT, 0)],
-            then: GO,
-        };
-        assert_eq!((go.describe().as_str(), family(&go).as_str()), ("go", "go"));
+    fn each_kind_keeps_its_rows_and_an_old_file_reads_as_clairvoyant() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(read_ceilings(dir.path()).unwrap(), None);
+        std::fs::write(
+            dir.path().join("oracle.csv"),
+            format!("{OLD_CSV_HEADER}\nidm,100,0.930,0.000,0.070,76.6\nmeta,100,1.000,0.000,0.000,8.9\n"),
+        )
+        .unwrap();
+        let idm = ("idm".to_string(), 0.93);
+        assert_eq!(read_ceilings(dir.path()).unwrap().unwrap()[0], idm);
+        assert_eq!(read_ceilings_of(dir.path(), "causal").unwrap(), None);
+        let lines = read_lines(dir.path()).unwrap();
+        let text = csv(&lines, &[]);
+        assert!(text.starts_with(CSV_HEADER) && text.contains("\nclairvoyant,meta,100,1.000"), "{text}");
+        std::fs::write(dir.path().join("oracle.csv"), text + "causal,meta,100,0.900,0.020,0.080,900.0\n").unwrap();
+        assert_eq!(
+            read_ceilings_of(dir.path(), "causal").unwrap().unwrap(),
+            vec![("meta".to_string(), 0.9)]
+        );
+        assert_eq!(read_ceilings(dir.path()).unwrap().unwrap().len(), 2);
+        std::fs::write(dir.path().join("oracle.csv"), "set,what\n").unwrap();
+        assert!(read_ceilings(dir.path()).unwrap_err().to_string().contains("expected the header"));
     }
 
     #[test]

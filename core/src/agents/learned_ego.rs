@@ -105,18 +105,21 @@ impl Sampling {
                 }
                 best as u8
             }
-            Sampling::Sample(rng) => {
-                let u = rng.uniform() as f32;
-                let mut acc = 0.0;
-                for (i, v) in p.iter().enumerate() {
-                    acc += v;
-                    if u < acc {
-                        return i as u8;
-                    }
-                }
-                (p.len() - 1) as u8
+            Sampling::Sample(rng) => Self::pick_with(rng, p),
+        }
+    }
+
+    /// A draw from probabilities `p` with generator `rng`.
+    pub fn pick_with(rng: &mut Rng, p: &[f32]) -> u8 {
+        let u = rng.uniform() as f32;
+        let mut acc = 0.0;
+        for (i, v) in p.iter().enumerate() {
+            acc += v;
+            if u < acc {
+                return i as u8;
             }
         }
+        (p.len() - 1) as u8
     }
 }
 

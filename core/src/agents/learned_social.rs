@@ -21,6 +21,7 @@ use crate::nets::checkpoint;
 use crate::nets::inputs::social_inputs;
 use crate::nets::policy_net::{HeadKind, PolicyNet, PolicyNetConfig};
 use crate::obs::{SOCIAL_OBS_DIM, social::write_social_obs};
+use crate::rng::Rng;
 use crate::sim::{Driver, MAX_SOCIAL, N_ACTIONS, World};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -192,6 +193,9 @@ pub struct LearnedSocial {
     nets: Vec<SocialNet>,
     device: Device,
     sampling: Sampling,
+    /// One sampler per world, when set (a planner's copies: see
+    /// [`LearnedSocial::sync_copies`]); `sampling` otherwise.
+    per_world: Vec<Rng>,
     hidden: Vec<f32>,
     live: Vec<bool>,
     probs: Vec<[f32; 3]>,
@@ -233,6 +237,7 @@ impl LearnedSocial {
             nets,
             device: Device::Cpu,
             sampling,
+            per_world: Vec::new(),
             hidden: Vec::new(),
             live: Vec::new(),
             probs: Vec::new(),
@@ -253,6 +258,105 @@ impl LearnedSocial {
         }
         let i = env * MAX_SOCIAL + slot - 1;
         Some(&self.hidden[i * h..(i + 1) * h])
+    }
+
+    /// Makes this driver (a copy of `parent`'s networks, for example its
+    /// `clone()`) drive `sources.len()` copies of worlds: copy `i` starts
+    /// with the recurrent states world `sources[i]` of `parent` has now, and
+    /// draws its actions from its own sampler seeded with `seeds[i]` (a
+    /// world `parent` has not driven yet starts with none tracked). A
+    /// planner simulates futures on copies of the world this way without
+    /// the real drivers' random draws. Buffers are reused between calls.
+    pub fn sync_copies(&mut self, parent: &LearnedSocial, sources: &[usize], seeds: &[u64]) -> Result<(), AgentError> {
+        if sources.len() != seeds.len() {
+            return Err(AgentError::BadLength {
+                got: seeds.len(),
+                expected: sources.len(),
+            });
+        }
+        let h = parent.nets.first().map_or(0, |s| s.net.hidden());
+        self.resize(sources.len());
+        for (i, &e) in sources.iter().enumerate() {
+            let (dst, src) = (i * MAX_SOCIAL, e * MAX_SOCIAL);
+            if e >= parent.n {
+                // A world `parent` has not driven yet: every car starts afresh.
+                self.live[dst..dst + MAX_SOCIAL].fill(false);
+                continue;
+            }
+            self.hidden[dst * h..(dst + MAX_SOCIAL) * h]
+                .copy_from_slice(&parent.hidden[src * h..(src + MAX_SOCIAL) * h]);
+            self.live[dst..dst + MAX_SOCIAL].copy_from_slice(&parent.live[src..src + MAX_SOCIAL]);
+            self.probs[dst..dst + MAX_SOCIAL].copy_from_slice(&parent.probs[src..src + MAX_SOCIAL]);
+        }
+        self.per_world.clear();
+        self.per_world.extend(seeds.iter().map(|&s| Rng::new(s)));
+        Ok(())
+    }
+
+    /// [`Policy::act`] for the worlds whose `active` entry is set only: the
+    /// others get no forward pass, actions 0, and their cars start afresh
+    /// when they are driven again (a planner's copies that have ended).
+    pub fn act_active(&mut self, worlds: &[World], active: &[bool], out: &mut [u8]) -> Result<(), AgentError> {
+        if active.len() != worlds.len() {
+            return Err(AgentError::BadLength {
+                got: active.len(),
+                expected: worlds.len(),
+            });
+        }
+        self.act_where(worlds, Some(active), out)
+    }
+
+    fn act_where(&mut self, worlds: &[World], active: Option<&[bool]>, out: &mut [u8]) -> Result<(), AgentError> {
+        check_out(Role::Social, worlds.len(), out)?;
+        let n = worlds.len();
+        if n == 0 || self.nets.is_empty() {
+            out.fill(0);
+            return Ok(());
+        }
+        self.resize(n);
+        let h = self.nets[0].net.hidden();
+        // The rows to run, in world and slot order, packed: their
+        // observations, states and β (a planner's thousands of copies have
+        // most slots empty).
+        let mut live = Vec::new();
+        let mut betas = Vec::new();
+        let mut obs = Vec::new();
+        let mut hidden = Vec::new();
+        for (e, w) in worlds.iter().enumerate() {
+            let on = active.is_none_or(|a| a[e]);
+            for k in 0..MAX_SOCIAL {
+                let slot = k + 1;
+                let i = e * MAX_SOCIAL + k;
+                out[i] = 0;
+                if !(on && w.is_present(slot) && w.driver(slot) == Driver::External) {
+                    self.live[i] = false;
+                    continue;
+                }
+                let fresh = w.step_count() == 0 || w.last_step().spawned[slot] || !self.live[i];
+                if fresh {
+                    self.hidden[i * h..(i + 1) * h].fill(0.0);
+                }
+                self.live[i] = true;
+                let at = obs.len();
+                obs.resize(at + SOCIAL_OBS_DIM, 0.0);
+                write_social_obs(w, slot, &mut obs[at..])?;
+                hidden.extend_from_slice(&self.hidden[i * h..(i + 1) * h]);
+                betas.push(w.beta(slot) as f32);
+                live.push(i);
+            }
+        }
+        let rows: Vec<usize> = (0..live.len()).collect();
+        let step = step_rows(&self.nets, &obs, &hidden, &betas, &rows, &self.device)?;
+        for &j in &step.order {
+            let i = live[j];
+            self.hidden[i * h..(i + 1) * h].copy_from_slice(&step.hidden[j * h..(j + 1) * h]);
+            self.probs[i] = step.probs[j];
+            out[i] = match self.per_world.get_mut(i / MAX_SOCIAL) {
+                Some(rng) => Sampling::pick_with(rng, &step.probs[j]),
+                None => self.sampling.pick(&step.probs[j]),
+            };
+        }
+        Ok(())
     }
 
     fn resize(&mut self, n: usize) {
@@ -276,45 +380,7 @@ impl Policy for LearnedSocial {
     }
 
     fn act(&mut self, worlds: &[World], out: &mut [u8]) -> Result<(), AgentError> {
-        check_out(Role::Social, worlds.len(), out)?;
-        let n = worlds.len();
-        if n == 0 || self.nets.is_empty() {
-            out.fill(0);
-            return Ok(());
-        }
-        self.resize(n);
-        let h = self.nets[0].net.hidden();
-        // The rows to run, in world and slot order, and every slot's β.
-        let mut live = Vec::new();
-        let mut betas = vec![0f32; n * MAX_SOCIAL];
-        let mut obs = vec![0f32; n * MAX_SOCIAL * SOCIAL_OBS_DIM];
-        for (e, w) in worlds.iter().enumerate() {
-            for k in 0..MAX_SOCIAL {
-                let slot = k + 1;
-                let i = e * MAX_SOCIAL + k;
-                out[i] = 0;
-                if !(w.is_present(slot) && w.driver(slot) == Driver::External) {
-                    self.live[i] = false;
-                    continue;
-                }
-                let fresh = w.step_count() == 0 || w.last_step().spawned[slot] || !self.live[i];
-                if fresh {
-                    self.hidden[i * h..(i + 1) * h].fill(0.0);
-                }
-                self.live[i] = true;
-                write_social_obs(w, slot, &mut obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM])?;
-                betas[i] = w.beta(slot) as f32;
-                live.push(i);
-            }
-        }
-        let step = step_rows(&self.nets, &obs, &self.hidden, &betas, &live, &self.device)?;
-        for &j in &step.order {
-            let i = live[j];
-            self.hidden[i * h..(i + 1) * h].copy_from_slice(&step.hidden[j * h..(j + 1) * h]);
-            self.probs[i] = step.probs[j];
-            out[i] = self.sampling.pick(&step.probs[j]);
-        }
-        Ok(())
+        self.act_where(worlds, None, out)
     }
 
     fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {

@@ -12,6 +12,9 @@ pub mod label_tracker;
 pub mod learned_ego;
 pub mod learned_social;
 pub mod loader;
+pub mod plan;
+pub mod planner;
+pub mod shield;
 pub mod trait_tracker;
 
 use crate::sim::World;
@@ -22,6 +25,8 @@ pub use label_tracker::LabelTracker;
 pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
 pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
 pub use loader::{load_policy, load_social_set};
+pub use planner::{CausalPlanner, PlanLibrary, PlannerConfig};
+pub use shield::{Shield, Shielded};
 pub use trait_tracker::TraitTracker;
 
 /// Which agents a policy drives.

@@ -303,6 +303,14 @@ impl World {
         self.refresh_fronts_and_history();
     }
 
+    /// Replaces the generator of every draw still to come (spawns, their
+    /// drivers and traits, IDM noise) by one seeded with `seed`, keeping the
+    /// present state and the episode's [`World::seed`]. A causal planner's
+    /// copy of the world uses it so that it cannot see the real future.
+    pub fn reseed_future(&mut self, seed: u64) {
+        self.rng = Rng::new(seed);
+    }
+
     /// The configuration.
     pub fn config(&self) -> &ScenarioConfig {
         &self.cfg

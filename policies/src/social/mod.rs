@@ -137,18 +137,34 @@ pub fn social_set(name: &str, dir: &Path, seed: u64) -> Result<(SocialMix, Box<d
 
 /// [`social_set`] with its checkpoints from any source.
 pub fn social_set_from(name: &str, read: &ReadCheckpoint, seed: u64) -> Result<(SocialMix, Box<dyn Policy>)> {
-    let sampling = Sampling::Sample(Rng::new(seed ^ 0x50C1_A15E));
+    let (mix, policy) = learned_social_set_from(name, read, Sampling::Sample(Rng::new(seed ^ 0x50C1_A15E)))?;
+    Ok((mix, Box::new(policy)))
+}
+
+/// The learned social set `name` (see [`social_set`]) as its concrete
+/// driver, acting with `sampling`: a planner keeps one as its model of the
+/// drivers.
+pub fn learned_social_set(name: &str, dir: &Path, sampling: Sampling) -> Result<(SocialMix, LearnedSocial)> {
+    learned_social_set_from(name, &|n| checkpoint::read(dir, n), sampling)
+}
+
+/// [`learned_social_set`] with its checkpoints from any source.
+pub fn learned_social_set_from(
+    name: &str,
+    read: &ReadCheckpoint,
+    sampling: Sampling,
+) -> Result<(SocialMix, LearnedSocial)> {
     let uniform = |lo: f64, hi: f64| BetaDist::Uniform { lo, hi };
     let ints = |lo: i32, hi: i32| BetaDist::Set((lo..=hi).map(f64::from).collect());
-    let meta = |ckpt: &str| -> Result<Box<dyn Policy>> {
+    let meta = |ckpt: &str| -> Result<LearnedSocial> {
         let net = social_net_from(read, ckpt, "social_meta")?;
-        Ok(Box::new(LearnedSocial::new(ckpt, net, sampling.clone())))
+        Ok(LearnedSocial::new(ckpt, net, sampling.clone()))
     };
-    let a2c = |lo: i32, hi: i32| -> Result<Box<dyn Policy>> {
+    let a2c = |lo: i32, hi: i32| -> Result<LearnedSocial> {
         let nets = (lo..=hi)
             .map(|b| social_net_from(read, &a2c_name(b), "social_a2c"))
             .collect::<Result<Vec<_>>>()?;
-        Ok(Box::new(LearnedSocial::from_set(name, nets, sampling.clone())?))
+        Ok(LearnedSocial::from_set(name, nets, sampling.clone())?)
     };
     let (beta, policy) = match name {
         "meta" => (uniform(-1.0, 3.0), meta("social_meta")?),

@@ -1,0 +1,386 @@
+//! [`CausalPlanner`]: a reference ego that plans on sampled futures.
+//!
+//! Every [`PlannerConfig::replan_every`] steps it tries each plan of its
+//! library on [`PlannerConfig::futures`] copies of the world, scores the
+//! plans by how their copies end within [`PlannerConfig::horizon`] steps and
+//! drives the best plan until the next decision. It knows what the drivers
+//! are (their networks, their recurrent states, every car's β and trait)
+//! but not what they will draw: each copy's future draws, the world's
+//! (spawns, IDM noise) and the learned drivers' action samples, come from
+//! the planner's own generator. So it is causal, unlike the clairvoyant
+//! `oracle`, and like it a reference planner: it reads types no ego could
+//! see.
+//!
+//! Futures share their seeds across plans (common random numbers), so two
+//! plans are compared on the same draws. Every copy of every deciding world
+//! steps together: one forward pass of the social drivers per simulated
+//! step serves all of them.
+//!
+//! Scores: reaching the goal 1; a collision (or leaving the road)
+//! `-collision_cost`; still driving at the horizon (or the episode's time
+//! limit) `0.2 + 0.5 · min(progress / 10 m, 1)`, so that among plans that
+//! all stay safe it prefers the one that moves, except standing (under
+//! 0.5 m/s) inside the lanes, where an ego held by its emergency brake waits
+//! to be hit: `-collision_cost / 2`.
+
+use super::learned_social::LearnedSocial;
+use super::plan::{CREEP, GO, Plan, WAIT};
+use super::shield::Shield;
+use super::{AgentError, Policy, Role, check_out};
+use crate::rng::derive_seed;
+use crate::sim::geometry::Lane;
+use crate::sim::{MAX_SOCIAL, Outcome, World};
+use serde::Serialize;
+
+/// How the causal planner searches.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlannerConfig {
+    /// Sampled futures per plan.
+    pub futures: usize,
+    /// Steps between decisions.
+    pub replan_every: u32,
+    /// Steps each copy is simulated ahead.
+    pub horizon: u32,
+    /// The score of a collision is minus this.
+    pub collision_cost: f64,
+    /// The plans.
+    pub library: PlanLibrary,
+    /// Base of the planner's own random draws.
+    pub seed: u64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            futures: 6,
+            replan_every: 5,
+            horizon: 70,
+            collision_cost: 10.0,
+            library: PlanLibrary::default(),
+            seed: 0x0CA0_5A1E,
+        }
+    }
+}
+
+/// Which open-loop plans the planner tries (lengths in steps): `go`,
+/// `creep`, `wait`, and the two-phase plans below.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlanLibrary {
+    /// Wait this long, then go.
+    pub wait_then_go: Vec<u32>,
+    /// Creep this long, then go.
+    pub creep_then_go: Vec<u32>,
+    /// Go this long, then wait.
+    pub go_then_wait: Vec<u32>,
+    /// Creep this long, then wait.
+    pub creep_then_wait: Vec<u32>,
+}
+
+impl Default for PlanLibrary {
+    fn default() -> Self {
+        Self {
+            wait_then_go: vec![5, 10, 20, 40],
+            creep_then_go: vec![5, 10, 20],
+            go_then_wait: vec![5, 10, 20],
+            creep_then_wait: vec![10, 20],
+        }
+    }
+}
+
+impl PlanLibrary {
+    /// The plans in order (ties go to the earlier one).
+    pub fn plans(&self) -> Vec<Plan> {
+        let mut v = vec![Plan::hold(GO)];
+        v.extend(self.creep_then_go.iter().map(|&n| Plan::two(CREEP, n, GO)));
+        v.extend(self.wait_then_go.iter().map(|&n| Plan::two(WAIT, n, GO)));
+        v.extend(self.go_then_wait.iter().map(|&n| Plan::two(GO, n, WAIT)));
+        v.extend(self.creep_then_wait.iter().map(|&n| Plan::two(CREEP, n, WAIT)));
+        v.push(Plan::hold(CREEP));
+        v.push(Plan::hold(WAIT));
+        v
+    }
+}
+
+impl PlannerConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), AgentError> {
+        let bad = |what: &str| Err(AgentError::Net(format!("planner settings: {what}")));
+        if self.futures == 0 {
+            return bad("at least one future per plan");
+        }
+        if self.replan_every == 0 {
+            return bad("the replanning period must be at least one step");
+        }
+        if self.horizon == 0 {
+            return bad("the horizon must be at least one step");
+        }
+        if !(self.collision_cost.is_finite() && self.collision_cost >= 0.0) {
+            return bad("the collision cost must be finite and not negative");
+        }
+        Ok(())
+    }
+
+    /// The settings in words, for reports.
+    pub fn describe(&self) -> String {
+        let plans: Vec<String> = self.library.plans().iter().map(Plan::describe).collect();
+        format!(
+            "{} plans ({}), {} sampled futures each, horizon {} steps, a decision every {} steps, collision cost {}",
+            plans.len(),
+            plans.join("; "),
+            self.futures,
+            self.horizon,
+            self.replan_every,
+            self.collision_cost
+        )
+    }
+}
+
+/// Progress (m) that earns the full bonus of a plan still driving.
+const PROGRESS_FULL: f64 = 10.0;
+
+/// Below this speed (m/s) an ego inside the lanes at the horizon is stuck there.
+const STUCK_SPEED: f64 = 0.5;
+
+/// What the copies of one decision are doing.
+#[derive(Clone, Debug, Default)]
+struct Copies {
+    worlds: Vec<World>,
+    /// The world each copy came from (its index in the caller's slice).
+    source: Vec<usize>,
+    /// The plan each copy drives.
+    plan: Vec<usize>,
+    active: Vec<bool>,
+    score: Vec<f64>,
+    start_s: Vec<f64>,
+    seeds: Vec<u64>,
+    acts: Vec<u8>,
+}
+
+/// The causal planning ego (see the module's documentation).
+#[derive(Clone, Debug)]
+pub struct CausalPlanner {
+    name: String,
+    cfg: PlannerConfig,
+    plans: Vec<Plan>,
+    /// The drivers' model, kept in step with the real drivers' recurrent
+    /// states by running it on the real worlds (none in IDM traffic).
+    model: Option<LearnedSocial>,
+    /// Its copy that drives the simulated futures.
+    sim: Option<LearnedSocial>,
+    /// Per world: the plan driven and the step it was chosen at.
+    current: Vec<Option<(usize, u32)>>,
+    /// Per world: the mean score of every plan at the last decision.
+    scores: Vec<Vec<f64>>,
+    copies: Copies,
+    scratch: Vec<u8>,
+    /// Where the ego's box enters the lower lane (arclength).
+    lane_s: f64,
+    /// Copy-steps simulated so far (for speed reports).
+    simulated: u64,
+    decisions: u64,
+}
+
+impl CausalPlanner {
+    /// A planner among the drivers `model` (the same networks as the
+    /// learned cars' drivers; `None` for IDM traffic). Fails on bad settings
+    /// or an empty library.
+    pub fn new(cfg: PlannerConfig, model: Option<LearnedSocial>) -> Result<Self, AgentError> {
+        cfg.validate()?;
+        let plans = cfg.library.plans();
+        Ok(Self {
+            name: "causal".into(),
+            plans,
+            sim: model.clone(),
+            model,
+            cfg,
+            current: Vec::new(),
+            scores: Vec::new(),
+            copies: Copies::default(),
+            scratch: Vec::new(),
+            lane_s: Shield::default().entry_s(Lane::Lower),
+            simulated: 0,
+            decisions: 0,
+        })
+    }
+
+    /// Its settings.
+    pub fn config(&self) -> &PlannerConfig {
+        &self.cfg
+    }
+
+    /// Its model of the drivers, in step with the real ones (none in IDM traffic).
+    pub fn model(&self) -> Option<&LearnedSocial> {
+        self.model.as_ref()
+    }
+
+    /// Its plans, in order.
+    pub fn plans(&self) -> &[Plan] {
+        &self.plans
+    }
+
+    /// The plan world `env` drives now, if it has one.
+    pub fn current_plan(&self, env: usize) -> Option<&Plan> {
+        self.current.get(env).copied().flatten().map(|(p, _)| &self.plans[p])
+    }
+
+    /// The mean score of every plan (in [`CausalPlanner::plans`] order) at
+    /// world `env`'s last decision.
+    pub fn last_scores(&self, env: usize) -> Option<&[f64]> {
+        self.scores.get(env).map(Vec::as_slice).filter(|s| !s.is_empty())
+    }
+
+    /// Decisions taken and copy-steps simulated so far.
+    pub fn work(&self) -> (u64, u64) {
+        (self.decisions, self.simulated)
+    }
+
+    /// Plans for the worlds `deciders` (indices into `worlds`): the best plan of each.
+    fn decide(&mut self, worlds: &[World], deciders: &[usize]) -> Result<Vec<usize>, AgentError> {
+        let (np, nf) = (self.plans.len(), self.cfg.futures);
+        let n = deciders.len() * np * nf;
+        let c = &mut self.copies;
+        c.worlds.truncate(n);
+        c.source.clear();
+        c.plan.clear();
+        c.seeds.clear();
+        c.start_s.clear();
+        let mut k = 0;
+        for &e in deciders {
+            let w = &worlds[e];
+            let decision = derive_seed(derive_seed(self.cfg.seed, w.seed()), w.step_count() as u64);
+            for p in 0..np {
+                for f in 0..nf as u64 {
+                    if k < c.worlds.len() {
+                        c.worlds[k].clone_from(w);
+                    } else {
+                        c.worlds.push(w.clone());
+                    }
+                    c.worlds[k].set_history(false);
+                    // The same draws for future f of every plan.
+                    c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
+                    c.seeds.push(derive_seed(decision, 2 * f + 1));
+                    c.source.push(e);
+                    c.plan.push(p);
+                    c.start_s.push(w.ego_path_state().s);
+                    k += 1;
+                }
+            }
+        }
+        c.active.clear();
+        c.active.resize(n, true);
+        c.score.clear();
+        c.score.resize(n, f64::NAN);
+        c.acts.resize(n * MAX_SOCIAL, 0);
+        if let (Some(model), Some(sim)) = (&self.model, &mut self.sim) {
+            sim.sync_copies(model, &c.source, &c.seeds)?;
+        }
+        for t in 0..self.cfg.horizon {
+            if !c.active.iter().any(|a| *a) {
+                break;
+            }
+            if let Some(sim) = &mut self.sim {
+                sim.act_active(&c.worlds, &c.active, &mut c.acts)?;
+            }
+            for i in 0..n {
+                if !c.active[i] {
+                    continue;
+                }
+                let a = self.plans[c.plan[i]].action(t);
+                let acts = &c.acts[i * MAX_SOCIAL..(i + 1) * MAX_SOCIAL];
+                self.simulated += 1;
+                if let Some(o) = c.worlds[i].step(a, acts)?.outcome {
+                    c.active[i] = false;
+                    c.score[i] = match o {
+                        Outcome::Success => 1.0,
+                        Outcome::Timeout => {
+                            let e = c.worlds[i].ego_path_state();
+                            still_driving(self.lane_s, self.cfg.collision_cost, c.start_s[i], e.s, e.v_s)
+                        }
+                        _ => -self.cfg.collision_cost,
+                    };
+                }
+            }
+        }
+        for i in 0..n {
+            if c.active[i] {
+                c.score[i] = {
+                    let e = c.worlds[i].ego_path_state();
+                    still_driving(self.lane_s, self.cfg.collision_cost, c.start_s[i], e.s, e.v_s)
+                };
+            }
+        }
+        self.decisions += deciders.len() as u64;
+        // The best plan of each decider: the highest mean score, the first on ties.
+        let mut best = Vec::with_capacity(deciders.len());
+        self.scores.resize(worlds.len(), Vec::new());
+        for (d, &e) in deciders.iter().enumerate() {
+            let mut top = (0, f64::NEG_INFINITY);
+            let means = &mut self.scores[e];
+            means.clear();
+            for p in 0..np {
+                let at = (d * np + p) * nf;
+                let mean = c.score[at..at + nf].iter().sum::<f64>() / nf as f64;
+                means.push(mean);
+                if mean > top.1 {
+                    top = (p, mean);
+                }
+            }
+            best.push(top.0);
+        }
+        Ok(best)
+    }
+}
+
+/// The score of a copy still driving at `s` with speed `v`, from `s0`,
+/// where the lower lane starts at `lane_s`.
+fn still_driving(lane_s: f64, collision_cost: f64, s0: f64, s: f64, v: f64) -> f64 {
+    if s >= lane_s && v < STUCK_SPEED {
+        return -collision_cost / 2.0;
+    }
+    0.2 + 0.5 * ((s - s0) / PROGRESS_FULL).clamp(0.0, 1.0)
+}
+
+impl Policy for CausalPlanner {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn role(&self) -> Role {
+        Role::Ego
+    }
+
+    fn act(&mut self, worlds: &[World], out: &mut [u8]) -> Result<(), AgentError> {
+        check_out(Role::Ego, worlds.len(), out)?;
+        self.current.resize(worlds.len(), None);
+        let every = self.cfg.replan_every;
+        let deciders: Vec<usize> = (0..worlds.len())
+            .filter(|&e| {
+                let w = &worlds[e];
+                !w.is_done() && (w.step_count().is_multiple_of(every) || self.current[e].is_none())
+            })
+            .collect();
+        // Plan from the drivers' states before they see this step, as the
+        // copies' first step will show it to them.
+        if !deciders.is_empty() {
+            let best = self.decide(worlds, &deciders)?;
+            for (&e, p) in deciders.iter().zip(best) {
+                self.current[e] = Some((p, worlds[e].step_count()));
+            }
+        }
+        for (e, w) in worlds.iter().enumerate() {
+            out[e] = match self.current[e] {
+                Some((p, since)) if !w.is_done() => self.plans[p].action(w.step_count() - since),
+                _ => WAIT,
+            };
+        }
+        if let Some(model) = &mut self.model {
+            self.scratch.resize(worlds.len() * MAX_SOCIAL, 0);
+            model.act(worlds, &mut self.scratch)?;
+        }
+        Ok(())
+    }
+
+    fn try_clone(&self) -> Option<Box<dyn Policy>> {
+        Some(Box::new(self.clone()))
+    }
+}

@@ -1,0 +1,118 @@
+//! The causal planner (`oracle --causal`): its model of the drivers stays in
+//! step with the real drivers, its decisions never depend on the future
+//! draws of the world, and it drives through an empty road.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
+use tjunction_core::rng::derive_seed;
+use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
+use tjunction_policies::social::{learned_social_set, social_set};
+
+fn checkpoints() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("checkpoints")
+}
+
+/// A small planner, so the debug-built tests stay quick.
+fn small() -> PlannerConfig {
+    PlannerConfig {
+        futures: 2,
+        horizon: 30,
+        library: PlanLibrary {
+            wait_then_go: vec![10],
+            creep_then_go: vec![],
+            go_then_wait: vec![5],
+            creep_then_wait: vec![],
+        },
+        ..PlannerConfig::default()
+    }
+}
+
+#[test]
+fn its_model_of_the_drivers_keeps_their_recurrent_states() {
+    let (mix, model) = learned_social_set("a2c_u-1_3", &checkpoints(), Sampling::Greedy).unwrap();
+    let (_, mut real) = social_set("a2c_u-1_3", &checkpoints(), 4).unwrap();
+    let cfg = ScenarioConfig {
+        social: mix,
+        ..ScenarioConfig::default()
+    };
+    let mut planner = CausalPlanner::new(small(), Some(model)).unwrap();
+    let mut w = World::new(cfg, derive_seed(3, 0)).unwrap();
+    let (mut ego, mut acts) = ([0u8], vec![0u8; MAX_SOCIAL]);
+    let mut compared = 0;
+    for _ in 0..25 {
+        planner.act(std::slice::from_ref(&w), &mut ego).unwrap();
+        real.act(std::slice::from_ref(&w), &mut acts).unwrap();
+        for slot in 1..=MAX_SOCIAL {
+            if let (Some(a), Some(b)) = (real.probs(0, slot), planner.model().unwrap().probs(0, slot)) {
+                assert_eq!(a, b, "slot {slot} at step {}", w.step_count());
+                compared += 1;
+            }
+        }
+        if w.step(ego[0], &acts).unwrap().outcome.is_some() {
+            break;
+        }
+    }
+    assert!(compared > 25, "only {compared} cars compared");
+}
+
+#[test]
+fn its_decisions_do_not_depend_on_the_future_draws() {
+    let (mix, model) = learned_social_set("meta", &checkpoints(), Sampling::Greedy).unwrap();
+    let cfg = ScenarioConfig {
+        social: mix,
+        ..ScenarioConfig::default()
+    };
+    let a = World::new(cfg, derive_seed(8, 1)).unwrap();
+    // The same present, other future draws of the world.
+    let mut b = a.clone();
+    b.reseed_future(12345);
+    let mut pa = CausalPlanner::new(small(), Some(model.clone())).unwrap();
+    let mut pb = CausalPlanner::new(small(), Some(model)).unwrap();
+    let (mut x, mut y) = ([0u8], [0u8]);
+    pa.act(std::slice::from_ref(&a), &mut x).unwrap();
+    pb.act(std::slice::from_ref(&b), &mut y).unwrap();
+    assert_eq!(x, y);
+    assert_eq!(pa.last_scores(0), pb.last_scores(0));
+    assert_eq!(pa.plans().len(), pa.last_scores(0).unwrap().len());
+}
+
+#[test]
+fn it_drives_through_an_empty_road() {
+    let cfg = ScenarioConfig {
+        traffic: false,
+        ..ScenarioConfig::default()
+    };
+    let mut planner = CausalPlanner::new(small(), None).unwrap();
+    let mut w = World::new(cfg, 5).unwrap();
+    let mut a = [0u8];
+    let end = loop {
+        planner.act(std::slice::from_ref(&w), &mut a).unwrap();
+        if let Some(o) = w.step(a[0], &[0; MAX_SOCIAL]).unwrap().outcome {
+            break o;
+        }
+    };
+    assert_eq!(end, Outcome::Success);
+    assert!(w.step_count() < 80, "took {} steps", w.step_count());
+    assert_eq!(planner.current_plan(0).unwrap().describe(), "go");
+}
+
+#[test]
+fn bad_settings_are_refused() {
+    for cfg in [
+        PlannerConfig { futures: 0, ..small() },
+        PlannerConfig { horizon: 0, ..small() },
+        PlannerConfig {
+            replan_every: 0,
+            ..small()
+        },
+        PlannerConfig {
+            collision_cost: f64::NAN,
+            ..small()
+        },
+    ] {
+        let e = CausalPlanner::new(cfg, None).err().unwrap().to_string();
+        assert!(e.contains("planner settings"), "{e}");
+    }
+}
