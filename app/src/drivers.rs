@@ -11,7 +11,7 @@
 use crate::checkpoints::Catalogue;
 use std::fmt;
 use std::str::FromStr;
-use tjunction_core::agents::{AgentError, ConstantPolicy, Policy, RandomPolicy, Role};
+use tjunction_core::agents::{AgentError, ConstantPolicy, Policy, RandomPolicy, Role, Shield, Shielded};
 use tjunction_core::nets::checkpoint;
 use tjunction_core::nets::manifest::Manifest;
 use tjunction_core::rng::derive_seed;
@@ -48,7 +48,7 @@ impl FromStr for EgoChoice {
     type Err = String;
 
     /// `manual`, `constant:A` (A = 0, 1, 2 for 0, 0.5, 3 m/s), `random` or
-    /// `checkpoint:NAME`.
+    /// `checkpoint:NAME` (`checkpoint:NAME+shield`: with the safety layer).
     fn from_str(s: &str) -> Result<Self, String> {
         let (head, arg) = split_arg(s);
         match (head, arg) {
@@ -316,6 +316,10 @@ pub struct Built<T> {
     pub error: Option<String>,
 }
 
+/// The suffix of a checkpoint ego that wears the safety layer
+/// (`checkpoint:ego_ours+shield`; see `tjunction_core::agents::shield`).
+pub const SHIELD_SUFFIX: &str = "+shield";
+
 /// Builds the ego's driver for an episode with `seed`; a learned ego that
 /// cannot be loaded falls back to the constant ego.
 pub fn build_ego(choice: &EgoChoice, catalogue: &Catalogue, seed: u64) -> Built<EgoDriver> {
@@ -331,7 +335,13 @@ pub fn build_ego(choice: &EgoChoice, catalogue: &Catalogue, seed: u64) -> Built<
             Role::Ego,
             derive_seed(seed, 0xE60),
         )))),
-        EgoChoice::Checkpoint(name) => load_checkpoint_policy(catalogue, name, Role::Ego).map(EgoDriver::Policy),
+        EgoChoice::Checkpoint(name) => match name.strip_suffix(SHIELD_SUFFIX) {
+            // `checkpoint:NAME+shield`: the ego wearing the safety layer.
+            Some(base) => load_checkpoint_policy(catalogue, base, Role::Ego)
+                .and_then(|p| Shielded::new(p, Shield::default()).map_err(|e| e.to_string()))
+                .map(|p| EgoDriver::Policy(Box::new(p))),
+            None => load_checkpoint_policy(catalogue, name, Role::Ego).map(EgoDriver::Policy),
+        },
     };
     match result {
         Ok(driver) => Built {

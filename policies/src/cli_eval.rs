@@ -35,6 +35,10 @@ pub struct EvalArgs {
     /// velocities only).
     #[arg(long)]
     pub shield: bool,
+    /// The speed (m/s) the shield assumes a car may reach (its present
+    /// speed where higher); 0 assumes every car keeps its present speed.
+    #[arg(long, default_value_t = tjunction_core::agents::shield::TOP_SPEED, requires = "shield")]
+    pub shield_top_speed: f64,
     /// Also write every episode's ending (seed, outcome, steps, where the
     /// ego stopped) to this CSV, to find and replay failures.
     #[arg(long)]
@@ -71,7 +75,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     cfg.validate().context("scenario")?;
     let mut ego = ego_policy(&args.ego, &args.checkpoints, args.set.seed)?;
     if args.shield {
-        ego = Box::new(Shielded::new(ego, Shield::default())?);
+        anyhow::ensure!(
+            args.shield_top_speed.is_finite() && args.shield_top_speed >= 0.0,
+            "--shield-top-speed must be a speed of at least 0 m/s"
+        );
+        let shield = Shield::new(args.shield_top_speed, tjunction_core::agents::shield::MARGIN_S);
+        ego = Box::new(Shielded::new(ego, shield)?);
     }
     let ego_name = if args.shield {
         format!("{}+shield", args.ego)

@@ -8,38 +8,86 @@
 //! random stream. [`Shielded`] wraps any ego [`Policy`] with it.
 //!
 //! The ego's path crosses the lower lane (cars driving −x) in its turn and
-//! then merges into the upper lane (cars driving +x) up to the goal. Once it
-//! commits to the lower lane it cannot stop between the lanes (a car is
-//! longer than the gap), so entering the lower lane needs both lanes clear.
+//! then merges into the upper lane (cars driving +x), whose traffic it
+//! drives with after the turn; the stretch it sweeps there is the merge.
+//! Once it commits to the lower lane it is not meant to stop inside it, so
+//! entering the lower lane needs both stretches clear. Which stretch the
+//! ego covers when comes from its `go` speed profile (3 m/s, ±3 m/s²).
 
-use super::plan::{CREEP, GO, WAIT};
+use super::plan::{CREEP, WAIT};
 use super::{AgentError, Policy, Role};
 use crate::sim::World;
 use crate::sim::ego_path::{self, goal_s};
 use crate::sim::geometry::{self, CAR_LENGTH, LANE_DIVIDER_Y, Lane};
 use glam::DVec2;
 
-/// The fastest a car is assumed to drive (m/s): the top action speed and the
-/// aggressive desired speed (3 m/s), with a margin for IDM overshoot.
-pub const TOP_SPEED: f64 = 3.5;
+/// The fastest a car is assumed to drive (m/s, or its present speed if
+/// higher): the top action speed of the learned cars and the aggressive
+/// IDM desired speed.
+pub const TOP_SPEED: f64 = 3.0;
 
-/// Extra time (s) a car's arrival must leave after the ego has cleared.
+/// Extra time (s) a car's arrival must leave after the ego has left a stretch.
 pub const MARGIN_S: f64 = 0.5;
 
 /// Step of the ego's speed profiles (s): the simulator's.
 const DT: f64 = 0.1;
 
-/// Where the ego's path meets one lane.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Where the ego's path meets one lane: from which arclength its box
+/// overlaps the lane's band, and which stretch of the lane (x-range of the
+/// part of its box inside the band) it covers at each arclength.
+#[derive(Clone, Debug, PartialEq)]
 struct Crossing {
     lane: Lane,
     /// Arclength at which the ego's box first overlaps the lane.
     s_enter: f64,
-    /// Arclength at which it has left it (the goal, for the upper lane).
-    s_exit: f64,
-    /// The x-range the ego's box sweeps while in the lane.
-    x_lo: f64,
-    x_hi: f64,
+    /// Samples `(s, x_lo, x_hi)` at every [`sample_step`] from `s_enter` on,
+    /// while the box overlaps the lane (for the upper lane, to the end of
+    /// the turn: after it the ego drives with that lane's traffic).
+    stretch: Vec<(f64, f64, f64)>,
+}
+
+impl Crossing {
+    /// The stretch the ego's box covers at arclength `s`, if it is in the lane there.
+    fn at(&self, s: f64) -> Option<(f64, f64)> {
+        let &(s0, _, _) = self.stretch.first()?;
+        let k = ((s - s0) / sample_step()).round();
+        if k < 0.0 || k as usize >= self.stretch.len() {
+            return None;
+        }
+        let (_, lo, hi) = self.stretch[k as usize];
+        Some((lo, hi))
+    }
+}
+
+/// Samples of the ego's path from its start to the goal.
+const SAMPLES: usize = 2000;
+
+/// Arclength between two samples of the path (m).
+fn sample_step() -> f64 {
+    (goal_s() - ego_path::START_S) / SAMPLES as f64
+}
+
+/// The x-range of the part of the convex polygon `poly` with `y_lo <= y <= y_hi`, if any.
+fn clipped_x_range(poly: &[DVec2; 4], y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    let mut take = |x: f64| {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    };
+    for i in 0..4 {
+        let (p, q) = (poly[i], poly[(i + 1) % 4]);
+        if p.y >= y_lo && p.y <= y_hi {
+            take(p.x);
+        }
+        // Where the edge crosses either boundary.
+        for y in [y_lo, y_hi] {
+            if (p.y - y) * (q.y - y) < 0.0 {
+                take(p.x + (q.x - p.x) * (y - p.y) / (q.y - p.y));
+            }
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
 }
 
 /// The safety layer (see the module's documentation).
@@ -66,29 +114,28 @@ fn band(lane: Lane) -> (f64, f64) {
 
 impl Shield {
     /// A shield assuming cars drive at most `top_speed` m/s and asking
-    /// `margin_s` seconds between the ego clearing a lane and a car arriving.
+    /// `margin_s` seconds between the ego leaving a stretch and a car arriving.
     pub fn new(top_speed: f64, margin_s: f64) -> Self {
         let crossing = |lane: Lane| {
             let (y_lo, y_hi) = band(lane);
             let mut c = Crossing {
                 lane,
                 s_enter: f64::INFINITY,
-                s_exit: f64::NEG_INFINITY,
-                x_lo: f64::INFINITY,
-                x_hi: f64::NEG_INFINITY,
+                stretch: Vec::new(),
             };
             let (s0, s1) = (ego_path::START_S, goal_s());
-            let n = 2000;
-            for k in 0..=n {
-                let s = s0 + (s1 - s0) * k as f64 / n as f64;
+            for k in 0..=SAMPLES {
+                let s = s0 + (s1 - s0) * k as f64 / SAMPLES as f64;
                 let p = ego_path::pose(s, 0.0);
                 let corners = geometry::car_corners(p.pos, p.cos, p.sin);
-                let (x, y) = geometry::bounds(&corners);
-                if y.hi > y_lo && y.lo < y_hi {
+                // In the upper lane the ego drives with the traffic once its
+                // turn is done: what it sweeps there is the merge.
+                if lane == Lane::Upper && s > ego_path::TURN_END_S {
+                    break;
+                }
+                if let Some((x_lo, x_hi)) = clipped_x_range(&corners, y_lo, y_hi) {
                     c.s_enter = c.s_enter.min(s);
-                    c.s_exit = c.s_exit.max(s);
-                    c.x_lo = c.x_lo.min(x.lo);
-                    c.x_hi = c.x_hi.max(x.hi);
+                    c.stretch.push((s, x_lo, x_hi));
                 }
             }
             c
@@ -111,7 +158,7 @@ impl Shield {
             return action;
         }
         let e = world.ego_path_state();
-        // The lanes still ahead of the ego's box.
+        // The lanes the ego's box has not entered yet.
         let ahead: Vec<&Crossing> = self.crossings.iter().filter(|c| e.s < c.s_enter).collect();
         let Some(first) = ahead.first() else {
             return action;
@@ -123,23 +170,33 @@ impl Shield {
         if s1 + stopping_distance(v1) < first.s_enter - 0.05 {
             return action;
         }
-        // Committed: every lane ahead must be clear until the ego, going,
-        // has left it. (Creeping through is slower than this: a creep that
-        // commits is checked as if it went, then kept only if that is clear.)
-        let speed = if action == GO || action == CREEP { 3.0 } else { v_des };
-        for c in &ahead {
-            let t_clear = time_to(e.s, e.v_s, speed, c.s_exit);
-            if self.car_arrives_before(world, c, t_clear + self.margin_s) {
-                return WAIT;
+        // Committed (and once in the lower lane it cannot stop short of the
+        // upper one): going from here, the ego must be out of each stretch
+        // before any car of its lane could be in it.
+        let (mut s, mut v, mut t) = (e.s, e.v_s, 0.0);
+        while s < goal_s() && t < 30.0 {
+            for c in &ahead {
+                if let Some((lo, hi)) = c.at(s)
+                    && self.car_can_be_in(world, c.lane, lo, hi, t + self.margin_s)
+                {
+                    return WAIT;
+                }
             }
+            v += (2.0 * (GO_SPEED - v)).clamp(-3.0, 3.0) * DT;
+            s += v.max(0.0) * DT;
+            t += DT;
         }
         action
     }
 
-    /// Whether a car in `c`'s lane could reach the swept stretch within `t` s.
-    fn car_arrives_before(&self, world: &World, c: &Crossing, t: f64) -> bool {
-        let (y_lo, y_hi) = band(c.lane);
-        let dir = c.lane.dir();
+    /// Whether a car of `lane` could cover some of `[x_lo, x_hi]` within `t`
+    /// seconds: it drives forward at `top_speed` at most (or faster, if it is
+    /// now), and may also stay where it is.
+    fn car_can_be_in(&self, world: &World, lane: Lane, x_lo: f64, x_hi: f64, t: f64) -> bool {
+        let (y_lo, y_hi) = band(lane);
+        let dir = lane.dir();
+        // The stretch along the lane's direction.
+        let (a, b) = if dir > 0.0 { (x_lo, x_hi) } else { (-x_hi, -x_lo) };
         for slot in 1..=crate::sim::MAX_SOCIAL {
             if !world.is_present(slot) {
                 continue;
@@ -149,26 +206,18 @@ impl Shield {
                 continue;
             }
             let v = world.velocity(slot);
-            // The car's nose, and the near end of the stretch on its side.
-            let nose = p.x * dir + CAR_LENGTH * 0.5;
-            let tail = p.x * dir - CAR_LENGTH * 0.5;
-            let (near, far) = if dir > 0.0 {
-                (c.x_lo, c.x_hi)
-            } else {
-                (-c.x_hi, -c.x_lo)
-            };
-            if tail > far {
-                continue; // already past
-            }
-            let gap = (near - nose).max(0.0);
-            let speed = self.top_speed.max((v.x * dir).max(0.0));
-            if gap / speed < t {
+            let (nose, tail) = (p.x * dir + CAR_LENGTH * 0.5, p.x * dir - CAR_LENGTH * 0.5);
+            let speed = self.top_speed.max(v.x * dir);
+            if tail <= b && nose + speed * t >= a {
                 return true;
             }
         }
         false
     }
 }
+
+/// The ego's `go` speed (m/s).
+const GO_SPEED: f64 = 3.0;
 
 /// Distance (m) the ego needs to stop from `v` under `wait` (P-control, −3 m/s² at most).
 fn stopping_distance(mut v: f64) -> f64 {
@@ -181,17 +230,6 @@ fn stopping_distance(mut v: f64) -> f64 {
         d += v.max(0.0) * DT;
     }
     d
-}
-
-/// Time (s) for the ego at `s`, speed `v`, driving toward `v_des`, to reach `s_target`.
-fn time_to(mut s: f64, mut v: f64, v_des: f64, s_target: f64) -> f64 {
-    let mut t = 0.0;
-    while s < s_target && t < 60.0 {
-        v += (2.0 * (v_des - v)).clamp(-3.0, 3.0) * DT;
-        s += v.max(0.0) * DT;
-        t += DT;
-    }
-    t
 }
 
 /// An ego policy wearing the [`Shield`].
@@ -274,17 +312,28 @@ impl Policy for Shielded {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::agents::plan::GO;
     use crate::sim::traits::Trait;
     use crate::sim::{Driver, ScenarioConfig};
 
     #[test]
     fn the_crossings_lie_on_the_path_in_order() {
         let s = Shield::default();
-        let [lo, up] = s.crossings;
-        assert!(lo.s_enter < lo.s_exit && lo.s_exit <= goal_s());
-        assert!(up.s_enter > lo.s_enter && up.s_exit == goal_s());
-        assert!(lo.x_lo < 0.0 && lo.x_hi > 0.0, "{lo:?}");
-        assert!(up.x_hi > 8.0, "{up:?}");
+        let [lo, up] = &s.crossings;
+        assert!(lo.s_enter < up.s_enter && up.s_enter < goal_s());
+        // The lower lane is swept from x < 0 to x > 0 and left before the goal;
+        // the upper lane is swept up to the goal.
+        assert!(lo.stretch.iter().any(|(_, a, b)| *a < 0.0 && *b > 0.0), "{lo:?}");
+        assert!(lo.stretch.last().unwrap().0 < goal_s() - 1.0);
+        assert!(up.stretch.last().unwrap().0 <= ego_path::TURN_END_S, "{up:?}");
+        let square = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.0, 2.0),
+        ];
+        assert_eq!(clipped_x_range(&square, 1.0, 3.0), Some((0.0, 2.0)));
+        assert_eq!(clipped_x_range(&square, 3.0, 4.0), None);
     }
 
     #[test]
