@@ -148,6 +148,7 @@ def seed_stats(ego: str, social: str, col: str):
     return m, sd, (max(0.0, m - h), min(1.0, m + h))
 ORACLE = {r["social"]: r for r in read_csv("oracle.csv") if r.get("kind", "clairvoyant") == "clairvoyant"}
 CAUSAL = {r["social"]: r for r in read_csv("oracle.csv") if r.get("kind") == "causal"}
+SHIELD = {(r["ego"], r["social"]): r for r in read_csv("cross_eval_shield.csv")}
 DIAL_JSON = json.loads((REPORTS / "dial.json").read_text())
 DIAL_IDM = {c["ego"]: c["result"] for c in DIAL_JSON["cells"] if c["policy"] == "idm"}
 
@@ -270,6 +271,16 @@ def check_readme() -> None:
         ),
         "The dial: success of `liu2022`": (lambda: [d("liu2022", b) for b in ("-3", "0", "2")], "dial.csv"),
         "The dial: success of `ours`": (lambda: [d("ours", b) for b in ("-3", "0", "2")], "dial.csv"),
+        "A causal planner": (
+            lambda: [CAUSAL[s][x] for s in ("a2c_u-1_3", "a2c_u-3_3") for x in ("success", "collision")]
+            + [rounded(seed_stats("ours", s, x)[0], 3) for s in ("a2c_u-1_3", "a2c_u-3_3") for x in ("success", "collision")],
+            "oracle.csv and cross_eval_seeds.csv",
+        ),
+        "A safety layer on `ours`": (
+            lambda: [SHIELD[("ours+shield", s)][x] for s in ("idm", "a2c_u-1_3") for x in ("collision", "timeout")]
+            + [c("ours", s, x) for s in ("idm", "a2c_u-1_3") for x in ("collision", "timeout")],
+            "cross_eval_shield.csv and cross_eval.csv",
+        ),
         "The ceiling": (
             lambda: [ORACLE[s]["success"] for s in ("idm", "meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u-3_3")],
             "oracle.csv",
