@@ -13,7 +13,8 @@
 //! the ceiling of every social set (`oracle`) → the cross-evaluation → the
 //! qualitative figure; the dial check runs after
 //! the social drivers (with the baseline ego) and again at the end (with
-//! the robust egos too).
+//! the robust egos too); last, the causal planner on every set
+//! (`oracle --causal`), the costliest evaluation, which nothing reads.
 //!
 //! With `--seeds N` above 1, `ego_liu2022`, `ego_ours_wo_guides` and
 //! `ego_ours` train N seeds each, every seed in a directory of its own
@@ -269,6 +270,8 @@ enum Job {
     CrossEval(Option<usize>),
     CrossEvalSeeds,
     Oracle,
+    /// `oracle --causal`.
+    OracleCausal,
     Qualitative,
 }
 
@@ -533,8 +536,23 @@ fn stages(args: &PipelineArgs, scaled: &dyn Fn(u64) -> u64) -> Result<Vec<Stage>
         Job::Dial(&DIAL_EGOS),
         110.0,
     );
+    push(
+        "the causal planner on every social set (knows the drivers, not their draws)".into(),
+        Output::Report(
+            args.reports.join("oracle_causal.json"),
+            manifests(ck, &social_checkpoints()),
+        ),
+        Job::OracleCausal,
+        CAUSAL_ESTIMATE_S,
+    );
     Ok(v)
 }
+
+/// The causal planner's stage at scale 1 (s): its three pairs of sets on
+/// the two cores, 100 episodes each (the A2C sets 1832 s, the two sets of
+/// the meta-policy 835 s, the ablation and IDM 546 s), measured on
+/// 2026-12-23 at 9171b25 while builds and tests shared the machine.
+const CAUSAL_ESTIMATE_S: f64 = 1832.0 + 835.0 + 546.0;
 
 /// Runs `pipeline`.
 pub fn run(args: &PipelineArgs) -> Result<()> {
@@ -764,6 +782,21 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
                     o.library.branch_every = 100;
                     o.library.go_first = vec![10];
                     o.library.creep_first = vec![];
+                }
+                oracle::run(&o)?;
+            }
+            Job::OracleCausal => {
+                let mut o: OracleArgs = defaults(&with_dirs(strings(&["--causal"]), "--checkpoints"))?;
+                o.set.episodes = scaled(budget::ORACLE_EPISODES).max(2) as usize;
+                if tiny {
+                    // Untrained drivers' episodes run to the time limit: a few short plans.
+                    o.planner.futures = 1;
+                    o.planner.horizon = 10;
+                    o.planner.replan_every = 25;
+                    o.planner.wait_then_go = vec![10];
+                    o.planner.creep_then_go = vec![];
+                    o.planner.go_then_wait = vec![];
+                    o.planner.creep_then_wait = vec![];
                 }
                 oracle::run(&o)?;
             }

@@ -127,6 +127,7 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
         "dial.png",
         "oracle.csv",
         "oracle.json",
+        "oracle_causal.json",
     ] {
         assert!(rp.join(f).is_file(), "{f} missing");
     }
@@ -210,7 +211,7 @@ fn tiny_pipeline_trains_evaluates_and_resumes() {
     let out = bin().args(args(&[])).output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(log.matches("skipped").count(), 24, "every stage skipped:\n{log}");
+    assert_eq!(log.matches("skipped").count(), 25, "every stage skipped:\n{log}");
 
     // The evaluator loads the checkpoint; its last line has the fixed format.
     let out = bin()
