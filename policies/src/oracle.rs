@@ -643,15 +643,27 @@ mod tests {
         assert_eq!(read_ceilings_of(dir.path(), "causal").unwrap(), None);
         let lines = read_lines(dir.path()).unwrap();
         let text = csv(&lines, &[]);
-        assert!(text.starts_with(CSV_HEADER) && text.contains("\nclairvoyant,meta,100,1.000"), "{text}");
-        std::fs::write(dir.path().join("oracle.csv"), text + "causal,meta,100,0.900,0.020,0.080,900.0\n").unwrap();
+        assert!(
+            text.starts_with(CSV_HEADER) && text.contains("\nclairvoyant,meta,100,1.000"),
+            "{text}"
+        );
+        std::fs::write(
+            dir.path().join("oracle.csv"),
+            text + "causal,meta,100,0.900,0.020,0.080,900.0\n",
+        )
+        .unwrap();
         assert_eq!(
             read_ceilings_of(dir.path(), "causal").unwrap().unwrap(),
             vec![("meta".to_string(), 0.9)]
         );
         assert_eq!(read_ceilings(dir.path()).unwrap().unwrap().len(), 2);
         std::fs::write(dir.path().join("oracle.csv"), "set,what\n").unwrap();
-        assert!(read_ceilings(dir.path()).unwrap_err().to_string().contains("expected the header"));
+        assert!(
+            read_ceilings(dir.path())
+                .unwrap_err()
+                .to_string()
+                .contains("expected the header")
+        );
     }
 
     #[test]
