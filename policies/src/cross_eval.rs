@@ -297,7 +297,15 @@ pub struct Bar<'a> {
 /// red; a black line across a bar marks its set's ceiling (`oracle`),
 /// where `ceilings` has one. Below the chart, in separate rows: the rotated
 /// set labels, the ego names, the legend.
-pub fn plot_bars(bars: &[Bar], ceilings: &[(String, f64)], title: &str, path: &Path) -> Result<()> {
+/// Each bar gets a black line at its set's clairvoyant ceiling (`ceilings`)
+/// and a dashed one at the causal planner's success (`causal`), where given.
+pub fn plot_bars(
+    bars: &[Bar],
+    ceilings: &[(String, f64)],
+    causal: &[(String, f64)],
+    title: &str,
+    path: &Path,
+) -> Result<()> {
     register_font();
     let mut egos: Vec<&str> = Vec::new();
     for c in bars {
@@ -369,6 +377,17 @@ pub fn plot_bars(bars: &[Bar], ceilings: &[(String, f64)], title: &str, path: &P
                 )))
                 .map_err(|e| err(e.to_string()))?;
         }
+        if let Some((_, at)) = causal.iter().find(|(set, _)| set == c.social) {
+            for k in 0..4 {
+                let x0 = x + 0.02 + k as f64 * 0.25;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(x0, *at), (x0 + 0.15, *at)],
+                        GREY_700.stroke_width(3),
+                    )))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+        }
         label_pos.push((chart.backend_coord(&(x + 0.5, 0.0)).0, c.social, c.ood));
     }
     // Row 1 (y 4..~110): the set labels, rotated.
@@ -412,12 +431,26 @@ pub fn plot_bars(bars: &[Bar], ceilings: &[(String, f64)], title: &str, path: &P
             .draw(&Text::new("ceiling (oracle)", (x0 + 22, 165), ("sans-serif", 15)))
             .map_err(|e| err(e.to_string()))?;
     }
+    if !causal.is_empty() {
+        let x0 = 560 + legend.len() as i32 * 120 + 170;
+        for k in 0..2 {
+            bottom
+                .draw(&PathElement::new(
+                    vec![(x0 + k * 10, 173), (x0 + k * 10 + 6, 173)],
+                    GREY_700.stroke_width(3),
+                ))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        bottom
+            .draw(&Text::new("causal planner", (x0 + 22, 165), ("sans-serif", 15)))
+            .map_err(|e| err(e.to_string()))?;
+    }
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
 
 /// [`plot_bars`] of the cells of one run.
-pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], path: &Path) -> Result<()> {
+pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], causal: &[(String, f64)], path: &Path) -> Result<()> {
     let bars: Vec<Bar> = cells
         .iter()
         .map(|c| Bar {
@@ -431,6 +464,7 @@ pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], path: &Path) -> Result<(
     plot_bars(
         &bars,
         ceilings,
+        causal,
         "cross-evaluation: success / collision / timeout (labels in red: out of distribution)",
         path,
     )
@@ -456,7 +490,8 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     let ceilings = crate::oracle::read_ceilings(&args.reports)?.unwrap_or_default();
-    plot(&cells, &ceilings, &args.reports.join(format!("{stem}.png")))?;
+    let causal = crate::oracle::read_ceilings_of(&args.reports, "causal")?.unwrap_or_default();
+    plot(&cells, &ceilings, &causal, &args.reports.join(format!("{stem}.png")))?;
     println!("{}", markdown(&cells, &ceilings));
     println!("wrote {} and {stem}.json/png", csv_path.display());
     Ok(())
@@ -561,11 +596,15 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("x.png");
         let cells = [cell("liu2022", "idm", false, 0.9), cell("liu2022", "meta", true, 0.3)];
-        plot(&cells, &[], &p).unwrap();
+        plot(&cells, &[], &[], &p).unwrap();
         let plain = std::fs::read(&p).unwrap();
         assert!(plain.len() > 1000);
-        // The ceiling adds its line and its legend entry.
-        plot(&cells, &[("idm".to_string(), 0.95)], &p).unwrap();
-        assert_ne!(std::fs::read(&p).unwrap(), plain);
+        // The ceiling adds its line and its legend entry, and so does the causal planner.
+        let ceiling = [("idm".to_string(), 0.95)];
+        plot(&cells, &ceiling, &[], &p).unwrap();
+        let with_ceiling = std::fs::read(&p).unwrap();
+        assert_ne!(with_ceiling, plain);
+        plot(&cells, &ceiling, &[("idm".to_string(), 0.8)], &p).unwrap();
+        assert_ne!(std::fs::read(&p).unwrap(), with_ceiling);
     }
 }

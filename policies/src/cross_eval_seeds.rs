@@ -178,7 +178,7 @@ pub fn summary_csv(rows: &[Summary]) -> String {
 
 /// Stacked mean outcome bars per cell, grouped by ego (Fig. 7), with ±1 sd
 /// error bars on the success and collision tops.
-pub fn plot(rows: &[Summary], ceilings: &[(String, f64)], path: &Path) -> Result<()> {
+pub fn plot(rows: &[Summary], ceilings: &[(String, f64)], causal: &[(String, f64)], path: &Path) -> Result<()> {
     let seeds = rows.iter().map(|r| r.seeds).max().unwrap_or(0);
     let bars: Vec<Bar> = rows
         .iter()
@@ -193,6 +193,7 @@ pub fn plot(rows: &[Summary], ceilings: &[(String, f64)], path: &Path) -> Result
     plot_bars(
         &bars,
         ceilings,
+        causal,
         &format!(
             "cross-evaluation over {seeds} seeds: mean success / collision / timeout, bars ±1 sd (red labels: out of distribution)"
         ),
@@ -222,7 +223,8 @@ pub fn run(args: &CrossEvalSeedsArgs) -> Result<()> {
     write_atomic(&out("cross_eval_seeds.csv"), csv(&cells).as_bytes())?;
     write_atomic(&out("cross_eval_seeds_summary.csv"), summary_csv(&summary).as_bytes())?;
     let ceilings = crate::oracle::read_ceilings(&args.reports)?.unwrap_or_default();
-    plot(&summary, &ceilings, &out("cross_eval_seeds.png"))?;
+    let causal = crate::oracle::read_ceilings_of(&args.reports, "causal")?.unwrap_or_default();
+    plot(&summary, &ceilings, &causal, &out("cross_eval_seeds.png"))?;
     println!(
         "{} cells over {} seeds -> {}",
         summary.len(),
