@@ -183,7 +183,7 @@ pub struct CausalPlanner {
 impl CausalPlanner {
     /// A planner among the drivers `model` (the same networks as the
     /// learned cars' drivers; `None` for IDM traffic). Fails on bad settings
-    /// or an empty library.
+    /// (the library always holds `go`, `creep` and `wait`).
     pub fn new(cfg: PlannerConfig, model: Option<LearnedSocial>) -> Result<Self, AgentError> {
         cfg.validate()?;
         let plans = cfg.library.plans();
