@@ -199,6 +199,10 @@ pub struct LearnedSocial {
     hidden: Vec<f32>,
     live: Vec<bool>,
     probs: Vec<[f32; 3]>,
+    /// Every slot's observation and β at the last call, reused between
+    /// calls (only the rows driven are written and read).
+    obs: Vec<f32>,
+    betas: Vec<f32>,
     n: usize,
 }
 
@@ -241,6 +245,8 @@ impl LearnedSocial {
             hidden: Vec::new(),
             live: Vec::new(),
             probs: Vec::new(),
+            obs: Vec::new(),
+            betas: Vec::new(),
             n: 0,
         }
     }
@@ -315,13 +321,8 @@ impl LearnedSocial {
         }
         self.resize(n);
         let h = self.nets[0].net.hidden();
-        // The rows to run, in world and slot order, packed: their
-        // observations, states and β (a planner's thousands of copies have
-        // most slots empty).
+        // The rows to run, in world and slot order.
         let mut live = Vec::new();
-        let mut betas = Vec::new();
-        let mut obs = Vec::new();
-        let mut hidden = Vec::new();
         for (e, w) in worlds.iter().enumerate() {
             let on = active.is_none_or(|a| a[e]);
             for k in 0..MAX_SOCIAL {
@@ -337,16 +338,12 @@ impl LearnedSocial {
                     self.hidden[i * h..(i + 1) * h].fill(0.0);
                 }
                 self.live[i] = true;
-                let at = obs.len();
-                obs.resize(at + SOCIAL_OBS_DIM, 0.0);
-                write_social_obs(w, slot, &mut obs[at..])?;
-                hidden.extend_from_slice(&self.hidden[i * h..(i + 1) * h]);
-                betas.push(w.beta(slot) as f32);
+                write_social_obs(w, slot, &mut self.obs[i * SOCIAL_OBS_DIM..(i + 1) * SOCIAL_OBS_DIM])?;
+                self.betas[i] = w.beta(slot) as f32;
                 live.push(i);
             }
         }
-        let rows: Vec<usize> = (0..live.len()).collect();
-        let step = step_rows(&self.nets, &obs, &hidden, &betas, &rows, &self.device)?;
+        let step = step_rows(&self.nets, &self.obs, &self.hidden, &self.betas, &live, &self.device)?;
         for &j in &step.order {
             let i = live[j];
             self.hidden[i * h..(i + 1) * h].copy_from_slice(&step.hidden[j * h..(j + 1) * h]);
@@ -366,6 +363,8 @@ impl LearnedSocial {
             self.hidden = vec![0.0; n * MAX_SOCIAL * h];
             self.live = vec![false; n * MAX_SOCIAL];
             self.probs = vec![[1.0 / 3.0; 3]; n * MAX_SOCIAL];
+            self.obs = vec![0.0; n * MAX_SOCIAL * SOCIAL_OBS_DIM];
+            self.betas = vec![0.0; n * MAX_SOCIAL];
         }
     }
 }
