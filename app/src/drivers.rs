@@ -11,7 +11,8 @@
 use crate::checkpoints::Catalogue;
 use std::fmt;
 use std::str::FromStr;
-use tjunction_core::agents::{AgentError, ConstantPolicy, Policy, RandomPolicy, Role, Shield, Shielded};
+use tjunction_core::agents::shield::{self, Shield, Shielded};
+use tjunction_core::agents::{AgentError, ConstantPolicy, Policy, RandomPolicy, Role};
 use tjunction_core::nets::checkpoint;
 use tjunction_core::nets::manifest::Manifest;
 use tjunction_core::rng::derive_seed;
@@ -316,10 +317,6 @@ pub struct Built<T> {
     pub error: Option<String>,
 }
 
-/// The suffix of a checkpoint ego that wears the safety layer
-/// (`checkpoint:ego_ours+shield`; see `tjunction_core::agents::shield`).
-pub const SHIELD_SUFFIX: &str = "+shield";
-
 /// Builds the ego's driver for an episode with `seed`; a learned ego that
 /// cannot be loaded falls back to the constant ego.
 pub fn build_ego(choice: &EgoChoice, catalogue: &Catalogue, seed: u64) -> Built<EgoDriver> {
@@ -335,7 +332,7 @@ pub fn build_ego(choice: &EgoChoice, catalogue: &Catalogue, seed: u64) -> Built<
             Role::Ego,
             derive_seed(seed, 0xE60),
         )))),
-        EgoChoice::Checkpoint(name) => match name.strip_suffix(SHIELD_SUFFIX) {
+        EgoChoice::Checkpoint(name) => match name.strip_suffix(shield::SUFFIX) {
             // `checkpoint:NAME+shield`: the ego wearing the safety layer.
             Some(base) => load_checkpoint_policy(catalogue, base, Role::Ego)
                 .and_then(|p| Shielded::new(p, Shield::default()).map_err(|e| e.to_string()))

@@ -4,7 +4,7 @@
 //! episodes.
 
 use crate::oracle::{Ceiling, OracleArgs};
-use crate::social::{SOCIAL_SETS, learned_social_set, social_set};
+use crate::social::{learned_social_set, social_set};
 use anyhow::{Context, Result};
 use std::time::Instant;
 use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
@@ -41,23 +41,6 @@ pub struct PlannerArgs {
     pub planner_seed: u64,
 }
 
-impl Default for PlannerArgs {
-    fn default() -> Self {
-        let c = PlannerConfig::default();
-        Self {
-            futures: c.futures,
-            replan_every: c.replan_every,
-            horizon: c.horizon,
-            collision_cost: c.collision_cost,
-            wait_then_go: c.library.wait_then_go,
-            creep_then_go: c.library.creep_then_go,
-            go_then_wait: c.library.go_then_wait,
-            creep_then_wait: c.library.creep_then_wait,
-            planner_seed: c.seed,
-        }
-    }
-}
-
 impl PlannerArgs {
     /// The planner's configuration, checked.
     pub fn config(&self) -> Result<PlannerConfig> {
@@ -90,11 +73,7 @@ pub fn planner_for(
     let model = if social == "idm" {
         None
     } else {
-        anyhow::ensure!(
-            SOCIAL_SETS.contains(&social),
-            "unknown social set `{social}` (available: idm, {})",
-            SOCIAL_SETS.join(", ")
-        );
+        // It names the sets on an unknown one.
         let (mix, model) = learned_social_set(social, dir, Sampling::Greedy)?;
         scenario.social = mix;
         Some(model)
@@ -127,4 +106,25 @@ pub fn ceiling(args: &OracleArgs, social: &str) -> Result<Ceiling> {
         result,
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        planner: PlannerArgs,
+    }
+
+    #[test]
+    fn the_command_line_defaults_are_the_planners() {
+        let cli = Cli::try_parse_from(["x"]).unwrap();
+        assert_eq!(cli.planner.config().unwrap(), PlannerConfig::default());
+        let cli = Cli::try_parse_from(["x", "--futures", "0"]).unwrap();
+        assert!(cli.planner.config().is_err());
+    }
 }

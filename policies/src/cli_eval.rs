@@ -7,7 +7,8 @@ use crate::progress;
 use anyhow::{Context, Result};
 
 use std::path::PathBuf;
-use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, Shield, Shielded, load_policy};
+use tjunction_core::agents::shield::{self, Shield, Shielded};
+use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
 
 /// Options of `eval`.
 #[derive(clap::Args, Debug, Clone)]
@@ -37,7 +38,7 @@ pub struct EvalArgs {
     pub shield: bool,
     /// The speed (m/s) the shield assumes a car may reach (its present
     /// speed where higher); 0 assumes every car keeps its present speed.
-    #[arg(long, default_value_t = tjunction_core::agents::shield::TOP_SPEED, requires = "shield")]
+    #[arg(long, default_value_t = shield::TOP_SPEED, requires = "shield")]
     pub shield_top_speed: f64,
     /// Also write every episode's ending (seed, outcome, steps, where the
     /// ego stopped) to this CSV, to find and replay failures.
@@ -74,19 +75,16 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     cfg.validate().context("scenario")?;
     let mut ego = ego_policy(&args.ego, &args.checkpoints, args.set.seed)?;
+    let mut ego_name = args.ego.clone();
     if args.shield {
         anyhow::ensure!(
             args.shield_top_speed.is_finite() && args.shield_top_speed >= 0.0,
             "--shield-top-speed must be a speed of at least 0 m/s"
         );
-        let shield = Shield::new(args.shield_top_speed, tjunction_core::agents::shield::MARGIN_S);
+        let shield = Shield::new(args.shield_top_speed, shield::MARGIN_S);
         ego = Box::new(Shielded::new(ego, shield)?);
+        ego_name.push_str(shield::SUFFIX);
     }
-    let ego_name = if args.shield {
-        format!("{}+shield", args.ego)
-    } else {
-        args.ego.clone()
-    };
     let bar = progress::bar_unless(args.json, args.set.episodes as u64);
     let r = args
         .set

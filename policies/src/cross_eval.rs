@@ -160,7 +160,7 @@ fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result
         .with_context(|| format!("evaluating {ego} against {social}"))?;
     Ok(Cell {
         ego: if args.shield {
-            format!("{ego}+shield")
+            format!("{ego}{}", tjunction_core::agents::shield::SUFFIX)
         } else {
             ego.into()
         },

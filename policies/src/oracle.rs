@@ -597,25 +597,27 @@ pub fn run(args: &OracleArgs) -> Result<()> {
     for c in &rows {
         sets.push(serde_json::to_value(c)?);
     }
-    let json = if args.causal {
-        serde_json::json!({
-            "what": "a causal planning ego: every few steps it scores each plan of its library on copies of the world whose future draws (spawns, IDM noise, the learned drivers' action samples) it samples itself, knowing the drivers' networks and every car's present state and type, and drives the best; what a driver that does not see the future can reach, up to the planner",
-            "planner": args.planner.config()?.describe(),
-            "episodes": args.set.episodes,
-            "seed": args.set.seed,
-            "con_prob": args.set.con_prob,
-            "sets": sets,
-        })
+    let mut json = serde_json::json!({
+        "episodes": args.set.episodes,
+        "seed": args.set.seed,
+        "con_prob": args.set.con_prob,
+        "sets": sets,
+    });
+    let (what, settings, described) = if args.causal {
+        (
+            "a causal planning ego: every few steps it scores each plan of its library on copies of the world whose future draws (spawns, IDM noise, the learned drivers' action samples) it samples itself, knowing the drivers' networks and every car's present state and type, and drives the best; what a driver that does not see the future can reach, up to the planner",
+            "planner",
+            args.planner.config()?.describe(),
+        )
     } else {
-        serde_json::json!({
-            "what": "a clairvoyant planning ego: per episode, the first plan of its library that its copies of the world and of the social drivers saw reach the goal; an upper bound, up to the library, of any ego's success in the set",
-            "library": args.library.describe(),
-            "episodes": args.set.episodes,
-            "seed": args.set.seed,
-            "con_prob": args.set.con_prob,
-            "sets": sets,
-        })
+        (
+            "a clairvoyant planning ego: per episode, the first plan of its library that its copies of the world and of the social drivers saw reach the goal; an upper bound, up to the library, of any ego's success in the set",
+            "library",
+            args.library.describe(),
+        )
     };
+    json["what"] = what.into();
+    json[settings] = described.into();
     write_atomic(
         &args.reports.join(json_name),
         serde_json::to_string_pretty(&json)?.as_bytes(),

@@ -151,7 +151,6 @@ struct Copies {
     plan: Vec<usize>,
     active: Vec<bool>,
     score: Vec<f64>,
-    start_s: Vec<f64>,
     seeds: Vec<u64>,
     acts: Vec<u8>,
 }
@@ -243,7 +242,6 @@ impl CausalPlanner {
         c.source.clear();
         c.plan.clear();
         c.seeds.clear();
-        c.start_s.clear();
         let mut k = 0;
         for &e in deciders {
             let w = &worlds[e];
@@ -261,7 +259,6 @@ impl CausalPlanner {
                     c.seeds.push(derive_seed(decision, 2 * f + 1));
                     c.source.push(e);
                     c.plan.push(p);
-                    c.start_s.push(w.ego_path_state().s);
                     k += 1;
                 }
             }
@@ -294,7 +291,13 @@ impl CausalPlanner {
                         Outcome::Success => 1.0,
                         Outcome::Timeout => {
                             let e = c.worlds[i].ego_path_state();
-                            still_driving(self.lane_s, self.cfg.collision_cost, c.start_s[i], e.s, e.v_s)
+                            still_driving(
+                                self.lane_s,
+                                self.cfg.collision_cost,
+                                worlds[c.source[i]].ego_path_state().s,
+                                e.s,
+                                e.v_s,
+                            )
                         }
                         _ => -self.cfg.collision_cost,
                     };
@@ -305,7 +308,13 @@ impl CausalPlanner {
             if c.active[i] {
                 c.score[i] = {
                     let e = c.worlds[i].ego_path_state();
-                    still_driving(self.lane_s, self.cfg.collision_cost, c.start_s[i], e.s, e.v_s)
+                    still_driving(
+                        self.lane_s,
+                        self.cfg.collision_cost,
+                        worlds[c.source[i]].ego_path_state().s,
+                        e.s,
+                        e.v_s,
+                    )
                 };
             }
         }

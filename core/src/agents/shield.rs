@@ -26,6 +26,9 @@ use glam::DVec2;
 /// IDM desired speed.
 pub const TOP_SPEED: f64 = 3.0;
 
+/// What a shielded ego's name ends with (`ego_ours+shield`).
+pub const SUFFIX: &str = "+shield";
+
 /// Extra time (s) a car's arrival must leave after the ego has left a stretch.
 pub const MARGIN_S: f64 = 0.5;
 
@@ -250,7 +253,7 @@ impl Shielded {
                 inner.name()
             )));
         }
-        let name = format!("{}+shield", inner.name());
+        let name = format!("{}{SUFFIX}", inner.name());
         Ok(Self {
             inner,
             shield,
