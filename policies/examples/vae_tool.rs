@@ -3,7 +3,8 @@
 //! `vae-report`.
 
 use clap::{Parser, Subcommand};
-use tjunction_policies::vae::{CollectArgs, PretrainVaeArgs, VaeReportArgs, collect, pretrain_vae, vae_report};
+use tjunction_policies::eval::vae_report::{VaeReportArgs, vae_report};
+use tjunction_policies::train::vae::{CollectArgs, PretrainVaeArgs, collect, pretrain_vae};
 
 #[derive(Parser)]
 #[command(about = "Collects VAE history windows and pretrains the trait-inference VAE")]

@@ -12,9 +12,9 @@
 use anyhow::{Context, Result};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{Driver, MAX_SOCIAL, Outcome, World};
-use tjunction_policies::cli_eval::ego_policy;
-use tjunction_policies::dial::fixed_beta_driver;
-use tjunction_policies::eval::EpisodeSet;
+use tjunction_policies::eval::dial::fixed_beta_driver;
+use tjunction_policies::eval::ego::ego_policy;
+use tjunction_policies::eval::episodes::EpisodeSet;
 
 fn main() -> Result<()> {
     tjunction_policies::threads::own_the_threads();

@@ -1,30 +1,30 @@
 //! `tjunction-policies`: the native offline trainer and evaluator of
 //! tjunction's drivers, and the library behind its binary.
+//!
+//! Read from the top: what every part shares ([`checkpoint`], [`drivers`],
+//! [`plot`], [`progress`], [`threads`]), then the four roles, one folder
+//! each. Data flows one way: `train` writes checkpoints, `eval` and `bench`
+//! read them, `cli` wires the commands to both.
 
-pub mod adam;
-pub mod bench;
-pub mod causal;
+/// Checkpoint files: safetensors weights and JSON manifests, written atomically.
 pub mod checkpoint;
-pub mod cli;
-pub mod cli_eval;
-pub mod cross_eval;
-pub mod cross_eval_seeds;
-pub mod dial;
-pub mod eval;
-pub mod gemm_ceiling;
-pub mod ma2020;
-pub mod oracle;
-pub mod pipeline;
+/// The drivers a social set or an ego name stands for, loaded from checkpoints.
+pub mod drivers;
+/// CSV logs and PNG plots.
 pub mod plot;
-pub mod ppo;
-pub mod ppo_args;
+/// Progress bars that also work in log files.
 pub mod progress;
-pub mod qualitative;
-pub mod resume;
-pub mod rollout;
-pub mod seeds;
-pub mod selection;
-pub mod social;
+/// The process's thread layout and allocator.
 pub mod threads;
-pub mod train_ego;
-pub mod vae;
+
+/// Training: the shared PPO loop, then the ego, the social drivers and the trait VAE.
+pub mod train;
+
+/// Evaluation: episodes, the cross-evaluation, the dial, the ceilings and the reports.
+pub mod eval;
+
+/// Throughput benchmarks of the trainer.
+pub mod bench;
+
+/// The command line and the end-to-end pipeline.
+pub mod cli;

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
-use tjunction_policies::social::{learned_social_set, social_set};
+use tjunction_policies::drivers::{learned_social_set, social_set};
 
 fn checkpoints() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("checkpoints")

@@ -15,8 +15,8 @@ use tjunction_core::nets::stg_infer::{KEEP_DIM, StgConfig, StgInference};
 use tjunction_core::obs::{EGO_MASK_OFFSET, EGO_NODE_DIM, EGO_NODES_OFFSET, EGO_OBS_DIM};
 use tjunction_core::rng::Rng;
 use tjunction_core::sim::{MAX_SOCIAL, ScenarioConfig, World};
-use tjunction_policies::ma2020::{LabelLearner, LabelRecorder};
-use tjunction_policies::rollout::Rollout;
+use tjunction_policies::train::ego::ma2020::{LabelLearner, LabelRecorder};
+use tjunction_policies::train::rollout::Rollout;
 
 /// Toy episodes of `t_len` steps in `b` worlds: each present car keeps its
 /// class; a conservative car's (noisy) velocity feature is positive on
@@ -73,7 +73,8 @@ fn supervised_inference_loss_on_labelled_toy_data_goes_down() {
         toy_batch(&mut rng, t_len, b, &mut rollout, &mut rec);
         history.push(learner.update(&infer, &rollout, &mut rec).unwrap());
     }
-    let mean = |s: &[tjunction_policies::ma2020::SupStats], f: fn(&tjunction_policies::ma2020::SupStats) -> f32| {
+    let mean = |s: &[tjunction_policies::train::ego::ma2020::SupStats],
+                f: fn(&tjunction_policies::train::ego::ma2020::SupStats) -> f32| {
         s.iter().map(f).sum::<f32>() / s.len() as f32
     };
     let (first, last) = (&history[..5], &history[history.len() - 5..]);

@@ -15,10 +15,12 @@ use tjunction_core::nets::policy_net::{HeadKind, PolicyNet};
 use tjunction_core::obs::{SOCIAL_OBS_DIM, social::write_social_obs};
 use tjunction_core::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
 use tjunction_policies::checkpoint;
-use tjunction_policies::rollout::Rollout;
-use tjunction_policies::social::collect::{GuideMatch, SocialCollector, TEACHER_COLS, Teacher};
-use tjunction_policies::social::episodes::Credit;
-use tjunction_policies::social::{GUIDE_BETAS, meta, reports, train};
+use tjunction_policies::drivers::GUIDE_BETAS;
+use tjunction_policies::eval::social_report as reports;
+use tjunction_policies::train::rollout::Rollout;
+use tjunction_policies::train::social::collect::{GuideMatch, SocialCollector, TEACHER_COLS, Teacher};
+use tjunction_policies::train::social::episodes::Credit;
+use tjunction_policies::train::social::{self as train, meta};
 
 fn net(heads: HeadKind, seed_scale: f64) -> PolicyNet {
     let vm = VarMap::new();
@@ -190,7 +192,7 @@ fn tiny_ego(dir: &std::path::Path) {
 }
 
 fn tiny_ego_named(dir: &std::path::Path, name: &str) {
-    let tr = tjunction_policies::train_ego::EgoTrainer::new(16, None, 1e-3).unwrap();
+    let tr = tjunction_policies::train::ego::EgoTrainer::new(16, None, 1e-3).unwrap();
     let m = Manifest {
         name: name.into(),
         kind: "ego".into(),
@@ -273,25 +275,26 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
             .all(|l| l.split(',').skip(1).all(|v| v.parse::<f64>().unwrap() >= 0.0))
     );
     // The learned social sets of the evaluation build and drive.
-    for set in tjunction_policies::social::SOCIAL_SETS {
-        let (mix, mut pol) = tjunction_policies::social::social_set(set, &ck, 1).unwrap();
+    for set in tjunction_policies::drivers::SOCIAL_SETS {
+        let (mix, mut pol) = tjunction_policies::drivers::social_set(set, &ck, 1).unwrap();
         let cfg = ScenarioConfig {
             social: mix,
             ..ScenarioConfig::default()
         };
         let mut ego = ConstantPolicy::new(Role::Ego, 1).unwrap();
-        let r = tjunction_policies::eval::evaluate(&cfg, &mut ego, Some(pol.as_mut()), 2, 9, 2, |_| {}).unwrap();
+        let r =
+            tjunction_policies::eval::episodes::evaluate(&cfg, &mut ego, Some(pol.as_mut()), 2, 9, 2, |_| {}).unwrap();
         assert_eq!(r.episodes, 2);
     }
-    assert!(tjunction_policies::social::social_set("nope", &ck, 1).is_err());
+    assert!(tjunction_policies::drivers::social_set("nope", &ck, 1).is_err());
     // The dial: each driver at each β it has, every car at that β.
     std::fs::copy(ck.join("ego_tiny.json"), ck.join("ego_liu2022.json")).unwrap();
     std::fs::copy(ck.join("ego_tiny.safetensors"), ck.join("ego_liu2022.safetensors")).unwrap();
-    let dial_args = tjunction_policies::dial::DialArgs {
+    let dial_args = tjunction_policies::eval::dial::DialArgs {
         policies: vec!["meta".into(), "a2c".into(), "guides".into()],
         egos: vec!["liu2022".into()],
         betas: vec![-3.0, 0.5, 1.0],
-        set: tjunction_policies::eval::EpisodeSet {
+        set: tjunction_policies::eval::episodes::EpisodeSet {
             episodes: 2,
             seed: 5,
             con_prob: 0.75,
@@ -301,7 +304,7 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
         checkpoints: ck.clone(),
         reports: rep.clone(),
     };
-    tjunction_policies::dial::run(&dial_args).unwrap();
+    tjunction_policies::eval::dial::run(&dial_args).unwrap();
     let text = std::fs::read_to_string(rep.join("dial.csv")).unwrap();
     let rows: Vec<&str> = text.lines().collect();
     assert_eq!(rows[0], "policy,ego,beta,success,collision,timeout");
@@ -327,7 +330,7 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
     }
     assert!(rep.join("dial.png").is_file() && rep.join("dial.json").is_file());
     for (policy, beta) in [("meta", -3.0), ("a2c", 1.0), ("guides", 1.0)] {
-        let (mix, mut pol) = tjunction_policies::dial::fixed_beta_driver(policy, beta, &ck, 3)
+        let (mix, mut pol) = tjunction_policies::eval::dial::fixed_beta_driver(policy, beta, &ck, 3)
             .unwrap()
             .unwrap();
         assert_eq!(mix.beta, BetaDist::Fixed(beta));
@@ -340,7 +343,7 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
         assert!(present.iter().all(|s| w.beta(*s) == beta), "{policy} at {beta}");
     }
     // A driver without a checkpoint fails before any episode runs.
-    let e = tjunction_policies::dial::run_cells(&tjunction_policies::dial::DialArgs {
+    let e = tjunction_policies::eval::dial::run_cells(&tjunction_policies::eval::dial::DialArgs {
         checkpoints: dir.join("nowhere"),
         ..dial_args
     })
@@ -409,7 +412,7 @@ fn a_social_stage_resumes_from_its_last_checkpoint() {
             common: common.clone(),
             name: "g".into(),
             samples,
-            ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
+            ppo: tjunction_policies::train::ppo_args::SocialPpoArgs::default(),
         })
     };
     let run = |samples: u64, common: &train::SocialCommon| try_run(samples, common).unwrap();
@@ -479,7 +482,7 @@ fn the_anti_stall_option_reaches_the_cars_reward_and_the_manifest() {
             common: c,
             name: "g".into(),
             samples: 300,
-            ppo: tjunction_policies::ppo_args::SocialPpoArgs::default(),
+            ppo: tjunction_policies::train::ppo_args::SocialPpoArgs::default(),
         })
         .unwrap();
         checkpoint::read(&tmp.path().join("ckpt"), "g").unwrap()
@@ -494,7 +497,7 @@ fn the_anti_stall_option_reaches_the_cars_reward_and_the_manifest() {
 
 #[test]
 fn meta_policy_seeds_train_apart_and_the_validated_best_ships() {
-    use tjunction_policies::social::seeds;
+    use tjunction_policies::train::social::seeds;
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     // The validation dial drives the baseline ego: here a tiny one of that name.

@@ -17,7 +17,7 @@ use tjunction_core::sim::{MAX_SOCIAL, ScenarioConfig, World};
 /// The social sets an environment accepts.
 pub fn social_set_names() -> Vec<&'static str> {
     let mut v = vec!["idm"];
-    v.extend_from_slice(tjunction_policies::social::SOCIAL_SETS);
+    v.extend_from_slice(tjunction_policies::drivers::SOCIAL_SETS);
     v
 }
 
@@ -39,14 +39,14 @@ pub fn social_set(
         }
         return Ok(None);
     }
-    if !tjunction_policies::social::SOCIAL_SETS.contains(&name) {
+    if !tjunction_policies::drivers::SOCIAL_SETS.contains(&name) {
         return Err(bad(format!(
             "unknown social set `{name}` (available: {})",
             social_set_names().join(", ")
         )));
     }
     let read = |n: &str| store.read(n);
-    let (mix, policy) = tjunction_policies::social::social_set_from(name, &read, seed).map_err(value_err)?;
+    let (mix, policy) = tjunction_policies::drivers::social_set_from(name, &read, seed).map_err(value_err)?;
     let beta = cfg.social.beta.clone();
     cfg.social = mix;
     if keep_beta {

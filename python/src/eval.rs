@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
-use tjunction_policies::eval::{EpisodeSet, Rate};
+use tjunction_policies::eval::episodes::{EpisodeSet, Rate};
 
 fn ego(name: &str, store: &Store, seed: u64) -> PyResult<Box<dyn Policy>> {
     Ok(match name {
@@ -36,7 +36,7 @@ fn rate<'py>(py: Python<'py>, r: &Rate) -> PyResult<Bound<'py, PyDict>> {
 /// Returns `success`, `collision`, `timeout` (each `{p, lo, hi}`, 95%
 /// Wilson intervals), `mean_time_to_goal_s` and `outcomes` (per episode).
 #[pyfunction]
-#[pyo3(signature = (ego, social="idm", episodes=500, seed=tjunction_policies::eval::EVAL_SEED_BASE, con_prob=0.75, checkpoints=None))]
+#[pyo3(signature = (ego, social="idm", episodes=500, seed=tjunction_policies::eval::episodes::EVAL_SEED_BASE, con_prob=0.75, checkpoints=None))]
 pub fn evaluate<'py>(
     py: Python<'py>,
     ego: &str,
@@ -59,14 +59,14 @@ pub fn evaluate<'py>(
     // The same social set, seeded the same way, as `eval`.
     let mut social_policy: Option<Box<dyn Policy>> = None;
     if social != "idm" {
-        if !tjunction_policies::social::SOCIAL_SETS.contains(&social) {
+        if !tjunction_policies::drivers::SOCIAL_SETS.contains(&social) {
             return Err(bad(format!(
                 "unknown social set `{social}` (available: {})",
                 crate::drivers::social_set_names().join(", ")
             )));
         }
         let read = |n: &str| store.read(n);
-        let (mix, p) = tjunction_policies::social::social_set_from(social, &read, seed).map_err(value_err)?;
+        let (mix, p) = tjunction_policies::drivers::social_set_from(social, &read, seed).map_err(value_err)?;
         cfg.social = mix;
         social_policy = Some(p);
     }

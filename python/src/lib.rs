@@ -100,7 +100,7 @@ fn layout(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("VEL_SCALE", obs::VEL_SCALE)?;
     d.set_item("ACTION_SPEEDS", ACTION_SPEEDS.to_vec())?;
     d.set_item("BETA_LIMIT", tjunction_core::sim::config::BETA_LIMIT)?;
-    d.set_item("EVAL_SEED_BASE", tjunction_policies::eval::EVAL_SEED_BASE)?;
+    d.set_item("EVAL_SEED_BASE", tjunction_policies::eval::episodes::EVAL_SEED_BASE)?;
     Ok(d)
 }
 

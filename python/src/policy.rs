@@ -78,7 +78,7 @@ impl ObsPolicy {
         let store = Store::new(checkpoints);
         let a2c_set = |lo: i32, hi: i32| -> PyResult<Model> {
             let nets = (lo..=hi)
-                .map(|b| load_social(&store, &tjunction_policies::social::a2c_name(b)))
+                .map(|b| load_social(&store, &tjunction_policies::drivers::a2c_name(b)))
                 .collect::<PyResult<Vec<_>>>()?;
             Ok(Model::Social { nets })
         };

@@ -11,7 +11,7 @@ use egui_kittest::kittest::Queryable;
 use tjunction_app::drivers::EgoChoice;
 use tjunction_app::{AppOptions, SandboxApp};
 use tjunction_core::agents::{Role, load_policy};
-use tjunction_policies::train_ego::{TrainEgoArgs, train_ego};
+use tjunction_policies::train::ego::{TrainEgoArgs, train_ego};
 
 #[derive(Parser)]
 struct Wrap {

@@ -1,0 +1,130 @@
+//! `oracle --causal`: the ceiling of a social set that a driver who does
+//! not see the future can be held to, measured with the causal planner
+//! ([`tjunction_core::agents::CausalPlanner`]) over the cross-evaluation's
+//! episodes.
+
+use crate::drivers::{learned_social_set, social_set};
+use crate::eval::ceiling::{Ceiling, OracleArgs};
+use anyhow::{Context, Result};
+use std::time::Instant;
+use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
+
+/// The causal planner's settings on the command line.
+#[derive(clap::Args, Clone, Debug, PartialEq)]
+pub struct PlannerArgs {
+    /// Causal planner: sampled futures per plan.
+    #[arg(long, default_value_t = PlannerConfig::default().futures)]
+    pub futures: usize,
+    /// Causal planner: steps between decisions.
+    #[arg(long, default_value_t = PlannerConfig::default().replan_every)]
+    pub replan_every: u32,
+    /// Causal planner: steps simulated ahead.
+    #[arg(long, default_value_t = PlannerConfig::default().horizon)]
+    pub horizon: u32,
+    /// Causal planner: the score of a collision is minus this (reaching the goal scores 1).
+    #[arg(long, default_value_t = PlannerConfig::default().collision_cost)]
+    pub collision_cost: f64,
+    /// Causal planner: lengths (steps) of the wait-then-go plans.
+    #[arg(long, value_delimiter = ',', default_value = "5,10,20,40")]
+    pub wait_then_go: Vec<u32>,
+    /// Causal planner: lengths (steps) of the creep-then-go plans.
+    #[arg(long, value_delimiter = ',', default_value = "5,10,20")]
+    pub creep_then_go: Vec<u32>,
+    /// Causal planner: lengths (steps) of the go-then-wait plans.
+    #[arg(long, value_delimiter = ',', default_value = "5,10,20")]
+    pub go_then_wait: Vec<u32>,
+    /// Causal planner: lengths (steps) of the creep-then-wait plans.
+    #[arg(long, value_delimiter = ',', default_value = "10,20")]
+    pub creep_then_wait: Vec<u32>,
+    /// Causal planner: base of its own random draws (the futures it samples).
+    #[arg(long, default_value_t = PlannerConfig::default().seed)]
+    pub planner_seed: u64,
+}
+
+impl PlannerArgs {
+    /// The planner's configuration, checked.
+    pub fn config(&self) -> Result<PlannerConfig> {
+        let cfg = PlannerConfig {
+            futures: self.futures,
+            replan_every: self.replan_every,
+            horizon: self.horizon,
+            collision_cost: self.collision_cost,
+            library: PlanLibrary {
+                wait_then_go: self.wait_then_go.clone(),
+                creep_then_go: self.creep_then_go.clone(),
+                go_then_wait: self.go_then_wait.clone(),
+                creep_then_wait: self.creep_then_wait.clone(),
+            },
+            seed: self.planner_seed,
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+/// The causal planner for the social set `social` (`idm` or a learned set),
+/// its model of the drivers read from `dir`, and the set's scenario.
+pub fn planner_for(
+    social: &str,
+    dir: &std::path::Path,
+    cfg: PlannerConfig,
+    scenario: &mut tjunction_core::sim::ScenarioConfig,
+) -> Result<CausalPlanner> {
+    let model = if social == "idm" {
+        None
+    } else {
+        // It names the sets on an unknown one.
+        let (mix, model) = learned_social_set(social, dir, Sampling::Greedy)?;
+        scenario.social = mix;
+        Some(model)
+    };
+    Ok(CausalPlanner::new(cfg, model)?)
+}
+
+/// The causal planner's result on one set, over the episodes of `args.set`.
+pub fn ceiling(args: &OracleArgs, social: &str) -> Result<Ceiling> {
+    let t0 = Instant::now();
+    let mut scenario = args.set.scenario();
+    let mut planner = planner_for(social, &args.checkpoints, args.planner.config()?, &mut scenario)?;
+    let mut real: Option<Box<dyn Policy>> = None;
+    if social != "idm" {
+        real = Some(social_set(social, &args.checkpoints, args.set.seed)?.1);
+    }
+    let result = args
+        .set
+        .evaluate(&scenario, &mut planner, &mut real, |_| {})
+        .with_context(|| format!("the causal planner against {social}"))?;
+    let (decisions, simulated) = planner.work();
+    let episodes = result.episodes.max(1) as f64;
+    Ok(Ceiling {
+        kind: "causal".into(),
+        social: social.into(),
+        plans_tried_mean: decisions as f64 * planner.plans().len() as f64 / episodes,
+        copy_steps_mean: simulated as f64 / episodes,
+        mismatches: 0,
+        committed: Vec::new(),
+        result,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        planner: PlannerArgs,
+    }
+
+    #[test]
+    fn the_command_line_defaults_are_the_planners() {
+        let cli = Cli::try_parse_from(["x"]).unwrap();
+        assert_eq!(cli.planner.config().unwrap(), PlannerConfig::default());
+        let cli = Cli::try_parse_from(["x", "--futures", "0"]).unwrap();
+        assert!(cli.planner.config().is_err());
+    }
+}
