@@ -1,8 +1,9 @@
 //! CSV logs and PNG line plots of training curves (plotters, with egui's
 //! bundled font so no system fonts are needed).
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use plotters::prelude::*;
+use plotters::style::full_palette::{BLUE, GREEN_700, RED};
 use std::io::Write;
 use std::path::Path;
 
@@ -154,4 +155,43 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
     root.present()
         .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
     Ok(())
+}
+
+/// Plots success/collision/timeout and return from a training CSV.
+pub fn plot_curves(csv: &Path, png: &Path, title: &str) -> Result<()> {
+    let (header, rows) = read_csv(csv)?;
+    let col = |name: &str| -> Result<usize> {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| anyhow::anyhow!("{} lacks column {name}", csv.display()))
+    };
+    let (s, c, t, x) = (col("success")?, col("collision")?, col("timeout")?, col("samples")?);
+    let pts = |k: usize| rows.iter().map(|r| (r[x] / 1e6, r[k])).collect::<Vec<_>>();
+    if rows.is_empty() {
+        bail!("no training rows in {}", csv.display());
+    }
+    line_plot(
+        png,
+        &format!("{title}: outcomes of the last 200 training episodes"),
+        "samples (millions)",
+        "rate",
+        &[
+            Series {
+                label: "success",
+                points: pts(s),
+                color: GREEN_700,
+            },
+            Series {
+                label: "collision",
+                points: pts(c),
+                color: RED,
+            },
+            Series {
+                label: "timeout",
+                points: pts(t),
+                color: BLUE,
+            },
+        ],
+    )
 }

@@ -14,9 +14,10 @@ use tjunction_core::obs::EGO_OBS_DIM;
 use tjunction_core::rng::Rng;
 use tjunction_core::sim::{MAX_SOCIAL, ScenarioConfig, World};
 use tjunction_policies::train::adam::Adam;
-use tjunction_policies::train::ego::{EgoTrainer, trainable};
+use tjunction_policies::train::ego::EgoTrainer;
 use tjunction_policies::train::ppo::{self, PpoConfig};
 use tjunction_policies::train::rollout::Rollout;
+use tjunction_policies::train::vars::trainable;
 
 /// A contextual bandit in the ego's observation layout: the best action is 2
 /// when the first feature is positive and 0 otherwise (reward 1, else 0);

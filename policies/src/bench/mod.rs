@@ -58,7 +58,7 @@ pub struct BenchTrainArgs {
     #[arg(long, default_value_t = crate::threads::default_threads())]
     pub rollout_threads: usize,
     /// Shards of the rollout's worlds (as `train-ego --rollout-shards`).
-    #[arg(long, default_value_t = crate::train::ego::DEFAULT_ROLLOUT_SHARDS)]
+    #[arg(long, default_value_t = crate::train::shards::DEFAULT_ROLLOUT_SHARDS)]
     pub rollout_shards: usize,
     /// Repetitions of the comparison of the update on 1 and on
     /// `--update-threads` threads (at least 2; 0 skips it).

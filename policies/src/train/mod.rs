@@ -10,6 +10,8 @@ pub mod resume;
 pub mod rollout;
 pub mod seeds;
 pub mod selection;
+pub mod shards;
+pub mod vars;
 
 pub mod ego;
 pub mod social;

@@ -22,8 +22,8 @@
 
 use crate::eval::episodes::{self as eval, EvalResult};
 use crate::train::adam::Adam;
-use crate::train::ego::trainable;
 use crate::train::rollout::Rollout;
+use crate::train::vars::trainable;
 use anyhow::Result;
 use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor, Var};
@@ -35,43 +35,9 @@ use tjunction_core::nets::stg_infer::{KEEP_DIM, StgInference, label_nll};
 use tjunction_core::obs::{EGO_MASK_OFFSET, EGO_NODES, EGO_OBS_DIM};
 use tjunction_core::sim::{MAX_SOCIAL, N_ACTIONS, ScenarioConfig, World};
 
-/// Where the ego's per-car trait features come from (`train-ego --traits`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum TraitSource {
-    /// Latents of a frozen trait VAE (Liu et al. 2022), or zeros with `--vae none`.
-    Vae,
-    /// Binary labels (Ma et al. 2020): true in training, inferred at evaluation.
-    Labels,
-}
-
 /// Extra training-CSV columns of the label baseline: the classifier's
 /// masked NLL and accuracy on each new rollout, before it trains on it.
 pub const CSV_COLUMNS: [&str; 2] = ["sup_loss", "infer_accuracy"];
-
-/// The manifest notes on the trait source of a `train-ego` run, with the
-/// classifier's accuracy on the held-out evaluation episodes once measured.
-pub fn notes(
-    args: &crate::train::ego::TrainEgoArgs,
-    tr: &crate::train::ego::EgoTrainer,
-    heldout_accuracy: Option<f64>,
-) -> serde_json::Value {
-    match &tr.labels {
-        None => serde_json::json!("vae"),
-        Some(l) => serde_json::json!({
-            "source": "labels",
-            "method": "Ma et al. 2020, separated inference + STGSage (scenario.md §9.6)",
-            "training": "the policy sees the TRUE one-hot labels [aggressive, conservative] of every present car",
-            "evaluation": "the policy sees the argmax one-hot of the classifier's INFERRED labels (the `infer.*` weights in this checkpoint)",
-            "classifier": tr.cfg.labels,
-            "sup_lr": args.sup_lr,
-            "sup_steps_per_update": l.steps,
-            "sup_threads": l.threads,
-            "sup_data": "each PPO rollout [T, B], masked NLL over present slots, own Adam",
-            "heldout_infer_accuracy": heldout_accuracy,
-            "heldout_infer_accuracy_note": "argmax accuracy over every present car at every step of the final evaluation's held-out episodes (null: not evaluated)",
-        }),
-    }
-}
 
 /// Gradient-norm limit of the supervised steps (a guard only: [M] did not clip).
 const SUP_MAX_GRAD_NORM: f32 = 5.0;

@@ -15,8 +15,8 @@
 //! the meta-policy's KL regulariser (`method.md` §6 step 3).
 
 use super::episodes::{Credit, EpisodeAssembler, StepInfo};
-use crate::train::ego::shard_layout;
 use crate::train::rollout::Rollout;
+use crate::train::shards::shard_layout;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
 use tjunction_core::agents::Policy;
