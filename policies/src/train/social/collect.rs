@@ -356,7 +356,6 @@ impl SocialShard {
     }
 
     fn collect_into(&mut self, net: &PolicyNet, r: &mut Rollout) -> Result<u64> {
-        let dev = Device::Cpu;
         let c = self.columns();
         let h = net.hidden();
         let heads = net.config().heads.clone();
@@ -376,30 +375,7 @@ impl SocialShard {
         let mut betas = vec![0f64; c];
         for t in 0..r.t_len {
             self.env.write_social_obs(r.obs_at(t))?;
-            let mut rows: Vec<usize> = Vec::new();
-            for (e, w) in self.env.worlds().iter().enumerate() {
-                for k in 0..MAX_SOCIAL {
-                    let slot = k + 1;
-                    let i = e * MAX_SOCIAL + k;
-                    let s = t * c + i;
-                    let ext = w.is_present(slot) && w.driver(slot) == Driver::External;
-                    r.valid[s] = ext as u8 as f32;
-                    let fresh = w.step_count() == 0 || w.last_step().spawned[slot];
-                    r.keep[s] = if fresh { 0.0 } else { 1.0 };
-                    if fresh {
-                        self.hidden[i * h..(i + 1) * h].fill(0.0);
-                        self.life_return[i] = 0.0;
-                        if let Some(tch) = self.teacher.as_mut() {
-                            let th = tch.net.hidden();
-                            tch.hidden[i * th..(i + 1) * th].fill(0.0);
-                        }
-                    }
-                    betas[i] = w.beta(slot);
-                    if ext {
-                        rows.push(i);
-                    }
-                }
-            }
+            let rows = self.mark_rows(r, t, h, &mut betas);
             valid_total += rows.len() as u64;
             // Conditioning inputs of every valid row.
             let row_betas: Vec<f32> = rows.iter().map(|&i| betas[i] as f32).collect();
@@ -418,61 +394,125 @@ impl SocialShard {
             }
             self.social_actions.fill(0);
             if !rows.is_empty() {
-                let (probs, values) = self.forward(net, r, t, &rows, &row_betas)?;
-                for (j, &i) in rows.iter().enumerate() {
-                    let p = &probs[j * N_ACTIONS..(j + 1) * N_ACTIONS];
-                    let u = self.rng.uniform() as f32;
-                    let a = if u < p[0] {
-                        0
-                    } else if u < p[0] + p[1] {
-                        1
-                    } else {
-                        2
-                    };
-                    let s = t * c + i;
-                    self.social_actions[i] = a as u8;
-                    r.actions[s] = a;
-                    r.logp[s] = p[a as usize].max(1e-12).ln();
-                    r.values[s] = values[j];
-                    self.probs[s * N_ACTIONS..(s + 1) * N_ACTIONS].copy_from_slice(p);
-                }
+                self.sample_actions(net, r, t, &rows, &row_betas)?;
                 self.teach(r, t, &rows, &betas, cw)?;
             }
-            self.ego.act(self.env.worlds(), &mut self.ego_actions)?;
-            // The ego's critic of the state it acted in (before the step).
-            for e in 0..envs {
-                self.info.ego_value[t * envs + e] = self.ego.value(e).unwrap_or(0.0);
-            }
-            self.env.step(&self.ego_actions, &self.social_actions)?;
-            for s in 0..c {
-                r.rewards[t * c + s] = 0.0;
-                r.dones[t * c + s] = 0.0;
-            }
-            for e in 0..envs {
-                self.info.ego_reward[t * envs + e] = self.env.reward[e * N_SLOTS];
-                self.info.ended[t * envs + e] = self.env.ended[e].is_some();
-            }
-            for i in 0..c {
-                self.info.beta[t * c + i] = betas[i] as f32;
-            }
-            for &i in &rows {
-                let (e, k) = (i / MAX_SOCIAL, i % MAX_SOCIAL);
+            self.step_worlds(r, t, &rows, &betas)?;
+        }
+        self.bootstrap_values(net, r, &heads)?;
+        Ok(valid_total)
+    }
+
+    /// Marks step `t` of every column: valid (an externally driven car) or
+    /// not, new (its recurrent state and life restart) or not, its β in
+    /// `betas`; returns the valid columns.
+    fn mark_rows(&mut self, r: &mut Rollout, t: usize, h: usize, betas: &mut [f64]) -> Vec<usize> {
+        let c = self.columns();
+        let mut rows: Vec<usize> = Vec::new();
+        for (e, w) in self.env.worlds().iter().enumerate() {
+            for k in 0..MAX_SOCIAL {
+                let slot = k + 1;
+                let i = e * MAX_SOCIAL + k;
                 let s = t * c + i;
-                let rew = self.env.reward[e * N_SLOTS + k + 1];
-                let done = self.env.done[e * N_SLOTS + k + 1];
-                r.rewards[s] = rew;
-                r.dones[s] = done;
-                self.life_return[i] += rew as f64;
-                if done > 0.0 {
-                    self.lives.push((betas[i], self.life_return[i]));
+                let ext = w.is_present(slot) && w.driver(slot) == Driver::External;
+                r.valid[s] = ext as u8 as f32;
+                let fresh = w.step_count() == 0 || w.last_step().spawned[slot];
+                r.keep[s] = if fresh { 0.0 } else { 1.0 };
+                if fresh {
+                    self.hidden[i * h..(i + 1) * h].fill(0.0);
                     self.life_return[i] = 0.0;
+                    if let Some(tch) = self.teacher.as_mut() {
+                        let th = tch.net.hidden();
+                        tch.hidden[i * th..(i + 1) * th].fill(0.0);
+                    }
+                }
+                betas[i] = w.beta(slot);
+                if ext {
+                    rows.push(i);
                 }
             }
-            for end in self.env.ended.iter().flatten() {
-                self.ego_outcomes.push(end.outcome);
+        }
+        rows
+    }
+
+    /// Samples the actions of the valid `rows` at step `t` and records them
+    /// with their log-probabilities, values and probabilities.
+    fn sample_actions(
+        &mut self,
+        net: &PolicyNet,
+        r: &mut Rollout,
+        t: usize,
+        rows: &[usize],
+        row_betas: &[f32],
+    ) -> Result<()> {
+        let c = self.columns();
+        let (probs, values) = self.forward(net, r, t, rows, row_betas)?;
+        for (j, &i) in rows.iter().enumerate() {
+            let p = &probs[j * N_ACTIONS..(j + 1) * N_ACTIONS];
+            let u = self.rng.uniform() as f32;
+            let a = if u < p[0] {
+                0
+            } else if u < p[0] + p[1] {
+                1
+            } else {
+                2
+            };
+            let s = t * c + i;
+            self.social_actions[i] = a as u8;
+            r.actions[s] = a;
+            r.logp[s] = p[a as usize].max(1e-12).ln();
+            r.values[s] = values[j];
+            self.probs[s * N_ACTIONS..(s + 1) * N_ACTIONS].copy_from_slice(p);
+        }
+        Ok(())
+    }
+
+    /// The ego acts, the worlds step, and step `t`'s rewards, ends, car lives
+    /// and ego outcomes are recorded.
+    fn step_worlds(&mut self, r: &mut Rollout, t: usize, rows: &[usize], betas: &[f64]) -> Result<()> {
+        let c = self.columns();
+        let envs = self.env.len();
+        self.ego.act(self.env.worlds(), &mut self.ego_actions)?;
+        // The ego's critic of the state it acted in (before the step).
+        for e in 0..envs {
+            self.info.ego_value[t * envs + e] = self.ego.value(e).unwrap_or(0.0);
+        }
+        self.env.step(&self.ego_actions, &self.social_actions)?;
+        for s in 0..c {
+            r.rewards[t * c + s] = 0.0;
+            r.dones[t * c + s] = 0.0;
+        }
+        for e in 0..envs {
+            self.info.ego_reward[t * envs + e] = self.env.reward[e * N_SLOTS];
+            self.info.ended[t * envs + e] = self.env.ended[e].is_some();
+        }
+        for i in 0..c {
+            self.info.beta[t * c + i] = betas[i] as f32;
+        }
+        for &i in rows {
+            let (e, k) = (i / MAX_SOCIAL, i % MAX_SOCIAL);
+            let s = t * c + i;
+            let rew = self.env.reward[e * N_SLOTS + k + 1];
+            let done = self.env.done[e * N_SLOTS + k + 1];
+            r.rewards[s] = rew;
+            r.dones[s] = done;
+            self.life_return[i] += rew as f64;
+            if done > 0.0 {
+                self.lives.push((betas[i], self.life_return[i]));
+                self.life_return[i] = 0.0;
             }
         }
-        // Bootstrap values of the states after the rollout.
+        for end in self.env.ended.iter().flatten() {
+            self.ego_outcomes.push(end.outcome);
+        }
+        Ok(())
+    }
+
+    /// Bootstrap values of the states after the rollout.
+    fn bootstrap_values(&mut self, net: &PolicyNet, r: &mut Rollout, heads: &HeadKind) -> Result<()> {
+        let dev = Device::Cpu;
+        let c = self.columns();
+        let h = net.hidden();
         let mut obs = vec![0f32; c * SOCIAL_OBS_DIM];
         self.env.write_social_obs(&mut obs)?;
         r.last_values.fill(0.0);
@@ -501,14 +541,14 @@ impl SocialShard {
             let n = rows.len();
             let inp = social_inputs(
                 &Tensor::from_vec(x, (n, SOCIAL_OBS_DIM), &dev)?,
-                social_cond(&heads, &row_betas, &dev)?,
+                social_cond(heads, &row_betas, &dev)?,
             )?;
             let out = net.step(&inp, &Tensor::from_vec(hid, (n, h), &dev)?)?;
             for (j, v) in out.values.to_vec1::<f32>()?.into_iter().enumerate() {
                 r.last_values[rows[j]] = v;
             }
         }
-        Ok(valid_total)
+        Ok(())
     }
 
     fn forward(
