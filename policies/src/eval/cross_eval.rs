@@ -489,8 +489,8 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
         &args.reports.join(format!("{stem}.json")),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
-    let ceilings = crate::eval::ceiling::read_ceilings(&args.reports)?.unwrap_or_default();
-    let causal = crate::eval::ceiling::read_ceilings_of(&args.reports, "causal")?.unwrap_or_default();
+    let ceilings = crate::eval::ceiling::report::read_ceilings(&args.reports)?.unwrap_or_default();
+    let causal = crate::eval::ceiling::report::read_ceilings_of(&args.reports, "causal")?.unwrap_or_default();
     plot(&cells, &ceilings, &causal, &args.reports.join(format!("{stem}.png")))?;
     println!("{}", markdown(&cells, &ceilings));
     println!("wrote {} and {stem}.json/png", csv_path.display());

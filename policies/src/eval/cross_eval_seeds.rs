@@ -222,8 +222,8 @@ pub fn run(args: &CrossEvalSeedsArgs) -> Result<()> {
     let out = |f: &str| args.reports.join(f);
     write_atomic(&out("cross_eval_seeds.csv"), csv(&cells).as_bytes())?;
     write_atomic(&out("cross_eval_seeds_summary.csv"), summary_csv(&summary).as_bytes())?;
-    let ceilings = crate::eval::ceiling::read_ceilings(&args.reports)?.unwrap_or_default();
-    let causal = crate::eval::ceiling::read_ceilings_of(&args.reports, "causal")?.unwrap_or_default();
+    let ceilings = crate::eval::ceiling::report::read_ceilings(&args.reports)?.unwrap_or_default();
+    let causal = crate::eval::ceiling::report::read_ceilings_of(&args.reports, "causal")?.unwrap_or_default();
     plot(&summary, &ceilings, &causal, &out("cross_eval_seeds.png"))?;
     println!(
         "{} cells over {} seeds -> {}",

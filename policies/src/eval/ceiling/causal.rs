@@ -3,8 +3,9 @@
 //! ([`tjunction_core::agents::CausalPlanner`]) over the cross-evaluation's
 //! episodes.
 
+use super::report::Ceiling;
 use crate::drivers::{learned_social_set, social_set};
-use crate::eval::ceiling::{Ceiling, OracleArgs};
+use crate::eval::episodes::EpisodeSet;
 use anyhow::{Context, Result};
 use std::time::Instant;
 use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
@@ -81,17 +82,23 @@ pub fn planner_for(
     Ok(CausalPlanner::new(cfg, model)?)
 }
 
-/// The causal planner's result on one set, over the episodes of `args.set`.
-pub fn ceiling(args: &OracleArgs, social: &str) -> Result<Ceiling> {
+/// The causal planner's result on set `social` over the episodes of `set`,
+/// with the settings of `planner` and the drivers in `checkpoints`.
+pub fn ceiling(
+    set: &EpisodeSet,
+    planner: &PlannerArgs,
+    checkpoints: &std::path::Path,
+    social: &str,
+) -> Result<Ceiling> {
     let t0 = Instant::now();
-    let mut scenario = args.set.scenario();
-    let mut planner = planner_for(social, &args.checkpoints, args.planner.config()?, &mut scenario)?;
+    let mut scenario = set.scenario();
+    let config = planner.config()?;
+    let mut planner = planner_for(social, checkpoints, config, &mut scenario)?;
     let mut real: Option<Box<dyn Policy>> = None;
     if social != "idm" {
-        real = Some(social_set(social, &args.checkpoints, args.set.seed)?.1);
+        real = Some(social_set(social, checkpoints, set.seed)?.1);
     }
-    let result = args
-        .set
+    let result = set
         .evaluate(&scenario, &mut planner, &mut real, |_| {})
         .with_context(|| format!("the causal planner against {social}"))?;
     let (decisions, simulated) = planner.work();
