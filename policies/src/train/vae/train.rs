@@ -161,22 +161,7 @@ fn evaluation_json(sep: &Separation, heldout: &Terms, windows: usize) -> serde_j
 pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     args.validate()?;
     let start = Instant::now();
-    let data = WindowSet::load(&args.data)?;
-    let mut train = data.split(0);
-    let heldout = data.split(1);
-    drop(data);
-    if let Some(max) = args.max_train
-        && train.len() > max
-    {
-        train = train.select(&(0..max).collect::<Vec<_>>());
-    }
-    ensure!(!train.is_empty(), "{} has no training windows", args.data.display());
-    ensure!(
-        heldout.len() >= 40,
-        "{} has too few held-out windows ({})",
-        args.data.display(),
-        heldout.len()
-    );
+    let (train, heldout) = load_windows(args)?;
     let eval_set = subsample(&heldout, args.eval_windows);
     // The trait accuracy is measured on IDM cars, the ones with a trait.
     let eval_idm = eval_set.idm_only();
@@ -201,42 +186,11 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     let varmap = VarMap::new();
     let vae = Vae::new(cfg.clone(), VarBuilder::from_varmap(&varmap, DType::F32, &device))?;
     seeded_init(&varmap, args.seed)?;
-
-    let mut first_epoch = 0usize;
-    let mut prior_wall = 0.0f64;
-    if args.resume && checkpoint::exists(&args.out_dir, &args.name) {
-        let (m, bytes) = checkpoint::read(&args.out_dir, &args.name)?;
-        ensure!(m.kind == "vae", "checkpoint {} is a `{}`, not a vae", args.name, m.kind);
-        let saved: VaeConfig = serde_json::from_value(m.model.clone()).context("parsing the saved VAE config")?;
-        if saved != cfg {
-            bail!(
-                "checkpoint {} was built with another VAE config ({saved:?}); cannot resume",
-                args.name
-            );
-        }
-        tjunction_core::nets::checkpoint::load_into(&varmap, &bytes)
-            .with_context(|| format!("loading checkpoint {}", args.name))?;
-        first_epoch = m.notes.get("epochs_done").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
-        prior_wall = m.wall_time_s;
-        println!("resuming {} after epoch {first_epoch}", args.name);
-        if first_epoch >= args.epochs {
-            println!("nothing to do: {first_epoch} of {} epochs already done", args.epochs);
-        }
-    }
-
+    let (first_epoch, prior_wall) = resume(args, &cfg, &varmap)?;
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
-    std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
-    let mut csv = if first_epoch > 0 && csv_path.is_file() {
-        std::fs::read_to_string(&csv_path).with_context(|| format!("reading {}", csv_path.display()))?
-    } else {
-        String::from(
-            "epoch,lr_end,train_loss,train_recon_mse,train_kl,heldout_recon_mse,heldout_kl,\
-             heldout_trait_accuracy,heldout_trait_accuracy_knn,wall_s\n",
-        )
-    };
+    let mut csv = open_log(args, &csv_path, first_epoch)?;
 
     let batches_per_epoch = train.len().div_ceil(args.batch);
-    let total_steps = (args.epochs * batches_per_epoch) as f64;
     let mut opt = AdamW::new(
         varmap.all_vars(),
         ParamsAdamW {
@@ -247,7 +201,6 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     )?;
     let mut rng = Rng::new(args.seed ^ 0x7ae1);
     let mut order: Vec<usize> = (0..train.len()).collect();
-    let mut buf = Vec::with_capacity(args.batch * HIST_OBS_DIM);
     let bar = progress::bar(((args.epochs.saturating_sub(first_epoch)) * batches_per_epoch) as u64);
     bar.set_style(
         ProgressStyle::with_template("pretrain-vae {bar:40} {pos}/{len} batches [{elapsed_precise}, eta {eta}] {msg}")
@@ -256,43 +209,16 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     let mut epochs_done = first_epoch;
     let mut last_sep: Option<(Separation, Terms)> = None;
     for epoch in first_epoch..args.epochs {
-        // Fisher–Yates with the seeded generator (reproducible shuffles).
-        for i in (1..order.len()).rev() {
-            let j = rng.below(i as u64 + 1) as usize;
-            order.swap(i, j);
-        }
-        let mut sum = Terms::default();
-        let mut lr = args.lr;
-        for (b, chunk) in order.chunks(args.batch).enumerate() {
-            let step = (epoch * batches_per_epoch + b) as f64;
-            lr = args.lr * (1.0 - step / total_steps);
-            opt.set_learning_rate(lr);
-            let (h, m) = batch_tensors(&train, chunk, &mut buf)?;
-            let eps: Vec<f32> = (0..chunk.len() * cfg.latent_dim).map(|_| rng.normal() as f32).collect();
-            let eps = Tensor::from_vec(eps, (chunk.len(), cfg.latent_dim), &device)?;
-            let l = vae.loss(&h, &m, &eps)?;
-            opt.backward_step(&l.total)?;
-            let total = l.total.to_scalar::<f32>()? as f64;
-            ensure!(
-                total.is_finite(),
-                "the loss became non-finite in epoch {} batch {b}",
-                epoch + 1
-            );
-            let w = chunk.len() as f64;
-            sum.total += total * w;
-            sum.recon += l.recon.to_scalar::<f32>()? as f64 * w;
-            sum.kl += l.kl.to_scalar::<f32>()? as f64 * w;
-            bar.inc(1);
-            if b % 20 == 0 {
-                bar.set_message(format!("epoch {} loss {:.4}", epoch + 1, total));
-            }
-        }
-        let n = train.len() as f64;
-        let tr = Terms {
-            total: sum.total / n,
-            recon: sum.recon / n,
-            kl: sum.kl / n,
+        let mut step = Epoch {
+            args,
+            cfg: &cfg,
+            vae: &vae,
+            train: &train,
+            opt: &mut opt,
+            rng: &mut rng,
+            bar: &bar,
         };
+        let (tr, lr) = step.run(epoch, &mut order)?;
         let ho = evaluate_loss(&vae, &eval_set, args.batch)?;
         let mu = report::latent_means(&vae, &eval_idm, args.batch)?;
         let sep = report::separation(&eval_idm, &mu)?;
@@ -303,16 +229,8 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
             epochs_done, lr, tr.total, tr.recon, tr.kl, ho.recon, ho.kl, sep.accuracy, sep.knn_accuracy, wall
         ));
         checkpoint::write_atomic(&csv_path, csv.as_bytes())?;
-        let manifest = make_manifest(
-            args,
-            &cfg,
-            &train,
-            epochs_done,
-            wall,
-            evaluation_json(&sep, &ho, eval_set.len()),
-        );
-        checkpoint::save(&args.out_dir, &varmap, &manifest)
-            .with_context(|| format!("saving checkpoint {} in {}", args.name, args.out_dir.display()))?;
+        let evaluation = evaluation_json(&sep, &ho, eval_set.len());
+        save(args, &cfg, &train, &varmap, epochs_done, wall, evaluation)?;
         progress::println(
             &bar,
             format!(
@@ -336,21 +254,181 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     if last_sep.is_none() && epochs_done == 0 {
         bail!("no epoch was trained");
     }
-
-    // Final evaluation on every held-out window.
-    let ho = evaluate_loss(&vae, &heldout, args.batch)?;
-    let sep = report::write_reports(&vae, &heldout, &args.reports, &args.name)?;
-    let wall = prior_wall + start.elapsed().as_secs_f64();
-    let manifest = make_manifest(
+    finish(
         args,
         &cfg,
+        &vae,
+        &varmap,
         &train,
+        &heldout,
+        epochs_done,
+        (prior_wall, start),
+    )
+}
+
+/// The training and held-out windows of `--data` (the training ones cut to
+/// `--max-train`).
+fn load_windows(args: &PretrainVaeArgs) -> Result<(WindowSet, WindowSet)> {
+    let data = WindowSet::load(&args.data)?;
+    let mut train = data.split(0);
+    let heldout = data.split(1);
+    drop(data);
+    if let Some(max) = args.max_train
+        && train.len() > max
+    {
+        train = train.select(&(0..max).collect::<Vec<_>>());
+    }
+    ensure!(!train.is_empty(), "{} has no training windows", args.data.display());
+    ensure!(
+        heldout.len() >= 40,
+        "{} has too few held-out windows ({})",
+        args.data.display(),
+        heldout.len()
+    );
+    Ok((train, heldout))
+}
+
+/// With `--resume` and a checkpoint of the same config: its weights loaded
+/// into `varmap`, and the epochs done and wall time spent so far.
+fn resume(args: &PretrainVaeArgs, cfg: &VaeConfig, varmap: &VarMap) -> Result<(usize, f64)> {
+    if !(args.resume && checkpoint::exists(&args.out_dir, &args.name)) {
+        return Ok((0, 0.0));
+    }
+    let (m, bytes) = checkpoint::read(&args.out_dir, &args.name)?;
+    ensure!(m.kind == "vae", "checkpoint {} is a `{}`, not a vae", args.name, m.kind);
+    let saved: VaeConfig = serde_json::from_value(m.model.clone()).context("parsing the saved VAE config")?;
+    if &saved != cfg {
+        bail!(
+            "checkpoint {} was built with another VAE config ({saved:?}); cannot resume",
+            args.name
+        );
+    }
+    tjunction_core::nets::checkpoint::load_into(varmap, &bytes)
+        .with_context(|| format!("loading checkpoint {}", args.name))?;
+    let first_epoch = m.notes.get("epochs_done").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
+    println!("resuming {} after epoch {first_epoch}", args.name);
+    if first_epoch >= args.epochs {
+        println!("nothing to do: {first_epoch} of {} epochs already done", args.epochs);
+    }
+    Ok((first_epoch, m.wall_time_s))
+}
+
+/// The training CSV's text so far: the resumed run's rows, or the header.
+fn open_log(args: &PretrainVaeArgs, csv_path: &Path, first_epoch: usize) -> Result<String> {
+    std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
+    Ok(if first_epoch > 0 && csv_path.is_file() {
+        std::fs::read_to_string(csv_path).with_context(|| format!("reading {}", csv_path.display()))?
+    } else {
+        String::from(
+            "epoch,lr_end,train_loss,train_recon_mse,train_kl,heldout_recon_mse,heldout_kl,\
+             heldout_trait_accuracy,heldout_trait_accuracy_knn,wall_s\n",
+        )
+    })
+}
+
+/// One epoch's training: what it needs.
+struct Epoch<'a> {
+    args: &'a PretrainVaeArgs,
+    cfg: &'a VaeConfig,
+    vae: &'a Vae,
+    train: &'a WindowSet,
+    opt: &'a mut AdamW,
+    rng: &'a mut Rng,
+    bar: &'a indicatif::ProgressBar,
+}
+
+impl Epoch<'_> {
+    /// Trains epoch `epoch` over a fresh shuffle of `order`; its mean loss
+    /// terms and the learning rate it ended at.
+    fn run(&mut self, epoch: usize, order: &mut [usize]) -> Result<(Terms, f64)> {
+        let args = self.args;
+        let device = Device::Cpu;
+        let batches_per_epoch = self.train.len().div_ceil(args.batch);
+        let total_steps = (args.epochs * batches_per_epoch) as f64;
+        let mut buf = Vec::with_capacity(args.batch * HIST_OBS_DIM);
+        // Fisher–Yates with the seeded generator (reproducible shuffles).
+        for i in (1..order.len()).rev() {
+            let j = self.rng.below(i as u64 + 1) as usize;
+            order.swap(i, j);
+        }
+        let mut sum = Terms::default();
+        let mut lr = args.lr;
+        for (b, chunk) in order.chunks(args.batch).enumerate() {
+            let step = (epoch * batches_per_epoch + b) as f64;
+            lr = args.lr * (1.0 - step / total_steps);
+            self.opt.set_learning_rate(lr);
+            let (h, m) = batch_tensors(self.train, chunk, &mut buf)?;
+            let eps: Vec<f32> = (0..chunk.len() * self.cfg.latent_dim)
+                .map(|_| self.rng.normal() as f32)
+                .collect();
+            let eps = Tensor::from_vec(eps, (chunk.len(), self.cfg.latent_dim), &device)?;
+            let l = self.vae.loss(&h, &m, &eps)?;
+            self.opt.backward_step(&l.total)?;
+            let total = l.total.to_scalar::<f32>()? as f64;
+            ensure!(
+                total.is_finite(),
+                "the loss became non-finite in epoch {} batch {b}",
+                epoch + 1
+            );
+            let w = chunk.len() as f64;
+            sum.total += total * w;
+            sum.recon += l.recon.to_scalar::<f32>()? as f64 * w;
+            sum.kl += l.kl.to_scalar::<f32>()? as f64 * w;
+            self.bar.inc(1);
+            if b % 20 == 0 {
+                self.bar.set_message(format!("epoch {} loss {:.4}", epoch + 1, total));
+            }
+        }
+        let n = self.train.len() as f64;
+        let terms = Terms {
+            total: sum.total / n,
+            recon: sum.recon / n,
+            kl: sum.kl / n,
+        };
+        Ok((terms, lr))
+    }
+}
+
+/// Saves the checkpoint with its manifest.
+fn save(
+    args: &PretrainVaeArgs,
+    cfg: &VaeConfig,
+    train: &WindowSet,
+    varmap: &VarMap,
+    epochs_done: usize,
+    wall: f64,
+    evaluation: serde_json::Value,
+) -> Result<()> {
+    let manifest = make_manifest(args, cfg, train, epochs_done, wall, evaluation);
+    checkpoint::save(&args.out_dir, varmap, &manifest)
+        .with_context(|| format!("saving checkpoint {} in {}", args.name, args.out_dir.display()))
+}
+
+/// The final evaluation on every held-out window, its reports and the last
+/// checkpoint.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    args: &PretrainVaeArgs,
+    cfg: &VaeConfig,
+    vae: &Vae,
+    varmap: &VarMap,
+    train: &WindowSet,
+    heldout: &WindowSet,
+    epochs_done: usize,
+    (prior_wall, start): (f64, Instant),
+) -> Result<()> {
+    let ho = evaluate_loss(vae, heldout, args.batch)?;
+    let sep = report::write_reports(vae, heldout, &args.reports, &args.name)?;
+    let wall = prior_wall + start.elapsed().as_secs_f64();
+    save(
+        args,
+        cfg,
+        train,
+        varmap,
         epochs_done,
         wall,
         evaluation_json(&sep, &ho, heldout.len()),
-    );
-    checkpoint::save(&args.out_dir, &varmap, &manifest)
-        .with_context(|| format!("saving checkpoint {} in {}", args.name, args.out_dir.display()))?;
+    )?;
     println!(
         "saved {} after {epochs_done} epochs in {wall:.0} s: held-out trait accuracy {:.3} (k-NN {:.3}, \
          majority {:.3}), held-out mse {:.5}; reports in {}",
