@@ -341,53 +341,7 @@ pub fn plot_bars(
         let g = egos.iter().position(|e| *e == c.ego).unwrap_or(0);
         let x = g as f64 * (per as f64 + gap) + gap / 2.0 + idx[g] as f64;
         idx[g] += 1;
-        let [s, co, _] = c.rates;
-        for (lo, hi, col) in [(0.0, s, GREEN_600), (s, s + co, RED_400), (s + co, 1.0, BLUE_300)] {
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x + 0.08, lo), (x + 0.92, hi.min(1.0))],
-                    col.filled(),
-                )))
-                .map_err(|e| err(e.to_string()))?;
-        }
-        if let Some(sd) = c.sd {
-            for (at, d, dx) in [(s, sd[0], 0.4), (s + co, sd[1], 0.6)] {
-                let (lo, hi) = ((at - d).max(0.0), (at + d).min(1.0));
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        vec![(x + dx, lo), (x + dx, hi)],
-                        BLACK.stroke_width(2),
-                    )))
-                    .map_err(|e| err(e.to_string()))?;
-                for y in [lo, hi] {
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            vec![(x + dx - 0.1, y), (x + dx + 0.1, y)],
-                            BLACK,
-                        )))
-                        .map_err(|e| err(e.to_string()))?;
-                }
-            }
-        }
-        if let Some((_, top)) = ceilings.iter().find(|(set, _)| set == c.social) {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(x + 0.02, *top), (x + 0.98, *top)],
-                    BLACK.stroke_width(3),
-                )))
-                .map_err(|e| err(e.to_string()))?;
-        }
-        if let Some((_, at)) = causal.iter().find(|(set, _)| set == c.social) {
-            for k in 0..4 {
-                let x0 = x + 0.02 + k as f64 * 0.25;
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        vec![(x0, *at), (x0 + 0.15, *at)],
-                        GREY_700.stroke_width(3),
-                    )))
-                    .map_err(|e| err(e.to_string()))?;
-            }
-        }
+        draw_bar(&mut chart, c, x, ceilings, causal).map_err(err)?;
         label_pos.push((chart.backend_coord(&(x + 0.5, 0.0)).0, c.social, c.ood));
     }
     // Row 1 (y 4..~110): the set labels, rotated.
@@ -409,29 +363,107 @@ pub fn plot_bars(
             .map_err(|e| err(e.to_string()))?;
     }
     // Row 3 (y 165): the legend.
+    draw_legend(&bottom, !ceilings.is_empty(), !causal.is_empty()).map_err(err)?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+/// The chart of [`plot_bars`]: bars on `[0, groups) × [0, 1]`.
+type BarChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// One bar at `x`: its stacked rates, its spread over seeds, and the lines of
+/// its set's ceilings.
+fn draw_bar(
+    chart: &mut BarChart,
+    c: &Bar,
+    x: f64,
+    ceilings: &[(String, f64)],
+    causal: &[(String, f64)],
+) -> std::result::Result<(), String> {
+    let [s, co, _] = c.rates;
+    for (lo, hi, col) in [(0.0, s, GREEN_600), (s, s + co, RED_400), (s + co, 1.0, BLUE_300)] {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x + 0.08, lo), (x + 0.92, hi.min(1.0))],
+                col.filled(),
+            )))
+            .map_err(|e| e.to_string())?;
+    }
+    if let Some(sd) = c.sd {
+        for (at, d, dx) in [(s, sd[0], 0.4), (s + co, sd[1], 0.6)] {
+            let (lo, hi) = ((at - d).max(0.0), (at + d).min(1.0));
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x + dx, lo), (x + dx, hi)],
+                    BLACK.stroke_width(2),
+                )))
+                .map_err(|e| e.to_string())?;
+            for y in [lo, hi] {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(x + dx - 0.1, y), (x + dx + 0.1, y)],
+                        BLACK,
+                    )))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    if let Some((_, top)) = ceilings.iter().find(|(set, _)| set == c.social) {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(x + 0.02, *top), (x + 0.98, *top)],
+                BLACK.stroke_width(3),
+            )))
+            .map_err(|e| e.to_string())?;
+    }
+    if let Some((_, at)) = causal.iter().find(|(set, _)| set == c.social) {
+        for k in 0..4 {
+            let x0 = x + 0.02 + k as f64 * 0.25;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x0, *at), (x0 + 0.15, *at)],
+                    GREY_700.stroke_width(3),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
+/// The legend row: the three outcomes, then the ceiling's and the causal
+/// planner's lines where the figure has them.
+fn draw_legend(
+    bottom: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    ceiling: bool,
+    causal: bool,
+) -> std::result::Result<(), String> {
     let legend = [("success", GREEN_600), ("collision", RED_400), ("timeout", BLUE_300)];
     for (i, (name, col)) in legend.iter().enumerate() {
         let x0 = 560 + i as i32 * 120;
         bottom
             .draw(&Rectangle::new([(x0, 166), (x0 + 16, 180)], col.filled()))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         bottom
             .draw(&Text::new(*name, (x0 + 22, 165), ("sans-serif", 15)))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
     }
-    if !ceilings.is_empty() {
+    if ceiling {
         let x0 = 560 + legend.len() as i32 * 120;
         bottom
             .draw(&PathElement::new(
                 vec![(x0, 173), (x0 + 16, 173)],
                 BLACK.stroke_width(3),
             ))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         bottom
             .draw(&Text::new("ceiling (oracle)", (x0 + 22, 165), ("sans-serif", 15)))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
     }
-    if !causal.is_empty() {
+    if causal {
         let x0 = 560 + legend.len() as i32 * 120 + 170;
         for k in 0..2 {
             bottom
@@ -439,13 +471,12 @@ pub fn plot_bars(
                     vec![(x0 + k * 10, 173), (x0 + k * 10 + 6, 173)],
                     GREY_700.stroke_width(3),
                 ))
-                .map_err(|e| err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
         }
         bottom
             .draw(&Text::new("causal planner", (x0 + 22, 165), ("sans-serif", 15)))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
     }
-    root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
 
