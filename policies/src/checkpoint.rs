@@ -11,6 +11,9 @@ use tjunction_core::nets::manifest::Manifest;
 /// Where the shipped checkpoints live, relative to the workspace root.
 pub const DEFAULT_DIR: &str = "policies/checkpoints";
 
+/// Where the reports go by default (every command's `--reports`).
+pub const DEFAULT_REPORTS: &str = "policies/reports";
+
 /// Paths of checkpoint `name` in `dir`: (weights, manifest).
 pub fn paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
     (

@@ -26,13 +26,13 @@ pub const ROOFLINE_GFLOPS_PER_CORE: f64 = 100.0;
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchTrainArgs {
     /// Parallel environments.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = crate::train::ego::args::DEFAULT_ENVS)]
     pub envs: usize,
     /// Rollout length.
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, default_value_t = crate::train::ego::args::DEFAULT_STEPS)]
     pub steps: usize,
     /// Hidden units.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = crate::train::ego::args::DEFAULT_HIDDEN)]
     pub hidden: usize,
     /// Timed updates (after 2 warm-up updates).
     #[arg(long, default_value_t = 10)]

@@ -58,7 +58,7 @@ pub struct CrossEvalArgs {
     #[arg(long)]
     pub egos_from: Option<PathBuf>,
     /// Report directory.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
     /// Evaluate each ego wearing the safety layer (`eval --shield`), as rows
     /// `EGO+shield` beyond the paper (the ego's own out-of-distribution

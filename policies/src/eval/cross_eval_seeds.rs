@@ -24,7 +24,7 @@ pub struct CrossEvalSeedsArgs {
     #[arg(long = "table", required = true)]
     pub tables: Vec<String>,
     /// Directory of the merged table, the summary and the plot.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
 }
 

@@ -48,7 +48,7 @@ pub struct SocialReportArgs {
     #[arg(long, default_value = crate::checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
     /// Report directory.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
     /// The ego driving in the KL and reward runs.
     #[arg(long, default_value = "ego_liu2022")]

@@ -36,7 +36,7 @@ pub struct VaeReportArgs {
     #[arg(long, default_value = "vae")]
     pub name: String,
     /// Where to write `{name}_separation.csv` and `{name}_latent.png`.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
 }
 

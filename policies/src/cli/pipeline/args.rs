@@ -16,7 +16,7 @@ pub struct PipelineArgs {
     #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
     /// Report directory.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
     /// Where collected training data goes (ignored by git).
     #[arg(long, default_value = "data")]

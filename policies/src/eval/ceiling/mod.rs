@@ -52,7 +52,7 @@ pub struct OracleArgs {
     #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
     /// Report directory: `oracle.csv` and `oracle.json` go there.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
 }
 

@@ -8,6 +8,13 @@ use crate::train::selection::SelectArgs;
 use crate::train::shards::DEFAULT_ROLLOUT_SHARDS;
 use std::path::{Path, PathBuf};
 
+/// Worlds of a `train-ego` rollout by default (`bench-train` measures the same).
+pub const DEFAULT_ENVS: usize = 64;
+/// Steps of a `train-ego` rollout by default.
+pub const DEFAULT_STEPS: usize = 32;
+/// Hidden units of the ego network by default.
+pub const DEFAULT_HIDDEN: usize = 64;
+
 /// The ego's training reward (`train-ego --reward`).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EgoReward {
@@ -36,7 +43,7 @@ pub struct TrainEgoArgs {
     #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
     /// Report directory (training curves).
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
     /// Trait VAE checkpoint to use, frozen; `none` trains an ego without trait inference.
     /// Ignored with `--traits labels`.
@@ -63,13 +70,13 @@ pub struct TrainEgoArgs {
     #[arg(long, default_value_t = 4_000_000)]
     pub samples: u64,
     /// Parallel environments.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = DEFAULT_ENVS)]
     pub envs: usize,
     /// Rollout length (steps per environment per update).
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, default_value_t = DEFAULT_STEPS)]
     pub steps: usize,
     /// Hidden units.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = DEFAULT_HIDDEN)]
     pub hidden: usize,
     /// Learning rate and PPO update options.
     #[command(flatten)]

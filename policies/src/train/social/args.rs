@@ -17,7 +17,7 @@ pub struct SocialCommon {
     #[arg(long, default_value = checkpoint::DEFAULT_DIR)]
     pub checkpoints: PathBuf,
     /// Report directory (training curves and evaluations).
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
     /// The ego checkpoint driving during training (greedy).
     #[arg(long, default_value = "ego_liu2022")]

@@ -67,7 +67,7 @@ pub struct PretrainVaeArgs {
     #[arg(long, default_value = "vae")]
     pub name: String,
     /// Directory of the CSV log and the reports.
-    #[arg(long, default_value = "policies/reports")]
+    #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
     /// Continue from the checkpoint's last saved epoch (Adam's moments
     /// restart; the learning-rate schedule continues).
