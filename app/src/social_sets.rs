@@ -1,5 +1,5 @@
 //! The cross-evaluation's learned social sets that the viewer can drive
-//! (`social_set` in `policies/src/social/mod.rs`, paper §V-C): the
+//! (`social_set` in `policies/src/drivers.rs`, paper §V-C): the
 //! checkpoints that drive every social car and the β distribution new cars
 //! draw from. The A2C sets are a network per integer β, each car driven by
 //! the one nearest to its β (so dragging an A2C car's β past a half-integer
