@@ -140,7 +140,7 @@ def module_of(src: pathlib.Path, p: pathlib.Path) -> tuple[str, ...]:
     return tuple(parts)
 
 
-USE = re.compile(r"\buse\s+([^;]+);", re.S)
+USE = re.compile(r"(\bpub(?:\([^)]*\))?\s+)?\buse\s+([^;]+);", re.S)
 PATH = re.compile(r"\b((?:crate|super|self)(?:::[A-Za-z_][A-Za-z_0-9]*)+)")
 
 
@@ -176,9 +176,17 @@ def imported_files(src, mods, p, code) -> set[pathlib.Path]:
     here = module_of(src, p)
     text = "\n".join(code)
     paths = []
+    # A re-export (`pub use`) is not an import: it names the item for others.
     for m in USE.finditer(text):
-        paths.extend(expand(m.group(1)))
+        if not m.group(1):
+            paths.extend(expand(m.group(2)))
+    text = USE.sub(" ", text)
     paths.extend(m.group(1) for m in PATH.finditer(text))
+    # Paths relative to this module: `child::item`, after `mod child;`.
+    children = {k[-1] for k in mods if len(k) == len(here) + 1 and k[: len(here)] == here}
+    if children:
+        rel = re.compile(r"(?<![:\w])((?:" + "|".join(sorted(children)) + r")(?:::[A-Za-z_][A-Za-z_0-9]*)+)")
+        paths.extend("self::" + m.group(1) for m in rel.finditer(text))
     found = set()
     for path in paths:
         segs = path.split("::")
