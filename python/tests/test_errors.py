@@ -88,3 +88,41 @@ def test_spawn_cap_is_a_clear_error():
             if not par.agents:
                 par.reset()
             par.step({a: 2 for a in par.agents})
+
+
+def test_calls_out_of_order_and_non_integer_actions_are_refused():
+    env = tjunction.TJunctionEnv()
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(0)
+    env.reset(seed=0)
+    for bad in (1.5, 1.0, True, np.float32(2.0), np.array([0, 1])):
+        with pytest.raises((TypeError, ValueError), match="integer|one action"):
+            env.step(bad)
+    # The env is usable after a rejected call, and takes integer kinds.
+    for a in (np.int64(2), np.array(1), 0):
+        env.step(a)
+    term = trunc = False
+    while not (term or trunc):
+        _, _, term, trunc, _ = env.step(2)
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        env.step(0)
+    env.reset()
+    env.step(0)
+
+    venv = tjunction.TJunctionVectorEnv(num_envs=4)
+    with pytest.raises(RuntimeError, match="before reset"):
+        venv.step(np.zeros(4, dtype=np.int64))
+    venv.reset(seed=0)
+    with pytest.raises(TypeError, match="dtype float64"):
+        venv.step(np.array([0.5, 1, 2, 0]))
+    venv.step(np.array([0, 1, 2, 0]))
+
+    par = tjunction.parallel_env()
+    with pytest.raises(RuntimeError, match="call reset"):
+        par.step({"ego": 0})
+    par.reset(seed=0)
+    with pytest.raises(ValueError, match=r"not in this step: \['car_99'\]"):
+        par.step({**{a: 0 for a in par.agents}, "car_99": 0})
+    with pytest.raises(TypeError, match="integer"):
+        par.step({a: 1.5 for a in par.agents})
+    par.step({a: 0 for a in par.agents})

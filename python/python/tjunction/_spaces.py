@@ -121,3 +121,15 @@ def make_worlds(num_envs: int, social, con_prob, beta, reward, latents, checkpoi
 
 
 OUTCOMES = {-1: None, 0: "success", 1: "collision", 2: "offroad", 3: "timeout", 4: "deadlock"}
+
+
+def int_action(action) -> int:
+    """``action`` as the integer it names; a float, a bool or an array of
+    more than one value is refused (a float would be truncated silently)."""
+    if isinstance(action, np.ndarray):
+        if action.size != 1:
+            raise ValueError(f"one action is needed, got an array of shape {action.shape}")
+        action = action.reshape(())[()]
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+        raise TypeError(f"an action must be an integer 0, 1 or 2, got {action!r} ({type(action).__name__})")
+    return int(action)

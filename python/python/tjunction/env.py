@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from . import _core
-from ._spaces import LATENT_DIM, MAX_SOCIAL, OUTCOMES, ego_space, make_worlds
+from ._spaces import LATENT_DIM, MAX_SOCIAL, OUTCOMES, ego_space, int_action, make_worlds
 
 _L = _core.LAYOUT
 _SELF, _MASK = _L["EGO_SELF_DIM"], _L["EGO_MASK_OFFSET"]
@@ -65,6 +65,8 @@ class TJunctionEnv(gym.Env):
         self.action_space = gym.spaces.Discrete(3)
         self._act = np.zeros(1, dtype=np.int64)
         self._seeded = False
+        # None before the first reset, then whether the episode has ended.
+        self._ended: bool | None = None
         self.social = social
 
     def _obs(self) -> dict:
@@ -102,10 +104,22 @@ class TJunctionEnv(gym.Env):
             self._seeded = True
         else:
             self._core.reset(None)
+        self._ended = False
         return self._obs(), self._info()
 
     def step(self, action):
-        """One step of 0.1 s with the ego's desired speed ``action``."""
-        self._act[0] = action
+        """One step of 0.1 s with the ego's desired speed ``action`` (an
+        integer 0, 1 or 2). Refused before the first ``reset()`` and after
+        the episode has ended, until the next ``reset()``."""
+        if self._ended is None:
+            raise RuntimeError("TJunctionEnv.step() before reset(): call reset() first")
+        if self._ended:
+            raise RuntimeError(
+                "the episode has ended (terminated or truncated): call reset() before stepping again"
+            )
+        self._act[0] = int_action(action)
         self._core.step(self._act)
-        return self._obs(), self._reward.item(), self._term.item(), self._trunc.item(), self._info()
+        term, trunc = self._term.item(), self._trunc.item()
+        self._ended = term or trunc
+        return self._obs(), self._reward.item(), term, trunc, self._info()
+

@@ -10,7 +10,17 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from . import _core
-from ._spaces import EGO_OBS_DIM, MAX_SOCIAL, OUTCOMES, SOCIAL_OBS_DIM, ego_space, ego_views, scenario, social_space
+from ._spaces import (
+    EGO_OBS_DIM,
+    MAX_SOCIAL,
+    OUTCOMES,
+    SOCIAL_OBS_DIM,
+    ego_space,
+    ego_views,
+    int_action,
+    scenario,
+    social_space,
+)
 
 _L = _core.LAYOUT
 
@@ -154,14 +164,17 @@ class TJunctionParallelEnv(ParallelEnv):
     def step(self, actions: dict):
         """Steps every agent with ``actions`` (one per agent in ``agents``)."""
         if not self.agents:
-            raise RuntimeError("the episode has ended: call reset() first")
+            raise RuntimeError("no agents to step (before the first reset() or after the episode ended): call reset() first")
+        unknown = [a for a in actions if a not in self.agents]
+        if unknown:
+            raise ValueError(f"actions for agents that are not in this step: {unknown} (agents: {self.agents})")
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"no action for agents {missing}")
         self._social_actions[:] = 0
         for slot, agent in self._slot_agent.items():
-            self._social_actions[slot - 1] = actions[agent]
-        ended = self._core.step(int(actions["ego"]), self._social_actions)
+            self._social_actions[slot - 1] = int_action(actions[agent])
+        ended = self._core.step(int_action(actions["ego"]), self._social_actions)
         b = self._b
         before = list(self.agents)
         rewards, terms, truncs = {}, {}, {}

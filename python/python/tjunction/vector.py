@@ -82,6 +82,14 @@ class TJunctionVectorEnv(VectorEnv):
         return self._obs, self._info
 
     def step(self, actions):
-        """Steps every world with ``actions`` ``[N]`` (0, 1 or 2 each)."""
-        self._core.step(np.asarray(actions))
+        """Steps every world with ``actions`` ``[N]`` (integers 0, 1 or 2);
+        refused before the first ``reset()``."""
+        if not self._seeded:
+            raise RuntimeError("TJunctionVectorEnv.step() before reset(): call reset() first")
+        actions = np.asarray(actions)
+        if actions.dtype.kind not in "iu":
+            raise TypeError(
+                f"actions must be integers 0, 1 or 2 (desired speed 0, 0.5, 3 m/s), got dtype {actions.dtype}"
+            )
+        self._core.step(actions)
         return self._obs, self._reward, self._term, self._trunc, self._info
