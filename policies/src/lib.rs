@@ -6,25 +6,25 @@
 //! each. Data flows one way: `train` writes checkpoints, `eval` and `bench`
 //! read them, `cli` wires the commands to both.
 
-/// Checkpoint files: safetensors weights and JSON manifests, written atomically.
+// Checkpoint files: safetensors weights and JSON manifests, written atomically.
 pub mod checkpoint;
-/// The drivers a social set or an ego name stands for, loaded from checkpoints.
+// The drivers a social set or an ego name stands for, loaded from checkpoints.
 pub mod drivers;
-/// CSV logs and PNG plots.
+// CSV logs and PNG plots.
 pub mod plot;
-/// Progress bars that also work in log files.
+// Progress bars that also work in log files.
 pub mod progress;
-/// The process's thread layout and allocator.
+// The process's thread layout and allocator.
 pub mod threads;
 
-/// Training: the shared PPO loop, then the ego, the social drivers and the trait VAE.
+// Training: the shared PPO loop, then the ego, the social drivers and the trait VAE.
 pub mod train;
 
-/// Evaluation: episodes, the cross-evaluation, the dial, the ceilings and the reports.
+// Evaluation: episodes, the cross-evaluation, the dial, the ceilings and the reports.
 pub mod eval;
 
-/// Throughput benchmarks of the trainer.
+// Throughput benchmarks of the trainer.
 pub mod bench;
 
-/// The command line and the end-to-end pipeline.
+// The command line and the end-to-end pipeline.
 pub mod cli;

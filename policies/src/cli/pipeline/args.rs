@@ -1,5 +1,5 @@
 //! `pipeline`'s options ([`PipelineArgs`]) and how a stage builds the
-//! options of the command it runs ([`defaults`]).
+//! options of the command it runs (`defaults`).
 
 use crate::checkpoint;
 use anyhow::{Context, Result};

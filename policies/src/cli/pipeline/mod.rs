@@ -24,8 +24,8 @@
 //! drivers and `ego_ma2020` stay one seed.
 //!
 //! One file a part: the options ([`args`]), the recipes and budgets
-//! ([`recipes`]), the stages ([`stages`]), what marks one done
-//! ([`outputs`]) and what each runs ([`jobs`]).
+//! (`recipes`), the stages (`stages`), what marks one done (`outputs`) and
+//! what each runs (`jobs`).
 
 pub mod args;
 mod jobs;

@@ -1,5 +1,5 @@
 //! The ego checkpoint's manifest: what trained it, on what, how it was
-//! selected and evaluated ([`write_checkpoint`]).
+//! selected and evaluated (`write_checkpoint`).
 
 use super::args::{TrainEgoArgs, validation_note};
 use super::resume::ResumeMeta;

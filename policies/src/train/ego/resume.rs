@@ -1,5 +1,5 @@
 //! The ego trainer's resume state: its counters and selection bookkeeping
-//! ([`ResumeMeta`]) beside the weights and the optimisers' moments, and
+//! (`ResumeMeta`) beside the weights and the optimisers' moments, and
 //! whether a state on disk is a cut-off run of a given recipe ([`cut_off`]).
 
 use super::trainer::EgoTrainer;

@@ -1,4 +1,4 @@
-//! One social training stage ([`run_job`]): its model and optimiser,
+//! One social training stage (`run_job`): its model and optimiser,
 //! resumed where a killed run stopped, the loop of collecting finished
 //! episodes and updating, the training log, and the checkpoint with its
 //! manifest and training-window evaluation.

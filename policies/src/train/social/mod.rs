@@ -10,7 +10,7 @@
 //! with a manifest recording the command, seed, samples, wall time and an
 //! evaluation over the last training window, a CSV log and a PNG curve.
 //!
-//! Every stage trains on finished episodes ([`super::episodes`]): returns
+//! Every stage trains on finished episodes ([`episodes`]): returns
 //! and GAE run over the whole episode (no bootstrap where a rollout cuts
 //! it), and with `--ego-reward shared` the ego's reward reaches every car
 //! that shared it.

@@ -1,4 +1,4 @@
-//! A social stage's resume state ([`SocialResume`]) and whether a state on
+//! A social stage's resume state (`SocialResume`) and whether a state on
 //! disk is a cut-off run of a given budget ([`discard_unless_cut_off`]).
 
 use anyhow::{Context, Result};

@@ -1,5 +1,5 @@
 //! The social training stages: the guides, the meta-policy (and its
-//! ablation), the A2C drivers, each a [`Job`] for [`super::job::run_job`],
+//! ablation), the A2C drivers, each a `Job` for `job::run_job`,
 //! and `train-social`, which runs them all and writes the reports.
 
 use super::args::{SocialCommon, TrainA2cArgs, TrainGuidesArgs, TrainMetaArgs, TrainSocialArgs};

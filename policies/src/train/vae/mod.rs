@@ -1,7 +1,7 @@
 //! The trait-inference VAE pipeline (`method.md` §5, step 5 of §6):
 //! [`collect()`] records labelled history windows of IDM social cars while
 //! the ego waits, [`train`] pretrains the VAE on them and saves the `vae`
-//! checkpoint, and [`report`] measures how well the latent mean μ
+//! checkpoint, and [`crate::eval::vae_report`] measures how well the latent mean μ
 //! separates the two traits on held-out episodes (also on its own, for a
 //! saved checkpoint: `vae-report`).
 //!
