@@ -36,7 +36,7 @@
 
 use super::gru::Gru;
 use crate::obs::{EGO_MASK_OFFSET, EGO_NODE_DIM, EGO_NODES, EGO_NODES_OFFSET, EGO_SELF_DIM};
-use crate::sim::world::SLOTS_PER_LANE;
+use crate::sim::slots::SLOTS_PER_LANE;
 use crate::sim::{MAX_SOCIAL, N_ACTIONS, N_SLOTS};
 use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear, linear_no_bias};

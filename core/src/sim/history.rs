@@ -4,7 +4,7 @@
 //! The world records into it after every step; `obs::history` turns it
 //! into normalised 20-step windows for the VAE.
 
-use super::world::N_SLOTS;
+use super::slots::N_SLOTS;
 
 /// Length of a history window (steps).
 pub const HISTORY_LEN: usize = 20;

@@ -7,13 +7,12 @@ pub mod ego_path;
 pub mod geometry;
 pub mod history;
 pub mod idm;
+pub mod slots;
 pub mod traits;
 pub mod world;
 
 pub use config::{BetaDist, RewardConfig, ScenarioConfig, SocialMix};
 pub use geometry::Lane;
+pub use slots::{EGO, MAX_SOCIAL, N_SLOTS};
 pub use traits::Trait;
-pub use world::{
-    ACTION_SPEEDS, AgentEvent, Contact, Driver, EGO, EgoPathState, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Outcome, StepOutput,
-    World,
-};
+pub use world::{ACTION_SPEEDS, AgentEvent, Contact, Driver, EgoPathState, N_ACTIONS, Outcome, StepOutput, World};

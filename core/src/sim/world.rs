@@ -2,9 +2,8 @@
 //! slots, with reset, the step of `scenario.md` §2.3, rewards and done flags
 //! per agent, and a small scripting API for tests and the app.
 //!
-//! Slot 0 is the ego; slots 1..=6 hold lower-lane cars and 7..=12
-//! upper-lane cars (the original's vehicle IDs). Everything is in fixed
-//! arrays, so a step allocates nothing.
+//! Vehicles live in the slots of [`super::slots`] (re-exported here).
+//! Everything is in fixed arrays, so a step allocates nothing.
 
 use super::config::{ScenarioConfig, validate_beta};
 use super::ego_controller;
@@ -12,6 +11,7 @@ use super::ego_path::{self, START_S};
 use super::geometry::{self, CAR_RADIUS, Interval, Lane, MAX_SPEED};
 use super::history::{History, HistoryEntry};
 use super::idm::{self, DEFAULT_S0, FRONT_MIN_DIST, FRONT_MIN_OVERLAP, Front, IDM};
+pub use super::slots::{EGO, MAX_SOCIAL, N_SLOTS, SLOTS_PER_LANE};
 use super::traits::{EgoRelation, Trait, V_DES0};
 use crate::error::{Result, SimError};
 use crate::rng::Rng;
@@ -19,14 +19,6 @@ use glam::DVec2;
 use std::f64::consts::FRAC_PI_2;
 use std::hint::select_unpredictable;
 
-/// Number of social vehicle slots.
-pub const MAX_SOCIAL: usize = 12;
-/// Number of vehicle slots, the ego's included.
-pub const N_SLOTS: usize = MAX_SOCIAL + 1;
-/// The ego's slot.
-pub const EGO: usize = 0;
-/// Slots per lane.
-pub const SLOTS_PER_LANE: usize = MAX_SOCIAL / 2;
 /// The discrete action space of every agent: desired speed (m/s).
 pub const ACTION_SPEEDS: [f64; 3] = [0.0, 0.5, 3.0];
 /// Number of actions.
