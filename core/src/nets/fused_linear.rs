@@ -8,8 +8,8 @@
 //! a PPO update). The heads, the graph encoder's own-state layer and the
 //! GRU's input projection go through this op.
 
+use super::cpu_gemm::gemm_layouts;
 use super::fused_agg::contiguous;
-use super::gru::gemm_layouts;
 use candle_core::{CpuStorage, CustomOp3, DType, Layout, Result, Shape, Storage, Tensor};
 
 /// How the weight is stored.

@@ -11,11 +11,11 @@
 //! ride in the matmuls as a row of ones, and everything is two gemms forward
 //! and four backward. The node features are data (no gradient).
 
+use super::cpu_gemm::{gemm, gemm_t};
 use super::fused_agg::{
     argmax_runs, contiguous, lane_mask, max_mean_backward_with_arg, max_mean_forward, max_mean_forward_arg,
     present_runs,
 };
-use super::gru::{gemm, gemm_t};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
 /// Sizes of the fused node path; the presence mask is data, not an input.

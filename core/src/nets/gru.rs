@@ -12,6 +12,7 @@
 //! h' = (1 − z) ⊙ n + z ⊙ h. The fused ops' σ and tanh are the vectorisable
 //! approximations of [`super::fast_math`]; the reference unroll uses candle's.
 
+use super::cpu_gemm::{gemm, gemm_t};
 use super::fast_math::{sigmoid, tanh};
 use super::fused_agg::contiguous;
 use candle_core::{CpuStorage, CustomOp3, D, Layout, Module, Result, Shape, Tensor};
@@ -131,55 +132,6 @@ struct GruSeq {
     /// `[T·B]`: the state is multiplied by this before step t (0 = reset).
     keep: Vec<f32>,
     t_len: usize,
-}
-
-/// `[m, k] × [k, n]` of contiguous row-major f32 storages through candle's
-/// CPU gemm: it picks its SIMD kernels at run time, which plain loops here
-/// cannot (the crate is built for baseline x86-64 and forbids unsafe); with
-/// loops the op was only 1.15× faster than the stepwise unroll.
-pub(crate) fn gemm(lhs: &CpuStorage, rhs: &CpuStorage, m: usize, k: usize, n: usize) -> Result<Vec<f32>> {
-    gemm_t(lhs, false, rhs, false, m, k, n)
-}
-
-/// `[m, k] × [k, n]` where an operand flagged transposed is stored as its
-/// contiguous transpose (`[k, m]`, `[n, k]`): gemm reads it through strides,
-/// no copy.
-pub(crate) fn gemm_t(
-    lhs: &CpuStorage,
-    lhs_t: bool,
-    rhs: &CpuStorage,
-    rhs_t: bool,
-    m: usize,
-    k: usize,
-    n: usize,
-) -> Result<Vec<f32>> {
-    let layout = |rows: usize, cols: usize, t: bool| -> Result<Layout> {
-        if t {
-            Layout::contiguous((cols, rows)).transpose(0, 1)
-        } else {
-            Ok(Layout::contiguous((rows, cols)))
-        }
-    };
-    gemm_layouts(lhs, &layout(m, k, lhs_t)?, rhs, &layout(k, n, rhs_t)?, m, k, n)
-}
-
-/// `[m, k] × [k, n]` with each operand read through its own layout (offsets
-/// and strides, a transposed view included): storages borrowed from
-/// tensors, no copy.
-pub(crate) fn gemm_layouts(
-    lhs: &CpuStorage,
-    lhs_layout: &Layout,
-    rhs: &CpuStorage,
-    rhs_layout: &Layout,
-    m: usize,
-    k: usize,
-    n: usize,
-) -> Result<Vec<f32>> {
-    use candle_core::backend::BackendStorage;
-    match lhs.matmul(rhs, (1, m, n, k), lhs_layout, rhs_layout)? {
-        CpuStorage::F32(v) => Ok(v),
-        other => candle_core::bail!("fused op: gemm returned {:?}", other.dtype()),
-    }
 }
 
 impl GruSeq {

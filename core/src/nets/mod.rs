@@ -3,6 +3,7 @@
 //!
 //! - [`graph_encoder`]: per-node encoder and masked aggregation to the observer.
 //! - [`fast_math`]: vectorisable tanh and sigmoid, and a differentiable tanh op on them.
+//! - `cpu_gemm`: the matrix products of the fused ops' CPU kernels.
 //! - [`fused_agg`]: the fused masked max/mean aggregation op (custom forward and backward).
 //! - [`fused_linear`]: a linear layer with its bias as one fused op (custom backward).
 //! - [`fused_nodes`]: the encoder's whole per-node path (node MLP, messages, aggregation) as one fused op.
@@ -14,6 +15,7 @@
 //! - [`checkpoint`], [`manifest`]: safetensors bytes with checks, and their JSON manifests.
 
 pub mod checkpoint;
+mod cpu_gemm;
 pub mod fast_math;
 pub mod fused_agg;
 pub mod fused_linear;
