@@ -1,0 +1,307 @@
+//! The step of `scenario.md` §2.3: every driver acts on the pre-step
+//! state, the state is integrated, then collisions, goals, rewards, and
+//! the removal and spawning of cars.
+
+use super::ego_box::EgoBox;
+use super::{ACTION_SPEEDS, AgentEvent, Contact, Driver, EgoPathState, N_ACTIONS, Outcome, StepOutput, World};
+use crate::error::{Result, SimError};
+use crate::sim::ego_controller;
+use crate::sim::ego_path;
+use crate::sim::geometry::{self, CAR_RADIUS, Interval, Lane, MAX_SPEED};
+use crate::sim::idm::{self, DEFAULT_S0, IDM};
+use crate::sim::slots::{EGO, MAX_SOCIAL, N_SLOTS};
+use crate::sim::traits::EgoRelation;
+use glam::DVec2;
+
+impl World {
+    /// Advances the episode by one step of `dt`.
+    ///
+    /// `ego_action` indexes [`ACTION_SPEEDS`]; `social_actions[k]` is the
+    /// action of slot `k + 1` and is used only for cars with an external
+    /// driver. Refuses bad actions and steps after the episode ended.
+    pub fn step(&mut self, ego_action: u8, social_actions: &[u8]) -> Result<&StepOutput> {
+        if social_actions.len() != MAX_SOCIAL {
+            return Err(SimError::BadLength {
+                name: "social_actions",
+                got: social_actions.len(),
+                expected: MAX_SOCIAL,
+            });
+        }
+        if ego_action as usize >= N_ACTIONS {
+            return Err(SimError::InvalidAction {
+                agent: "ego".into(),
+                action: ego_action,
+                n: N_ACTIONS,
+            });
+        }
+        let bad = |i: usize| {
+            self.present[i] & (self.driver[i] == Driver::External) & (social_actions[i - 1] as usize >= N_ACTIONS)
+        };
+        if let Some(i) = (1..N_SLOTS).find(|&i| bad(i)) {
+            return Err(SimError::InvalidAction {
+                agent: format!("social slot {i}"),
+                action: social_actions[i - 1],
+                n: N_ACTIONS,
+            });
+        }
+        if self.done {
+            return Err(SimError::InvalidSlot {
+                slot: EGO,
+                reason: "episode is over: reset the world first",
+            });
+        }
+        let dt = self.cfg.dt;
+        let (cars, n_cars) = self.present_cars();
+        let cars = &cars[..n_cars];
+        let mut out = StepOutput {
+            active: self.present,
+            ..StepOutput::default()
+        };
+
+        // 1–2. Every driver acts on the pre-step state.
+        let pre = self.ego_box;
+        let ego_vel = self.velocity(EGO);
+        let mut braking = false;
+        // The car that fired the brake, for the deadlock rule.
+        let mut blocker = EGO;
+        if self.cfg.brake_enabled {
+            let reach = 2.0 * CAR_RADIUS + self.cfg.brake_concern;
+            // A car whose box is surely beyond the concern distance (by a
+            // lower bound of the distance, with a margin far above rounding)
+            // cannot fire the brake: the exact box distance is then skipped,
+            // with the same outcome.
+            let clear = self.cfg.brake_concern + 1e-9;
+            for &j in cars {
+                let j = j as usize;
+                let c = self.position(j);
+                if (c - self.position(EGO)).length_squared() > reach * reach {
+                    continue;
+                }
+                if pre.distance_lower_bound(c) > clear {
+                    continue;
+                }
+                let other = geometry::aabb_corners(c);
+                if ego_controller::unsafe_with(
+                    &pre.corners,
+                    ego_vel,
+                    &other,
+                    self.velocity(j),
+                    self.cfg.brake_concern,
+                    self.cfg.brake_safe,
+                ) {
+                    braking = true;
+                    blocker = j;
+                    break;
+                }
+            }
+        }
+        let e = self.ego;
+        let acc = if braking {
+            ego_controller::brake(e.v_s, e.v_t)
+        } else {
+            ego_controller::track(ACTION_SPEEDS[ego_action as usize], e.v_s, e.t, e.v_t)
+        };
+        let mut ax = [0.0; N_SLOTS];
+        let mut ay = [0.0; N_SLOTS];
+        for &i in cars {
+            let i = i as usize;
+            ax[i] = self.social_accel(i, social_actions[i - 1], &pre);
+            let lane_y = Lane::of_y(self.y[i]).center_y();
+            ay[i] = (2.0 * (lane_y - self.y[i]) - 2.0 * self.vy[i]).clamp(-1.0, 1.0);
+        }
+
+        // 3. Integrate (trapezoid on position).
+        for &i in cars {
+            let i = i as usize;
+            let (mut nvx, mut nvy) = (self.vx[i] + ax[i] * dt, self.vy[i] + ay[i] * dt);
+            let sp2 = nvx * nvx + nvy * nvy;
+            if sp2 > MAX_SPEED * MAX_SPEED {
+                let k = MAX_SPEED / sp2.sqrt();
+                nvx *= k;
+                nvy *= k;
+            }
+            self.x[i] += 0.5 * (self.vx[i] + nvx) * dt;
+            self.y[i] += 0.5 * (self.vy[i] + nvy) * dt;
+            self.vx[i] = nvx;
+            self.vy[i] = nvy;
+        }
+        let (mut nvs, mut nvt) = (e.v_s + acc.a_s * dt, e.v_t + acc.a_t * dt);
+        let sp2 = nvs * nvs + nvt * nvt;
+        if sp2 > MAX_SPEED * MAX_SPEED {
+            let k = MAX_SPEED / sp2.sqrt();
+            nvs *= k;
+            nvt *= k;
+        }
+        self.set_ego_state(EgoPathState {
+            s: e.s + 0.5 * (e.v_s + nvs) * dt,
+            t: e.t + 0.5 * (e.v_t + nvt) * dt,
+            v_s: nvs,
+            v_t: nvt,
+        });
+        out.ego_braked = braking;
+        // Brake-locked at rest beside a car at rest: nothing can move again.
+        let at_rest = |vx: f64, vy: f64| vx * vx + vy * vy < 1e-6;
+        let locked = braking && at_rest(nvs, nvt) && at_rest(self.vx[blocker], self.vy[blocker]);
+        self.locked_steps = if locked { self.locked_steps + 1 } else { 0 };
+        let deadlock = self.cfg.deadlock_steps > 0 && self.locked_steps >= self.cfg.deadlock_steps;
+
+        // 4–6. Collisions, off-road, goal.
+        let ego_c = self.ego_box.corners;
+        let ego_p = self.position(EGO);
+        let mut ego_hit = false;
+        let mut social_failed = [false; N_SLOTS];
+        for (k, &i) in cars.iter().enumerate() {
+            let i = i as usize;
+            let c = self.position(i);
+            if (c - ego_p).length_squared() <= 4.0 * CAR_RADIUS * CAR_RADIUS
+                && geometry::boxes_intersect(&ego_c, &geometry::aabb_corners(c))
+            {
+                if !ego_hit {
+                    self.ego_contact = Some(Contact {
+                        slot: i,
+                        driver: self.driver[i],
+                        beta: self.beta[i],
+                        speed: DVec2::new(self.vx[i], self.vy[i]).length(),
+                    });
+                }
+                ego_hit = true;
+                social_failed[i] = true;
+            }
+            // Without branches: which pairs touch is data the predictor
+            // cannot learn.
+            for &j in &cars[k + 1..] {
+                let j = j as usize;
+                let touch = ((self.x[j] - c.x).abs() <= geometry::CAR_LENGTH)
+                    & ((self.y[j] - c.y).abs() <= geometry::CAR_WIDTH);
+                social_failed[i] |= touch;
+                social_failed[j] |= touch;
+            }
+        }
+        let off_road = !geometry::on_road(ego_p);
+        let goal = ego_path::in_goal(ego_p);
+        self.step += 1;
+        let timeout = self.step >= self.cfg.time_limit;
+        let ego_failed = ego_hit || off_road || deadlock;
+        let ego_terminal = ego_failed || goal;
+        let episode_done = ego_terminal || timeout;
+
+        // Rewards (post-step speeds), before anything is removed.
+        let rc = &self.cfg.reward;
+        let r0 = if ego_failed {
+            rc.fail
+        } else if goal {
+            rc.goal
+        } else {
+            rc.speed * self.velocity(EGO).length() + rc.ego_step
+        };
+        out.base_reward[EGO] = r0;
+        out.reward[EGO] = r0;
+        out.event[EGO] = if ego_failed {
+            AgentEvent::Failed
+        } else if goal {
+            AgentEvent::Goal
+        } else {
+            AgentEvent::None
+        };
+        out.done[EGO] = episode_done;
+        for &i in cars {
+            let i = i as usize;
+            let left = (self.x[i] - self.dir[i] * geometry::WINDOW_RIGHT) * self.dir[i] > 0.0;
+            let (ri, ev) = if social_failed[i] {
+                (rc.fail, AgentEvent::Failed)
+            } else if left {
+                (rc.goal, AgentEvent::Goal)
+            } else {
+                let mut r = rc.speed * self.velocity(i).length();
+                if rc.anti_stall && self.front_gap[i] >= 18.0 && self.velocity(i).length() < 1.0 {
+                    r -= 0.1;
+                }
+                (r, AgentEvent::None)
+            };
+            out.base_reward[i] = ri;
+            out.reward[i] = ri + self.beta[i] * r0;
+            out.event[i] = ev;
+            out.done[i] = episode_done || ev != AgentEvent::None;
+        }
+
+        // 7–8. Remove finished cars and spawn, unless the episode is over.
+        if !ego_terminal {
+            for &i in cars {
+                let i = i as usize;
+                if out.event[i] != AgentEvent::None {
+                    self.present[i] = false;
+                    self.history.forget(i);
+                }
+            }
+            if self.cfg.traffic {
+                self.spawn(&mut out);
+            }
+        }
+        out.episode_done = episode_done;
+        out.outcome = episode_done.then_some({
+            if timeout {
+                Outcome::Timeout
+            } else if ego_hit {
+                Outcome::Collision
+            } else if off_road {
+                Outcome::OffRoad
+            } else if deadlock {
+                Outcome::Deadlock
+            } else {
+                Outcome::Success
+            }
+        });
+        self.done = episode_done;
+        self.refresh_fronts_and_history();
+        self.out = out;
+        Ok(&self.out)
+    }
+
+    /// Longitudinal acceleration of social car `i` (along x, signed).
+    fn social_accel(&mut self, i: usize, action: u8, pre: &EgoBox) -> f64 {
+        let dir = self.dir[i];
+        let v = self.vx[i] * dir;
+        let sf = self.social_front(i);
+        let (v_des, front, noisy) = match self.driver[i] {
+            Driver::External => {
+                self.s0[i] = DEFAULT_S0;
+                (ACTION_SPEEDS[action as usize], sf, false)
+            }
+            Driver::Idm => {
+                let tr = self.trait_[i];
+                if !self.seen[i] {
+                    self.seen[i] = true;
+                    self.s_des0[i] = sf.map_or(f64::INFINITY, |f| f.gap);
+                }
+                if sf.is_some() && self.s_des0[i].is_finite() {
+                    self.s0[i] = tr.sample_s0(self.s_des0[i], &mut self.rng);
+                }
+                let mut front = sf;
+                if tr.yields()
+                    && !self.ego_relation(i, pre).is_normal()
+                    && let Some(e) = self.ego_as_front(i, pre)
+                    && front.is_none_or(|f| e.gap < f.gap)
+                {
+                    front = Some(e);
+                }
+                (tr.target_speed(sf), front, true)
+            }
+        };
+        self.v_des[i] = v_des;
+        let mut a = idm::accel(&IDM, v, v_des, self.s0[i], front);
+        if noisy && self.cfg.idm_noise > 0.0 {
+            a += self.cfg.idm_noise * self.rng.normal();
+        }
+        idm::no_reverse(v, a, self.cfg.dt) * dir
+    }
+
+    fn ego_relation(&self, i: usize, pre: &EgoBox) -> EgoRelation {
+        let car_y = Interval::around(self.y[i], geometry::CAR_WIDTH * 0.5);
+        let side = if self.y[i] - self.y[EGO] >= 0.0 { 1.0 } else { -1.0 };
+        EgoRelation {
+            ahead: (self.x[EGO] - self.x[i]) * self.dir[i],
+            lateral_gap: pre.y.gap(car_y),
+            approach_speed: self.vy[EGO] * side,
+        }
+    }
+}
