@@ -8,12 +8,17 @@ use glam::DVec2;
 /// The ego's box and its projections, kept in step with the ego's state.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct EgoBox {
+    /// Its corners in the world frame.
     pub(super) corners: [DVec2; 4],
+    /// Its extent along x.
     pub(super) x: Interval,
+    /// Its extent along y.
     pub(super) y: Interval,
 }
 
 impl EgoBox {
+    /// The box of the ego centred at `center`, turned to `heading` (rad).
+    #[inline]
     pub(super) fn new(center: DVec2, heading: f64) -> Self {
         let corners = geometry::car_corners(center, libm::cos(heading), libm::sin(heading));
         let (x, y) = geometry::bounds(&corners);
@@ -24,6 +29,7 @@ impl EgoBox {
     /// box at `c`: the distance between their bounding boxes (the ego's
     /// box lies inside its own), 0 if those overlap. (Adding the gaps on
     /// the ego's own axes skipped few more exact distances than it cost.)
+    #[inline]
     pub(super) fn distance_lower_bound(&self, c: DVec2) -> f64 {
         let gx = self.x.gap(Interval::around(c.x, geometry::CAR_LENGTH * 0.5)).max(0.0);
         let gy = self.y.gap(Interval::around(c.y, geometry::CAR_WIDTH * 0.5)).max(0.0);
