@@ -14,26 +14,26 @@
 //! entering the lower lane needs both stretches clear. Which stretch the
 //! ego covers when comes from its `go` speed profile (3 m/s, ±3 m/s²).
 
-use super::plan::{CREEP, WAIT};
+use super::plan::{CREEP, GO, WAIT};
 use super::{AgentError, Policy, Role};
-use crate::sim::World;
+// The ego's speed profiles step at the simulator's default step.
+use crate::sim::config::DEFAULT_DT as DT;
+use crate::sim::ego_controller::speed_accel;
 use crate::sim::ego_path::{self, goal_s};
 use crate::sim::geometry::{self, CAR_LENGTH, LANE_DIVIDER_Y, Lane};
+use crate::sim::{ACTION_SPEEDS, N_ACTIONS, World};
 use glam::DVec2;
 
 /// The fastest a car is assumed to drive (m/s, or its present speed if
 /// higher): the top action speed of the learned cars and the aggressive
 /// IDM desired speed.
-pub const TOP_SPEED: f64 = 3.0;
+pub const TOP_SPEED: f64 = ACTION_SPEEDS[N_ACTIONS - 1];
 
 /// What a shielded ego's name ends with (`ego_ours+shield`).
 pub const SUFFIX: &str = "+shield";
 
 /// Extra time (s) a car's arrival must leave after the ego has left a stretch.
 pub const MARGIN_S: f64 = 0.5;
-
-/// Step of the ego's speed profiles (s): the simulator's.
-const DT: f64 = 0.1;
 
 /// Where the ego's path meets one lane: from which arclength its box
 /// overlaps the lane's band, and which stretch of the lane (x-range of the
@@ -167,8 +167,12 @@ impl Shield {
             return action;
         };
         // After one step of `action`, could the ego still stop short of the lane?
-        let v_des = if action == CREEP { 0.5 } else { 3.0 };
-        let v1 = e.v_s + (2.0 * (v_des - e.v_s)).clamp(-3.0, 3.0) * DT;
+        let v_des = if action == CREEP {
+            ACTION_SPEEDS[CREEP as usize]
+        } else {
+            GO_SPEED
+        };
+        let v1 = e.v_s + speed_accel(v_des, e.v_s) * DT;
         let s1 = e.s + v1 * DT;
         if s1 + stopping_distance(v1) < first.s_enter - 0.05 {
             return action;
@@ -185,7 +189,7 @@ impl Shield {
                     return WAIT;
                 }
             }
-            v += (2.0 * (GO_SPEED - v)).clamp(-3.0, 3.0) * DT;
+            v += speed_accel(GO_SPEED, v) * DT;
             s += v.max(0.0) * DT;
             t += DT;
         }
@@ -220,7 +224,7 @@ impl Shield {
 }
 
 /// The ego's `go` speed (m/s).
-const GO_SPEED: f64 = 3.0;
+const GO_SPEED: f64 = ACTION_SPEEDS[GO as usize];
 
 /// Distance (m) the ego needs to stop from `v` under `wait` (P-control, −3 m/s² at most).
 fn stopping_distance(mut v: f64) -> f64 {
@@ -229,7 +233,7 @@ fn stopping_distance(mut v: f64) -> f64 {
         if v <= 1e-3 {
             break;
         }
-        v += (2.0 * (0.0 - v)).clamp(-3.0, 3.0) * DT;
+        v += speed_accel(ACTION_SPEEDS[WAIT as usize], v) * DT;
         d += v.max(0.0) * DT;
     }
     d

@@ -9,6 +9,9 @@ use crate::error::{Result, SimError};
 /// only catches garbage such as 1e30 that would swamp the rewards).
 pub const BETA_LIMIT: f64 = 10.0;
 
+/// The default simulation step (s).
+pub const DEFAULT_DT: f64 = 0.1;
+
 /// How the preference β of a newly spawned learned social car is drawn.
 #[derive(Clone, Debug, PartialEq)]
 pub enum BetaDist {
@@ -140,7 +143,7 @@ impl RewardConfig {
 /// The full scenario configuration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScenarioConfig {
-    /// Simulation step in seconds (0.1).
+    /// Simulation step in seconds ([`DEFAULT_DT`]).
     pub dt: f64,
     /// Episode length limit in steps (500).
     pub time_limit: u32,
@@ -192,7 +195,7 @@ pub struct ScenarioConfig {
 impl Default for ScenarioConfig {
     fn default() -> Self {
         Self {
-            dt: 0.1,
+            dt: DEFAULT_DT,
             time_limit: 500,
             con_prob: 0.75,
             reset_con_prob: 0.5,

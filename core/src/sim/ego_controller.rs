@@ -14,11 +14,18 @@ pub struct PathAccel {
     pub a_t: f64,
 }
 
+/// The tracking controller's speed P-control: the acceleration along the
+/// path from `v_s` toward `v_des` (also what the shield assumes the ego does).
+#[inline]
+pub fn speed_accel(v_des: f64, v_s: f64) -> f64 {
+    (2.0 * (v_des - v_s)).clamp(-3.0, 3.0)
+}
+
 /// The tracking controller: speed P-control to `v_des`, lateral PD to t = 0.
 #[inline]
 pub fn track(v_des: f64, v_s: f64, t: f64, v_t: f64) -> PathAccel {
     PathAccel {
-        a_s: (2.0 * (v_des - v_s)).clamp(-3.0, 3.0),
+        a_s: speed_accel(v_des, v_s),
         a_t: (2.0 * (0.0 - t) - 2.0 * v_t).clamp(-3.0, 3.0),
     }
 }
