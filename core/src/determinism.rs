@@ -7,7 +7,7 @@
 
 use crate::Result;
 use crate::rng::Rng;
-use crate::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
+use crate::sim::{BetaDist, MAX_SOCIAL, N_ACTIONS, ScenarioConfig, SocialMix, World};
 
 /// [`trajectory_hash`]`(42)`. Changing the dynamics, the step order or the
 /// random stream changes this number; update it only for an intended
@@ -31,9 +31,11 @@ pub fn trajectory_hash(seed: u64) -> Result<u64> {
     let mut actions = Rng::new(seed ^ 0xDEAD_BEEF);
     let mut h = world.state_hash();
     loop {
-        let ego = actions.below(3) as u8;
+        let ego = actions.below(N_ACTIONS as u64) as u8;
         let mut social = [0u8; MAX_SOCIAL];
-        social.iter_mut().for_each(|a| *a = actions.below(3) as u8);
+        social
+            .iter_mut()
+            .for_each(|a| *a = actions.below(N_ACTIONS as u64) as u8);
         let done = world.step(ego, &social)?.episode_done;
         h = h.rotate_left(5) ^ world.state_hash();
         if done {

@@ -67,8 +67,8 @@ impl Policy for ConstantPolicy {
         Ok(())
     }
 
-    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; 3]> {
-        let mut p = [0.0; 3];
+    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; N_ACTIONS]> {
+        let mut p = [0.0; N_ACTIONS];
         p[self.action as usize] = 1.0;
         Some(p)
     }
@@ -107,8 +107,8 @@ impl Policy for RandomPolicy {
         Ok(())
     }
 
-    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; 3]> {
-        Some([1.0 / 3.0; 3])
+    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; N_ACTIONS]> {
+        Some([1.0 / N_ACTIONS as f32; N_ACTIONS])
     }
 }
 

@@ -134,7 +134,7 @@ pub struct LearnedEgo {
     tracker: TraitTracker,
     labels: LabelTracker,
     hidden: Vec<f32>,
-    probs: Vec<[f32; 3]>,
+    probs: Vec<[f32; N_ACTIONS]>,
     /// The critic's value of each world's last acted state.
     values: Vec<f32>,
     obs: Vec<f32>,
@@ -214,7 +214,7 @@ impl LearnedEgo {
             let state = self.model.infer.as_ref().map_or(0, StgInference::state_dim);
             self.labels = LabelTracker::new(n, state);
             self.hidden = vec![0.0; n * h];
-            self.probs = vec![[1.0 / 3.0; 3]; n];
+            self.probs = vec![[1.0 / N_ACTIONS as f32; N_ACTIONS]; n];
             self.obs = vec![0.0; n * EGO_OBS_DIM];
         }
     }
@@ -280,7 +280,7 @@ impl Policy for LearnedEgo {
         Ok(())
     }
 
-    fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
+    fn probs(&self, env: usize, slot: usize) -> Option<[f32; N_ACTIONS]> {
         (slot == 0).then(|| self.probs.get(env).copied()).flatten()
     }
 

@@ -198,7 +198,7 @@ pub struct LearnedSocial {
     per_world: Vec<Rng>,
     hidden: Vec<f32>,
     live: Vec<bool>,
-    probs: Vec<[f32; 3]>,
+    probs: Vec<[f32; N_ACTIONS]>,
     /// Every slot's observation and β at the last call, reused between
     /// calls (only the rows driven are written and read).
     obs: Vec<f32>,
@@ -362,7 +362,7 @@ impl LearnedSocial {
             self.n = n;
             self.hidden = vec![0.0; n * MAX_SOCIAL * h];
             self.live = vec![false; n * MAX_SOCIAL];
-            self.probs = vec![[1.0 / 3.0; 3]; n * MAX_SOCIAL];
+            self.probs = vec![[1.0 / N_ACTIONS as f32; N_ACTIONS]; n * MAX_SOCIAL];
             self.obs = vec![0.0; n * MAX_SOCIAL * SOCIAL_OBS_DIM];
             self.betas = vec![0.0; n * MAX_SOCIAL];
         }
@@ -382,7 +382,7 @@ impl Policy for LearnedSocial {
         self.act_where(worlds, None, out)
     }
 
-    fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
+    fn probs(&self, env: usize, slot: usize) -> Option<[f32; N_ACTIONS]> {
         if slot == 0 || slot > MAX_SOCIAL || env >= self.n {
             return None;
         }

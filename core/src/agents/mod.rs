@@ -17,7 +17,7 @@ pub mod planner;
 pub mod shield;
 pub mod trait_tracker;
 
-use crate::sim::World;
+use crate::sim::{N_ACTIONS, World};
 use thiserror::Error;
 
 pub use builtin::{ConstantPolicy, RandomPolicy};
@@ -90,7 +90,7 @@ pub trait Policy: Send {
 
     /// The action probabilities behind the last action of `slot` in world
     /// `env` (slot 0 for the ego), if the policy has them.
-    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; 3]> {
+    fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; N_ACTIONS]> {
         None
     }
 

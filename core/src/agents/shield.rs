@@ -293,7 +293,7 @@ impl Policy for Shielded {
         Ok(())
     }
 
-    fn probs(&self, env: usize, slot: usize) -> Option<[f32; 3]> {
+    fn probs(&self, env: usize, slot: usize) -> Option<[f32; N_ACTIONS]> {
         self.inner.probs(env, slot)
     }
 
