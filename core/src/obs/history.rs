@@ -10,7 +10,8 @@
 
 use super::layout::*;
 use crate::error::{Result, SimError};
-use crate::sim::{EGO, N_SLOTS, World};
+use crate::sim::slots::check_social_slot;
+use crate::sim::{EGO, World};
 
 /// Ego y below which every present car is inferred.
 pub const INFER_ALL_BELOW_Y: f64 = -1.77;
@@ -29,12 +30,7 @@ pub fn write_history(world: &World, slot: usize, out: &mut [f32]) -> Result<usiz
             expected: HIST_OBS_DIM,
         });
     }
-    if slot == EGO || slot >= N_SLOTS {
-        return Err(SimError::InvalidSlot {
-            slot,
-            reason: "is not a social slot (1..=12)",
-        });
-    }
+    check_social_slot(slot)?;
     let h = world.history();
     let n = if world.is_present(slot) { h.len(slot) } else { 0 };
     out.fill(0.0);

@@ -5,6 +5,7 @@
 
 use super::layout::*;
 use crate::error::{Result, SimError};
+use crate::sim::slots::check_social_slot;
 use crate::sim::{EGO, N_SLOTS, World};
 
 /// Writes the row of the social agent in `slot` into `out` (length
@@ -17,12 +18,7 @@ pub fn write_social_obs(world: &World, slot: usize, out: &mut [f32]) -> Result<(
             expected: SOCIAL_OBS_DIM,
         });
     }
-    if slot == EGO || slot >= N_SLOTS {
-        return Err(SimError::InvalidSlot {
-            slot,
-            reason: "is not a social slot (1..=12)",
-        });
-    }
+    check_social_slot(slot)?;
     if !world.is_present(slot) {
         out.fill(0.0);
         return Ok(());

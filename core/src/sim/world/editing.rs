@@ -5,7 +5,7 @@ use super::{Driver, EgoPathState, World};
 use crate::error::{Result, SimError};
 use crate::sim::config::validate_beta;
 use crate::sim::geometry::{Lane, MAX_SPEED};
-use crate::sim::slots::{EGO, N_SLOTS};
+use crate::sim::slots::{self, N_SLOTS};
 use crate::sim::traits::Trait;
 
 impl World {
@@ -13,7 +13,7 @@ impl World {
     /// the next step's rewards and observations).
     pub fn set_beta(&mut self, slot: usize, beta: f64) -> Result<()> {
         validate_beta(beta)?;
-        self.check_social_slot(slot)?;
+        self.check_social_car(slot)?;
         self.beta[slot] = beta;
         Ok(())
     }
@@ -21,7 +21,7 @@ impl World {
     /// Hands the social car in `slot` to an external policy with
     /// preference β, or (with `None`) back to its IDM driver.
     pub fn set_external(&mut self, slot: usize, beta: Option<f64>) -> Result<()> {
-        self.check_social_slot(slot)?;
+        self.check_social_car(slot)?;
         match beta {
             Some(b) => {
                 validate_beta(b)?;
@@ -33,13 +33,10 @@ impl World {
         Ok(())
     }
 
-    fn check_social_slot(&self, slot: usize) -> Result<()> {
-        if slot == EGO || slot >= N_SLOTS {
-            Err(SimError::InvalidSlot {
-                slot,
-                reason: "is not a social slot (1..=12)",
-            })
-        } else if !self.present[slot] {
+    /// Refuses `slot` unless it holds a social car.
+    fn check_social_car(&self, slot: usize) -> Result<()> {
+        slots::check_social_slot(slot)?;
+        if !self.present[slot] {
             Err(SimError::InvalidSlot {
                 slot,
                 reason: "holds no vehicle",
