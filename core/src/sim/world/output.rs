@@ -16,7 +16,7 @@ pub enum Outcome {
     /// The time limit was reached.
     Timeout,
     /// The ego was locked at rest by its emergency brake beside a car at
-    /// rest (only with [`ScenarioConfig::deadlock_steps`] set).
+    /// rest (only with [`ScenarioConfig::deadlock_steps`](crate::sim::ScenarioConfig::deadlock_steps) set).
     Deadlock,
 }
 
