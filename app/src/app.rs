@@ -413,7 +413,8 @@ impl SandboxApp {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     driver_panel::show(ui, &self.runner, &self.catalogue, &mut self.panel, &mut cmds);
                     ui.separator();
-                    stats::show(ui, self.runner.seats());
+                    let outcomes: Vec<_> = self.runner.seats().iter().map(|s| (s.label(), *s.stats())).collect();
+                    stats::show(ui, &outcomes);
                     ui.separator();
                     driver_panel::checkpoints_ui(ui, &self.catalogue, &mut cmds);
                 });

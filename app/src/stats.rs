@@ -70,12 +70,14 @@ impl EpisodeSeries {
 
 /// The outcome counters of every ego as a small table: a column per ego
 /// (`#1`, `#2`, as the views are numbered; its name on hover), a row per
-/// outcome, counts and shares.
-pub fn show(ui: &mut egui::Ui, seats: &[crate::seat::Seat]) {
-    let Some(first) = seats.first() else {
+/// outcome, counts and shares. `egos`: each ego's name and counters, in the
+/// order of the views (the caller reads them off the runner's seats, so
+/// this file need not know them).
+pub fn show(ui: &mut egui::Ui, egos: &[(String, OutcomeStats)]) {
+    let Some((_, first)) = egos.first() else {
         return;
     };
-    let n = first.stats().total();
+    let n = first.total();
     ui.strong(format!("Outcomes ({n} episode{})", if n == 1 { "" } else { "s" }));
     let cell = |stats: &OutcomeStats, k: u32| {
         if stats.total() == 0 {
@@ -84,11 +86,11 @@ pub fn show(ui: &mut egui::Ui, seats: &[crate::seat::Seat]) {
             format!("{k} ({:.0}%)", 100.0 * k as f64 / stats.total() as f64)
         }
     };
-    egui::Grid::new("outcomes").num_columns(1 + seats.len()).show(ui, |ui| {
-        if seats.len() > 1 {
+    egui::Grid::new("outcomes").num_columns(1 + egos.len()).show(ui, |ui| {
+        if egos.len() > 1 {
             ui.label("");
-            for (i, seat) in seats.iter().enumerate() {
-                ui.strong(format!("#{}", i + 1)).on_hover_text(seat.label());
+            for (i, (name, _)) in egos.iter().enumerate() {
+                ui.strong(format!("#{}", i + 1)).on_hover_text(name);
             }
             ui.end_row();
         }
@@ -101,8 +103,8 @@ pub fn show(ui: &mut egui::Ui, seats: &[crate::seat::Seat]) {
         ];
         for (label, count) in rows {
             ui.label(label);
-            for seat in seats {
-                ui.label(cell(seat.stats(), count(seat.stats())));
+            for (_, stats) in egos {
+                ui.label(cell(stats, count(stats)));
             }
             ui.end_row();
         }
