@@ -13,6 +13,7 @@ use crate::drivers::EgoChoice;
 use crate::help;
 use crate::inspector;
 use crate::options::{AppOptions, DEFAULT_COMPARE_EGO};
+use crate::palette;
 use crate::plots;
 use crate::rate::RateMeter;
 use crate::runner::{Runner, SPEEDS};
@@ -404,7 +405,7 @@ impl SandboxApp {
                     &mut cmds,
                 );
                 if let Some(m) = &self.message {
-                    ui.colored_label(egui::Color32::from_rgb(230, 80, 60), m);
+                    ui.colored_label(palette::ERROR, m);
                 }
             });
         }

@@ -7,9 +7,10 @@
 use crate::checkpoints::Catalogue;
 use crate::command::Command;
 use crate::drivers::{self, EgoChoice, ExternalChoice, SocialChoice};
+use crate::palette;
 use crate::runner::Runner;
 use crate::social_sets;
-use egui::{Color32, Ui};
+use egui::Ui;
 use tjunction_core::agents::Role;
 use tjunction_core::sim::{ACTION_SPEEDS, BetaDist};
 
@@ -105,7 +106,8 @@ impl DriverPanelState {
     }
 }
 
-const ERROR: Color32 = Color32::from_rgb(230, 80, 60);
+/// The width of every drop-down of the panel, so that they line up.
+const COMBO_WIDTH: f32 = 140.0;
 
 /// Shows the panel.
 pub fn show(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, state: &mut DriverPanelState, out: &mut Vec<Command>) {
@@ -133,7 +135,7 @@ pub fn show(ui: &mut Ui, runner: &Runner, catalogue: &Catalogue, state: &mut Dri
     if !errors.is_empty() {
         ui.add_space(4.0);
         for e in errors {
-            ui.colored_label(ERROR, e);
+            ui.colored_label(palette::ERROR, e);
         }
     }
 }
@@ -155,7 +157,7 @@ fn ego_ui(ui: &mut Ui, runner: &Runner, index: usize, catalogue: &Catalogue, out
     let mut choice = current.clone();
     egui::ComboBox::from_label(ego_label(index))
         .selected_text(current.to_string())
-        .width(140.0)
+        .width(COMBO_WIDTH)
         .show_ui(ui, |ui| {
             ui.selectable_value(&mut choice, EgoChoice::Manual, EgoChoice::Manual.to_string());
             for a in 0..ACTION_SPEEDS.len() as u8 {
@@ -202,7 +204,7 @@ fn social_set_ui(ui: &mut Ui, runner: &Runner, out: &mut Vec<Command>) {
     let mut chosen = current.map(|s| s.name);
     egui::ComboBox::from_label(SOCIAL_SET_LABEL)
         .selected_text(current.map_or("(other)", |s| s.name))
-        .width(140.0)
+        .width(COMBO_WIDTH)
         .show_ui(ui, |ui| {
             for set in &social_sets::SOCIAL_SETS {
                 ui.selectable_value(&mut chosen, Some(set.name), set.name)
@@ -232,7 +234,7 @@ fn social_ui(
             None => "IDM only".to_string(),
             Some(e) => e.to_string(),
         })
-        .width(140.0)
+        .width(COMBO_WIDTH)
         .show_ui(ui, |ui| {
             ui.selectable_value(&mut external, None, "IDM only");
             ui.selectable_value(&mut external, Some(ExternalChoice::Random), "random");
@@ -279,7 +281,7 @@ fn beta_ui(ui: &mut Ui, state: &mut DriverPanelState, out: &mut Vec<Command>) {
     };
     egui::ComboBox::from_label("new β")
         .selected_text(kind_label(&e.kind))
-        .width(140.0)
+        .width(COMBO_WIDTH)
         .show_ui(ui, |ui| {
             for k in [BetaKind::Fixed, BetaKind::Guide, BetaKind::Wide, BetaKind::Uniform] {
                 let label = kind_label(&k);
@@ -349,7 +351,7 @@ pub fn checkpoints_ui(ui: &mut Ui, catalogue: &Catalogue, out: &mut Vec<Command>
                 ui.label(format!("{} ({}, {role})", entry.name, m.kind));
             }
             Err(e) => {
-                ui.colored_label(ERROR, e);
+                ui.colored_label(palette::ERROR, e);
             }
         }
     }

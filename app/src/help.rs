@@ -64,7 +64,7 @@ pub fn caption_ui(ui: &mut Ui, runner: &Runner, out: &mut Vec<Command>) {
                 if ui.small_button("×").on_hover_text("hide this caption").clicked() {
                     out.push(Command::HideCaption);
                 }
-                ui.add(egui::Label::new(RichText::new(caption(runner)).color(Color32::from_gray(235))).wrap());
+                ui.add(egui::Label::new(RichText::new(caption(runner)).color(palette::LIGHT_TEXT)).wrap());
             });
         });
 }

@@ -20,6 +20,10 @@ pub const COLLISION: Color32 = Color32::from_rgb(255, 60, 30);
 pub const GOAL: Color32 = Color32::from_rgb(60, 220, 90);
 /// The selected car's outline.
 pub const SELECTED: Color32 = Color32::from_rgb(255, 215, 0);
+/// Error messages in the panels.
+pub const ERROR: Color32 = Color32::from_rgb(230, 80, 60);
+/// Text on the dark backgrounds: the caption, the views' labels and legend.
+pub const LIGHT_TEXT: Color32 = Color32::from_gray(235);
 
 fn lerp(a: Color32, b: Color32, t: f64) -> Color32 {
     let t = t.clamp(0.0, 1.0) as f32;

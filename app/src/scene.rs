@@ -227,7 +227,8 @@ fn paint_path_and_goal(painter: &egui::Painter, t: &ViewTransform, world: &World
     let goal = t.rect_of(DVec2::new(GOAL_X, GOAL_Y_MIN), DVec2::new(VIEW_X.1 + 5.0, GOAL_Y_MAX));
     let reached = world.last_step().outcome == Some(Outcome::Success);
     let alpha = if reached { 110 } else { 40 };
-    painter.rect_filled(goal, 0.0, Color32::from_rgba_unmultiplied(60, 220, 90, alpha));
+    let [r, g, b, _] = palette::GOAL.to_array();
+    painter.rect_filled(goal, 0.0, Color32::from_rgba_unmultiplied(r, g, b, alpha));
     let end = ego_path::goal_s() + 14.0;
     let n = 80;
     let pts: Vec<Pos2> = (0..=n)
@@ -381,7 +382,7 @@ fn paint_title(painter: &egui::Painter, t: &ViewTransform, title: Option<&SceneT
 
 fn paint_labels(painter: &egui::Painter, t: &ViewTransform, world: &World, legend: bool) {
     let small = FontId::proportional(11.0);
-    let text_col = Color32::from_gray(235);
+    let text_col = palette::LIGHT_TEXT;
     let view = if t.mirror {
         "mirrored in x: right-hand traffic, ego turns left"
     } else {
@@ -449,8 +450,10 @@ fn paint_legend(painter: &egui::Painter, t: &ViewTransform, font: &FontId) {
         ),
     ];
     let line_h = 13.0;
-    let mut pos = t.rect.right_bottom() + vec2(-118.0, -(line_h * items.len() as f32) - 20.0);
-    let bg = Rect::from_min_size(pos - vec2(5.0, 3.0), vec2(118.0, line_h * items.len() as f32 + 18.0));
+    // The legend's width (points), from the view's right edge.
+    let width = 118.0;
+    let mut pos = t.rect.right_bottom() + vec2(-width, -(line_h * items.len() as f32) - 20.0);
+    let bg = Rect::from_min_size(pos - vec2(5.0, 3.0), vec2(width, line_h * items.len() as f32 + 18.0));
     painter.rect_filled(bg, 3.0, Color32::from_black_alpha(120));
     for (label, col, idm) in items {
         let sw = Rect::from_min_size(pos + vec2(0.0, 2.0), Vec2::new(14.0, 8.0));
@@ -463,7 +466,7 @@ fn paint_legend(painter: &egui::Painter, t: &ViewTransform, font: &FontId) {
             Align2::LEFT_TOP,
             label,
             font.clone(),
-            Color32::from_gray(235),
+            palette::LIGHT_TEXT,
         );
         pos.y += line_h;
     }
