@@ -83,7 +83,7 @@ impl AppOptions {
 pub const FIRST_SCREEN_EGOS: [&str; 2] = ["ego_liu2022", "ego_ours"];
 
 /// The ego put beside the first when compare mode is switched on.
-pub const DEFAULT_COMPARE_EGO: &str = "ego_ours";
+pub const DEFAULT_COMPARE_EGO: &str = FIRST_SCREEN_EGOS[1];
 
 impl Default for AppOptions {
     fn default() -> Self {

@@ -8,13 +8,12 @@
 use crate::command::Command;
 use crate::palette;
 use crate::runner::Runner;
+use crate::social_sets::TRAINING_RANGE;
 use egui::{Color32, Rect, Response, Sense, Stroke, Ui, Vec2, Widget, pos2, vec2};
 use tjunction_core::sim::{Driver, Lane, N_SLOTS};
 
 /// The slider's range.
 pub const BETA_RANGE: (f64, f64) = (-3.0, 3.0);
-/// The range the social policies were trained on (shaded).
-pub const TRAINING_RANGE: (f64, f64) = (-1.0, 3.0);
 /// Slider values snap to multiples of this.
 pub const BETA_STEP: f64 = 0.05;
 

@@ -67,24 +67,28 @@ impl SocialSet {
     }
 }
 
+/// The β range the learned social drivers were trained on, U[−1, 3]: the
+/// range of the sets within it, and shaded on the sliders.
+pub const TRAINING_RANGE: (f64, f64) = (-1.0, 3.0);
+
 /// The sets offered, the first screen's first.
 pub const SOCIAL_SETS: [SocialSet; 5] = [
     SocialSet {
         name: "meta",
         drivers: SetDrivers::One("social_meta"),
-        beta: (-1.0, 3.0),
+        beta: TRAINING_RANGE,
         about: "the guided meta-policy, β ~ U[−1, 3] (its training range)",
     },
     SocialSet {
         name: "meta_wo_guides",
         drivers: SetDrivers::One("social_meta_wo_guides"),
-        beta: (-1.0, 3.0),
+        beta: TRAINING_RANGE,
         about: "the meta-policy trained without guides, β ~ U[−1, 3]",
     },
     SocialSet {
         name: "a2c_u-1_3",
         drivers: SetDrivers::A2cPerBeta,
-        beta: (-1.0, 3.0),
+        beta: TRAINING_RANGE,
         about: "an A2C driver per integer β, β from {−1, …, 3}; a car follows the network nearest its β",
     },
     SocialSet {
