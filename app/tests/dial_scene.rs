@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{drag_beta_slider, harness, options};
+use common::{drag_beta_slider, harness, options, shipped_dir};
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
 use tjunction_core::sim::geometry::{self, SIDE_ROAD};
 use tjunction_core::sim::{AgentEvent, Driver, EGO, Lane, N_SLOTS, Outcome};
@@ -21,10 +21,6 @@ const MAX_STEPS: u32 = 400;
 /// The smallest difference in clearance that counts as a different gap: a
 /// tenth of a car length, far above numerical noise.
 const MIN_GAP_DIFFERENCE: f64 = 0.5;
-
-fn shipped_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints")
-}
 
 /// What one run of the scene did, read from the world after every step.
 #[derive(Debug)]

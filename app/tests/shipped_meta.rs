@@ -5,14 +5,10 @@
 
 mod common;
 
-use common::{drag_beta_slider, entering_car, harness, options};
+use common::{drag_beta_slider, entering_car, harness, options, shipped_dir};
 use egui_kittest::kittest::Queryable;
 use tjunction_app::drivers::{EgoChoice, ExternalChoice, SocialChoice};
 use tjunction_core::sim::{BetaDist, Driver};
-
-fn shipped_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints")
-}
 
 /// What a drag showed: the car, the β it got, the policy's action
 /// probabilities for it one step later, and the β of every car present

@@ -78,9 +78,10 @@ pub(crate) mod tests {
     use super::*;
     use std::path::PathBuf;
     use tjunction_app::drivers::load_checkpoint_policy;
+    use tjunction_app::options::CHECKPOINT_SUBDIR;
 
     fn shipped_dir() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints")
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(CHECKPOINT_SUBDIR)
     }
 
     /// The index `web/build.sh` writes for `dir` (`web/checkpoint_index.py`).

@@ -52,7 +52,7 @@ fn steps_follow_accumulated_time_not_frames() {
     }
     assert_eq!(steps, 10, "one second of real time at 1x is 10 steps");
     r.speed = 64.0;
-    assert_eq!(r.advance(0.25), MAX_STEPS_PER_FRAME, "capped");
+    assert_eq!(r.advance(MAX_FRAME_DT), MAX_STEPS_PER_FRAME, "capped");
     assert_eq!(r.world().step_count() as usize, 10 + MAX_STEPS_PER_FRAME);
 }
 
@@ -63,14 +63,14 @@ fn episodes_are_counted_and_restarted() {
     r.playing = true;
     r.speed = 64.0;
     for _ in 0..200 {
-        r.advance(0.25);
+        r.advance(MAX_FRAME_DT);
         if r.stats().total() > 0 {
             break;
         }
     }
     assert_eq!(r.stats().total(), 1);
     assert!(r.world().is_done());
-    r.advance(0.25);
+    r.advance(MAX_FRAME_DT);
     assert_eq!(r.seed(), 4, "restarted with the next seed");
     assert_eq!(r.world().step_count(), 0);
 }
@@ -156,7 +156,7 @@ fn compare_worlds_restart_together_and_count_per_ego() {
     r.speed = MAX_SPEED;
     let mut fast_done_at = None;
     for _ in 0..2000 {
-        r.advance(0.25);
+        r.advance(MAX_FRAME_DT);
         if fast_done_at.is_none() && r.worlds()[1].is_done() {
             fast_done_at = Some(r.worlds()[1].step_count());
             assert!(!r.worlds()[0].is_done(), "the waiting ego is still on its way");
@@ -180,7 +180,7 @@ fn a_frame_budget_cuts_the_steps_and_drops_the_rest() {
     r.playing = true;
     r.speed = MAX_SPEED;
     let mut calls = 0;
-    let n = r.advance_within(0.25, &mut || {
+    let n = r.advance_within(MAX_FRAME_DT, &mut || {
         calls += 1;
         calls > 3
     });

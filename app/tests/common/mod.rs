@@ -7,6 +7,7 @@
 use egui_kittest::Harness;
 use std::path::PathBuf;
 use tjunction_app::drivers::EgoChoice;
+use tjunction_app::options::CHECKPOINT_SUBDIR;
 use tjunction_app::{AppOptions, SandboxApp};
 
 /// Snapshot size (points = pixels).
@@ -53,7 +54,7 @@ pub fn wgpu_harness_sized(options: AppOptions, size: (f32, f32)) -> Harness<'sta
 /// The shipped checkpoints, as a path relative to the crate (tests run
 /// there), so that what the panel shows of it is the same on every machine.
 pub fn shipped_dir() -> PathBuf {
-    PathBuf::from("../policies/checkpoints")
+    PathBuf::from("..").join(CHECKPOINT_SUBDIR)
 }
 
 /// The first screen (compare mode: `ego_liu2022` beside `ego_ours` among the
