@@ -49,6 +49,12 @@ impl eframe::App for WebApp {
     }
 }
 
+/// The page's clock in seconds, for the frame's time budget and the
+/// benchmark (Date.now: whole milliseconds, enough for either).
+fn now_s() -> f64 {
+    js_sys::Date::now() / 1000.0
+}
+
 fn document() -> Option<web_sys::Document> {
     web_sys::window()?.document()
 }
@@ -97,8 +103,8 @@ async fn run(canvas_id: &str) -> Result<(), JsValue> {
     let (fetched, fetch_errors) = fetch_checkpoints(&window).await?;
     let mut app = SandboxApp::with_catalogue(options.app.clone(), shipped::catalogue(fetched));
     // The frame's simulation steps stop after the app's time budget, so
-    // fast-forward stays smooth (Date.now: whole milliseconds, enough for it).
-    app.set_clock(Box::new(|| js_sys::Date::now() / 1000.0));
+    // fast-forward stays smooth.
+    app.set_clock(Box::new(now_s));
     for e in options.errors.iter().chain(&fetch_errors) {
         app.show_message(e);
     }
@@ -274,7 +280,7 @@ pub fn tjunction_bench_simulation(seconds: f64) -> Result<String, JsError> {
                 p.options.beta.clone(),
                 p.app.catalogue(),
             )?;
-            let (steps, took) = r.step_for(seconds, &|| js_sys::Date::now() / 1000.0);
+            let (steps, took) = r.step_for(seconds, &now_s);
             let rate = steps as f64 / took.max(1e-3);
             let errors: Vec<&str> = r.errors().collect();
             rows.insert(
