@@ -13,6 +13,7 @@ use crate::drivers::EgoChoice;
 use crate::help;
 use crate::inspector;
 use crate::options::{AppOptions, DEFAULT_COMPARE_EGO};
+use crate::palette;
 use crate::plots;
 use crate::rate::RateMeter;
 use crate::runner::{Runner, SPEEDS};
@@ -404,7 +405,7 @@ impl SandboxApp {
                     &mut cmds,
                 );
                 if let Some(m) = &self.message {
-                    ui.colored_label(egui::Color32::from_rgb(230, 80, 60), m);
+                    ui.colored_label(palette::ERROR, m);
                 }
             });
         }
@@ -413,7 +414,8 @@ impl SandboxApp {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     driver_panel::show(ui, &self.runner, &self.catalogue, &mut self.panel, &mut cmds);
                     ui.separator();
-                    stats::show(ui, self.runner.seats());
+                    let outcomes: Vec<_> = self.runner.seats().iter().map(|s| (s.label(), *s.stats())).collect();
+                    stats::show(ui, &outcomes);
                     ui.separator();
                     driver_panel::checkpoints_ui(ui, &self.catalogue, &mut cmds);
                 });
