@@ -17,18 +17,25 @@
 //! step serves all of them.
 //!
 //! Scores: reaching the goal 1; a collision (or leaving the road)
-//! `-collision_cost`; still driving at the horizon (or the episode's time
-//! limit) `0.2 + 0.5 · min(progress / 10 m, 1)`, so that among plans that
-//! all stay safe it prefers the one that moves, except standing (under
-//! 0.5 m/s) inside the lanes, where an ego held by its emergency brake waits
-//! to be hit: `-collision_cost / 2`.
+//! `-collision_cost`; a deadlock `-collision_cost / 2`; still driving at the
+//! horizon (or the episode's time limit) `0.2 + 0.5 · min(progress / 10 m,
+//! 1)`, so that among plans that all stay safe it prefers the one that
+//! moves, except standing (under 0.5 m/s) where a lane's cars drive, where
+//! an ego held by its emergency brake waits to be hit: `-collision_cost / 2`.
+//!
+//! A deadlock: the ego held at rest by its emergency brake beside a car at
+//! rest for [`DEADLOCK_STEPS`] steps. A yielding IDM car stops for an ego
+//! entering its lane ahead of it; if it stops within the brake's reach the
+//! brake holds the ego, the car keeps yielding to it, and neither moves
+//! again: the episode times out. The copies end there (the simulator's
+//! deadlock rule, switched on in them only) instead of scoring as still
+//! driving or as standing like any other wait.
 
 use super::learned_social::LearnedSocial;
 use super::plan::{CREEP, GO, Plan, WAIT};
-use super::shield::Shield;
 use super::{AgentError, Policy, Role, check_out};
 use crate::rng::derive_seed;
-use crate::sim::geometry::Lane;
+use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y};
 use crate::sim::{MAX_SOCIAL, Outcome, World};
 use serde::Serialize;
 
@@ -141,6 +148,15 @@ const PROGRESS_FULL: f64 = 10.0;
 /// Below this speed (m/s) an ego inside the lanes at the horizon is stuck there.
 const STUCK_SPEED: f64 = 0.5;
 
+/// Where the lower lane's cars' boxes begin (y): an ego whose box reaches
+/// no higher stands clear of every car.
+const CARS_FROM_Y: f64 = LOWER_LANE_Y - CAR_WIDTH / 2.0;
+
+/// Steps brake-locked at rest beside a car at rest after which a copy ends
+/// as a deadlock (such a lock never resolves; 1 s leaves the horizon time
+/// to see it).
+pub const DEADLOCK_STEPS: u32 = 10;
+
 /// What the copies of one decision are doing.
 #[derive(Clone, Debug, Default)]
 struct Copies {
@@ -172,8 +188,6 @@ pub struct CausalPlanner {
     scores: Vec<Vec<f64>>,
     copies: Copies,
     scratch: Vec<u8>,
-    /// Where the ego's box enters the lower lane (arclength).
-    lane_s: f64,
     /// Copy-steps simulated so far (for speed reports).
     simulated: u64,
     decisions: u64,
@@ -196,7 +210,6 @@ impl CausalPlanner {
             scores: Vec::new(),
             copies: Copies::default(),
             scratch: Vec::new(),
-            lane_s: Shield::default().entry_s(Lane::Lower),
             simulated: 0,
             decisions: 0,
         })
@@ -254,6 +267,7 @@ impl CausalPlanner {
                         c.worlds.push(w.clone());
                     }
                     c.worlds[k].set_history(false);
+                    c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
                     // The same draws for future f of every plan.
                     c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
                     c.seeds.push(derive_seed(decision, 2 * f + 1));
@@ -289,16 +303,8 @@ impl CausalPlanner {
                     c.active[i] = false;
                     c.score[i] = match o {
                         Outcome::Success => 1.0,
-                        Outcome::Timeout => {
-                            let e = c.worlds[i].ego_path_state();
-                            still_driving(
-                                self.lane_s,
-                                self.cfg.collision_cost,
-                                worlds[c.source[i]].ego_path_state().s,
-                                e.s,
-                                e.v_s,
-                            )
-                        }
+                        Outcome::Timeout => still_driving(&c.worlds[i], &worlds[c.source[i]], self.cfg.collision_cost),
+                        Outcome::Deadlock => -self.cfg.collision_cost / 2.0,
                         _ => -self.cfg.collision_cost,
                     };
                 }
@@ -306,16 +312,7 @@ impl CausalPlanner {
         }
         for i in 0..n {
             if c.active[i] {
-                c.score[i] = {
-                    let e = c.worlds[i].ego_path_state();
-                    still_driving(
-                        self.lane_s,
-                        self.cfg.collision_cost,
-                        worlds[c.source[i]].ego_path_state().s,
-                        e.s,
-                        e.v_s,
-                    )
-                };
+                c.score[i] = still_driving(&c.worlds[i], &worlds[c.source[i]], self.cfg.collision_cost);
             }
         }
         self.decisions += deciders.len() as u64;
@@ -340,13 +337,16 @@ impl CausalPlanner {
     }
 }
 
-/// The score of a copy still driving at `s` with speed `v`, from `s0`,
-/// where the lower lane starts at `lane_s`.
-fn still_driving(lane_s: f64, collision_cost: f64, s0: f64, s: f64, v: f64) -> f64 {
-    if s >= lane_s && v < STUCK_SPEED {
+/// The score of `copy` still driving, planned from `from`.
+fn still_driving(copy: &World, from: &World, collision_cost: f64) -> f64 {
+    let e = copy.ego_path_state();
+    // Standing short of the cars' boxes is a wait like any other (the
+    // lower lane's band begins a metre before them).
+    let top = copy.ego_corners().iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.y));
+    if top > CARS_FROM_Y && e.v_s < STUCK_SPEED {
         return -collision_cost / 2.0;
     }
-    0.2 + 0.5 * ((s - s0) / PROGRESS_FULL).clamp(0.0, 1.0)
+    0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
 }
 
 impl Policy for CausalPlanner {
