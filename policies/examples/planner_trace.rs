@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 use tjunction_core::agents::{CausalPlanner, PlannerConfig, Policy};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, Outcome, World};
-use tjunction_policies::eval::EpisodeSet;
+use tjunction_policies::eval::episodes::EpisodeSet;
 
 fn main() -> Result<()> {
     let a: Vec<String> = std::env::args().collect();
