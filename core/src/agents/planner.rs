@@ -17,25 +17,32 @@
 //! step serves all of them.
 //!
 //! Scores: reaching the goal 1; a collision (or leaving the road)
-//! `-collision_cost`; a deadlock `-collision_cost / 2`; still driving at the
-//! horizon (or the episode's time limit) `0.2 + 0.5 · min(progress / 10 m,
-//! 1)`, so that among plans that all stay safe it prefers the one that
-//! moves, except standing (under 0.5 m/s) where a lane's cars drive, where
-//! an ego held by its emergency brake waits to be hit: `-collision_cost / 2`.
+//! `-collision_cost`; a deadlock (IDM traffic) `-collision_cost / 2`; still
+//! driving at the horizon (or the episode's time limit) `0.2 + 0.5 ·
+//! min(progress / 10 m, 1)`, so that among plans that all stay safe it
+//! prefers the one that moves, except standing (under 0.5 m/s) inside the
+//! lanes, where an ego held by its emergency brake waits to be hit:
+//! `-collision_cost / 2`. Inside the lanes: among IDM cars, where the ego's
+//! box reaches the cars' boxes; among learned cars, from where it enters
+//! the lower lane's band (a metre earlier).
 //!
 //! A deadlock: the ego held at rest by its emergency brake beside a car at
 //! rest for [`DEADLOCK_STEPS`] steps. A yielding IDM car stops for an ego
 //! entering its lane ahead of it; if it stops within the brake's reach the
 //! brake holds the ego, the car keeps yielding to it, and neither moves
-//! again: the episode times out. The copies end there (the simulator's
-//! deadlock rule, switched on in them only) instead of scoring as still
-//! driving or as standing like any other wait.
+//! again: the episode times out. Among IDM cars the copies end there (the
+//! simulator's deadlock rule, switched on in them only) instead of scoring
+//! as still driving or as standing like any other wait. Learned cars that
+//! stop beside the ego may move again, and both rules cost them success
+//! (a2c_u-1_3, 30 episodes: timeouts 0.13 to 0.33), so there the planner
+//! scores as before.
 
 use super::learned_social::LearnedSocial;
 use super::plan::{CREEP, GO, Plan, WAIT};
+use super::shield::Shield;
 use super::{AgentError, Policy, Role, check_out};
 use crate::rng::derive_seed;
-use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y};
+use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y, Lane};
 use crate::sim::{MAX_SOCIAL, Outcome, World};
 use serde::Serialize;
 
@@ -152,8 +159,8 @@ const STUCK_SPEED: f64 = 0.5;
 /// no higher stands clear of every car.
 const CARS_FROM_Y: f64 = LOWER_LANE_Y - CAR_WIDTH / 2.0;
 
-/// Steps brake-locked at rest beside a car at rest after which a copy ends
-/// as a deadlock (such a lock never resolves; 1 s leaves the horizon time
+/// Steps brake-locked at rest beside a car at rest after which a copy in
+/// IDM traffic ends as a deadlock (such a lock never resolves; 1 s leaves the horizon time
 /// to see it).
 pub const DEADLOCK_STEPS: u32 = 10;
 
@@ -188,6 +195,8 @@ pub struct CausalPlanner {
     scores: Vec<Vec<f64>>,
     copies: Copies,
     scratch: Vec<u8>,
+    /// Where the ego's box enters the lower lane's band (arclength).
+    lane_s: f64,
     /// Copy-steps simulated so far (for speed reports).
     simulated: u64,
     decisions: u64,
@@ -208,6 +217,7 @@ impl CausalPlanner {
             cfg,
             current: Vec::new(),
             scores: Vec::new(),
+            lane_s: Shield::default().entry_s(Lane::Lower),
             copies: Copies::default(),
             scratch: Vec::new(),
             simulated: 0,
@@ -267,7 +277,9 @@ impl CausalPlanner {
                         c.worlds.push(w.clone());
                     }
                     c.worlds[k].set_history(false);
-                    c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
+                    if self.model.is_none() {
+                        c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
+                    }
                     // The same draws for future f of every plan.
                     c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
                     c.seeds.push(derive_seed(decision, 2 * f + 1));
@@ -277,6 +289,11 @@ impl CausalPlanner {
                 }
             }
         }
+        let scoring = Scoring {
+            idm: self.model.is_none(),
+            lane_s: self.lane_s,
+            collision_cost: self.cfg.collision_cost,
+        };
         c.active.clear();
         c.active.resize(n, true);
         c.score.clear();
@@ -303,7 +320,7 @@ impl CausalPlanner {
                     c.active[i] = false;
                     c.score[i] = match o {
                         Outcome::Success => 1.0,
-                        Outcome::Timeout => still_driving(&c.worlds[i], &worlds[c.source[i]], self.cfg.collision_cost),
+                        Outcome::Timeout => scoring.still_driving(&c.worlds[i], &worlds[c.source[i]]),
                         Outcome::Deadlock => -self.cfg.collision_cost / 2.0,
                         _ => -self.cfg.collision_cost,
                     };
@@ -312,7 +329,7 @@ impl CausalPlanner {
         }
         for i in 0..n {
             if c.active[i] {
-                c.score[i] = still_driving(&c.worlds[i], &worlds[c.source[i]], self.cfg.collision_cost);
+                c.score[i] = scoring.still_driving(&c.worlds[i], &worlds[c.source[i]]);
             }
         }
         self.decisions += deciders.len() as u64;
@@ -337,16 +354,32 @@ impl CausalPlanner {
     }
 }
 
-/// The score of `copy` still driving, planned from `from`.
-fn still_driving(copy: &World, from: &World, collision_cost: f64) -> f64 {
-    let e = copy.ego_path_state();
-    // Standing short of the cars' boxes is a wait like any other (the
-    // lower lane's band begins a metre before them).
-    let top = copy.ego_corners().iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.y));
-    if top > CARS_FROM_Y && e.v_s < STUCK_SPEED {
-        return -collision_cost / 2.0;
+/// How copies still driving are scored.
+#[derive(Clone, Copy, Debug)]
+struct Scoring {
+    /// Whether the traffic is IDM's.
+    idm: bool,
+    /// Where the ego's box enters the lower lane's band (arclength).
+    lane_s: f64,
+    collision_cost: f64,
+}
+
+impl Scoring {
+    /// The score of `copy` still driving, planned from `from`.
+    fn still_driving(&self, copy: &World, from: &World) -> f64 {
+        let e = copy.ego_path_state();
+        let inside = if self.idm {
+            // Among IDM cars standing short of the cars' boxes is a wait
+            // like any other (the lower lane's band begins a metre before them).
+            copy.ego_corners().iter().any(|p| p.y > CARS_FROM_Y)
+        } else {
+            e.s >= self.lane_s
+        };
+        if inside && e.v_s < STUCK_SPEED {
+            return -self.collision_cost / 2.0;
+        }
+        0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
     }
-    0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
 }
 
 impl Policy for CausalPlanner {
