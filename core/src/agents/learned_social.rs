@@ -299,6 +299,30 @@ impl LearnedSocial {
         Ok(())
     }
 
+    /// Makes copy `to` (of those [`LearnedSocial::sync_copies`] set up)
+    /// continue from where copy `from` is now: its cars' recurrent states
+    /// and its sampler, so that both draw alike from here on. A planner
+    /// whose copies begin alike simulates one and copies it where they part.
+    pub fn copy_copy(&mut self, from: usize, to: usize) -> Result<(), AgentError> {
+        if from.max(to) >= self.n {
+            return Err(AgentError::BadLength {
+                got: from.max(to),
+                expected: self.n,
+            });
+        }
+        let h = self.nets.first().map_or(0, |s| s.net.hidden());
+        let (src, dst) = (from * MAX_SOCIAL, to * MAX_SOCIAL);
+        self.hidden.copy_within(src * h..(src + MAX_SOCIAL) * h, dst * h);
+        self.live.copy_within(src..src + MAX_SOCIAL, dst);
+        self.probs.copy_within(src..src + MAX_SOCIAL, dst);
+        if let Some(rng) = self.per_world.get(from).cloned()
+            && let Some(slot) = self.per_world.get_mut(to)
+        {
+            *slot = rng;
+        }
+        Ok(())
+    }
+
     /// [`Policy::act`] for the worlds whose `active` entry is set only: the
     /// others get no forward pass, actions 0, and their cars start afresh
     /// when they are driven again (a planner's copies that have ended).

@@ -14,7 +14,11 @@
 //! Futures share their seeds across plans (common random numbers), so two
 //! plans are compared on the same draws. Every copy of every deciding world
 //! steps together: one forward pass of the social drivers per simulated
-//! step serves all of them.
+//! step serves all of them. Plans that begin with the same actions share
+//! those steps: on one future their copies are alike until the plans part,
+//! so only the first plan of each such group is simulated, and the others
+//! are copied from it at the step where they part (or take its score if it
+//! has ended by then).
 //!
 //! Scores: reaching the goal 1; a collision (or leaving the road)
 //! `-collision_cost`; a deadlock (IDM traffic) `-collision_cost / 2`; still
@@ -193,6 +197,9 @@ pub struct CausalPlanner {
     current: Vec<Option<(usize, u32)>>,
     /// Per world: the mean score of every plan at the last decision.
     scores: Vec<Vec<f64>>,
+    /// `lead[p * horizon + t]`: the first plan whose actions agree with plan
+    /// `p`'s over steps `0..=t` (`p` itself where it parts from the earlier ones).
+    lead: Vec<usize>,
     copies: Copies,
     scratch: Vec<u8>,
     /// Where the ego's box enters the lower lane's band (arclength).
@@ -209,6 +216,7 @@ impl CausalPlanner {
     pub fn new(cfg: PlannerConfig, model: Option<LearnedSocial>) -> Result<Self, AgentError> {
         cfg.validate()?;
         let plans = cfg.library.plans();
+        let lead = leads(&plans, cfg.horizon);
         Ok(Self {
             name: "causal".into(),
             plans,
@@ -217,6 +225,7 @@ impl CausalPlanner {
             cfg,
             current: Vec::new(),
             scores: Vec::new(),
+            lead,
             lane_s: Shield::default().entry_s(Lane::Lower),
             copies: Copies::default(),
             scratch: Vec::new(),
@@ -289,21 +298,48 @@ impl CausalPlanner {
                 }
             }
         }
+        let h = self.cfg.horizon as usize;
+        let lead = &self.lead;
         let scoring = Scoring {
             idm: self.model.is_none(),
             lane_s: self.lane_s,
             collision_cost: self.cfg.collision_cost,
         };
+        // Only the first plan of each group that begins alike starts.
         c.active.clear();
-        c.active.resize(n, true);
+        c.active.extend(c.plan.iter().map(|&p| lead[p * h] == p));
         c.score.clear();
         c.score.resize(n, f64::NAN);
         c.acts.resize(n * MAX_SOCIAL, 0);
         if let (Some(model), Some(sim)) = (&self.model, &mut self.sim) {
             sim.sync_copies(model, &c.source, &c.seeds)?;
         }
-        for t in 0..self.cfg.horizon {
+        // The step whose groups the copies not simulated follow at the end.
+        let mut last = h - 1;
+        for t in 0..h {
+            if t > 0 {
+                for i in 0..n {
+                    let p = c.plan[i];
+                    let was = lead[p * h + t - 1];
+                    if lead[p * h + t] != p || was == p {
+                        continue;
+                    }
+                    // Plan p parts from plan `was` here: copy its copy on this future.
+                    let j = i - (p - was) * nf;
+                    if c.active[j] {
+                        let (done, rest) = c.worlds.split_at_mut(i);
+                        rest[0].clone_from(&done[j]);
+                        if let Some(sim) = &mut self.sim {
+                            sim.copy_copy(j, i)?;
+                        }
+                        c.active[i] = true;
+                    } else {
+                        c.score[i] = c.score[j];
+                    }
+                }
+            }
             if !c.active.iter().any(|a| *a) {
+                last = t;
                 break;
             }
             if let Some(sim) = &mut self.sim {
@@ -313,7 +349,7 @@ impl CausalPlanner {
                 if !c.active[i] {
                     continue;
                 }
-                let a = self.plans[c.plan[i]].action(t);
+                let a = self.plans[c.plan[i]].action(t as u32);
                 let acts = &c.acts[i * MAX_SOCIAL..(i + 1) * MAX_SOCIAL];
                 self.simulated += 1;
                 if let Some(o) = c.worlds[i].step(a, acts)?.outcome {
@@ -330,6 +366,13 @@ impl CausalPlanner {
         for i in 0..n {
             if c.active[i] {
                 c.score[i] = scoring.still_driving(&c.worlds[i], &worlds[c.source[i]]);
+            }
+        }
+        // The copies never simulated end as their group's first (an earlier one).
+        for i in 0..n {
+            if c.score[i].is_nan() {
+                let p = c.plan[i];
+                c.score[i] = c.score[i - (p - lead[p * h + last]) * nf];
             }
         }
         self.decisions += deciders.len() as u64;
@@ -352,6 +395,23 @@ impl CausalPlanner {
         }
         Ok(best)
     }
+}
+
+/// For every plan `p` and step `t < horizon`, `lead[p * horizon + t]`: the
+/// first plan whose actions agree with `p`'s over steps `0..=t`.
+fn leads(plans: &[Plan], horizon: u32) -> Vec<usize> {
+    let h = horizon as usize;
+    let mut lead = vec![0; plans.len() * h];
+    for t in 0..h {
+        for p in 0..plans.len() {
+            let a = plans[p].action(t as u32);
+            // Groups only split: the first of p's group at t - 1 that acts as p does at t.
+            lead[p * h + t] = (0..=p)
+                .find(|&q| (t == 0 || lead[q * h + t - 1] == lead[p * h + t - 1]) && plans[q].action(t as u32) == a)
+                .unwrap_or(p);
+        }
+    }
+    lead
 }
 
 /// How copies still driving are scored.
@@ -424,5 +484,29 @@ impl Policy for CausalPlanner {
 
     fn try_clone(&self) -> Option<Box<dyn Policy>> {
         Some(Box::new(self.clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plans_share_their_steps_until_they_part() {
+        let plans = PlanLibrary::default().plans();
+        let h = 70;
+        let lead = leads(&plans, h);
+        let at = |p: usize, t: usize| lead[p * h as usize + t];
+        let first_of = |a: u8| plans.iter().position(|q| q.action(0) == a).unwrap_or(usize::MAX);
+        for (p, plan) in plans.iter().enumerate() {
+            // At the first step each plan follows the first plan of its first action.
+            assert_eq!(at(p, 0), first_of(plan.action(0)), "{}", plan.describe());
+            for t in 0..h as usize {
+                let q = at(p, t);
+                assert!(q <= p && (0..=t as u32).all(|s| plans[q].action(s) == plan.action(s)));
+            }
+            // By the horizon the default plans have all parted.
+            assert_eq!(at(p, h as usize - 1), p, "{}", plan.describe());
+        }
     }
 }
