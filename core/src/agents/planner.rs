@@ -14,28 +14,39 @@
 //! Futures share their seeds across plans (common random numbers), so two
 //! plans are compared on the same draws. Every copy of every deciding world
 //! steps together: one forward pass of the social drivers per simulated
-//! step serves all of them.
+//! step serves all of them. Plans that begin with the same actions share
+//! those steps: on one future their copies are alike until the plans part,
+//! so only the first plan of each such group is simulated, and the others
+//! are copied from it at the step where they part (or take its score if it
+//! has ended by then).
 //!
 //! Scores: reaching the goal 1; a collision (or leaving the road)
-//! `-collision_cost`; a deadlock `-collision_cost / 2`; still driving at the
-//! horizon (or the episode's time limit) `0.2 + 0.5 · min(progress / 10 m,
-//! 1)`, so that among plans that all stay safe it prefers the one that
-//! moves, except standing (under 0.5 m/s) where a lane's cars drive, where
-//! an ego held by its emergency brake waits to be hit: `-collision_cost / 2`.
+//! `-collision_cost`; a deadlock (IDM traffic) `-collision_cost / 2`; still
+//! driving at the horizon (or the episode's time limit) `0.2 + 0.5 ·
+//! min(progress / 10 m, 1)`, so that among plans that all stay safe it
+//! prefers the one that moves, except standing (under 0.5 m/s) inside the
+//! lanes, where an ego held by its emergency brake waits to be hit:
+//! `-collision_cost / 2`. Inside the lanes: among IDM cars, where the ego's
+//! box reaches the cars' boxes; among learned cars, from where it enters
+//! the lower lane's band (a metre earlier).
 //!
 //! A deadlock: the ego held at rest by its emergency brake beside a car at
 //! rest for [`DEADLOCK_STEPS`] steps. A yielding IDM car stops for an ego
 //! entering its lane ahead of it; if it stops within the brake's reach the
 //! brake holds the ego, the car keeps yielding to it, and neither moves
-//! again: the episode times out. The copies end there (the simulator's
-//! deadlock rule, switched on in them only) instead of scoring as still
-//! driving or as standing like any other wait.
+//! again: the episode times out. Among IDM cars the copies end there (the
+//! simulator's deadlock rule, switched on in them only) instead of scoring
+//! as still driving or as standing like any other wait. Learned cars that
+//! stop beside the ego may move again, and both rules cost them success
+//! (a2c_u-1_3, 30 episodes: timeouts 0.13 to 0.33), so there the planner
+//! scores as before.
 
 use super::learned_social::LearnedSocial;
 use super::plan::{CREEP, GO, Plan, WAIT};
+use super::shield::Shield;
 use super::{AgentError, Policy, Role, check_out};
 use crate::rng::derive_seed;
-use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y};
+use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y, Lane};
 use crate::sim::{MAX_SOCIAL, Outcome, World};
 use serde::Serialize;
 
@@ -152,8 +163,8 @@ const STUCK_SPEED: f64 = 0.5;
 /// no higher stands clear of every car.
 const CARS_FROM_Y: f64 = LOWER_LANE_Y - CAR_WIDTH / 2.0;
 
-/// Steps brake-locked at rest beside a car at rest after which a copy ends
-/// as a deadlock (such a lock never resolves; 1 s leaves the horizon time
+/// Steps brake-locked at rest beside a car at rest after which a copy in
+/// IDM traffic ends as a deadlock (such a lock never resolves; 1 s leaves the horizon time
 /// to see it).
 pub const DEADLOCK_STEPS: u32 = 10;
 
@@ -186,8 +197,13 @@ pub struct CausalPlanner {
     current: Vec<Option<(usize, u32)>>,
     /// Per world: the mean score of every plan at the last decision.
     scores: Vec<Vec<f64>>,
+    /// `lead[p * horizon + t]`: the first plan whose actions agree with plan
+    /// `p`'s over steps `0..=t` (`p` itself where it parts from the earlier ones).
+    lead: Vec<usize>,
     copies: Copies,
     scratch: Vec<u8>,
+    /// Where the ego's box enters the lower lane's band (arclength).
+    lane_s: f64,
     /// Copy-steps simulated so far (for speed reports).
     simulated: u64,
     decisions: u64,
@@ -200,6 +216,7 @@ impl CausalPlanner {
     pub fn new(cfg: PlannerConfig, model: Option<LearnedSocial>) -> Result<Self, AgentError> {
         cfg.validate()?;
         let plans = cfg.library.plans();
+        let lead = leads(&plans, cfg.horizon);
         Ok(Self {
             name: "causal".into(),
             plans,
@@ -208,6 +225,8 @@ impl CausalPlanner {
             cfg,
             current: Vec::new(),
             scores: Vec::new(),
+            lead,
+            lane_s: Shield::default().entry_s(Lane::Lower),
             copies: Copies::default(),
             scratch: Vec::new(),
             simulated: 0,
@@ -267,7 +286,9 @@ impl CausalPlanner {
                         c.worlds.push(w.clone());
                     }
                     c.worlds[k].set_history(false);
-                    c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
+                    if self.model.is_none() {
+                        c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
+                    }
                     // The same draws for future f of every plan.
                     c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
                     c.seeds.push(derive_seed(decision, 2 * f + 1));
@@ -277,16 +298,48 @@ impl CausalPlanner {
                 }
             }
         }
+        let h = self.cfg.horizon as usize;
+        let lead = &self.lead;
+        let scoring = Scoring {
+            idm: self.model.is_none(),
+            lane_s: self.lane_s,
+            collision_cost: self.cfg.collision_cost,
+        };
+        // Only the first plan of each group that begins alike starts.
         c.active.clear();
-        c.active.resize(n, true);
+        c.active.extend(c.plan.iter().map(|&p| lead[p * h] == p));
         c.score.clear();
         c.score.resize(n, f64::NAN);
         c.acts.resize(n * MAX_SOCIAL, 0);
         if let (Some(model), Some(sim)) = (&self.model, &mut self.sim) {
             sim.sync_copies(model, &c.source, &c.seeds)?;
         }
-        for t in 0..self.cfg.horizon {
+        // The step whose groups the copies not simulated follow at the end.
+        let mut last = h - 1;
+        for t in 0..h {
+            if t > 0 {
+                for i in 0..n {
+                    let p = c.plan[i];
+                    let was = lead[p * h + t - 1];
+                    if lead[p * h + t] != p || was == p {
+                        continue;
+                    }
+                    // Plan p parts from plan `was` here: copy its copy on this future.
+                    let j = i - (p - was) * nf;
+                    if c.active[j] {
+                        let (done, rest) = c.worlds.split_at_mut(i);
+                        rest[0].clone_from(&done[j]);
+                        if let Some(sim) = &mut self.sim {
+                            sim.copy_copy(j, i)?;
+                        }
+                        c.active[i] = true;
+                    } else {
+                        c.score[i] = c.score[j];
+                    }
+                }
+            }
             if !c.active.iter().any(|a| *a) {
+                last = t;
                 break;
             }
             if let Some(sim) = &mut self.sim {
@@ -296,14 +349,14 @@ impl CausalPlanner {
                 if !c.active[i] {
                     continue;
                 }
-                let a = self.plans[c.plan[i]].action(t);
+                let a = self.plans[c.plan[i]].action(t as u32);
                 let acts = &c.acts[i * MAX_SOCIAL..(i + 1) * MAX_SOCIAL];
                 self.simulated += 1;
                 if let Some(o) = c.worlds[i].step(a, acts)?.outcome {
                     c.active[i] = false;
                     c.score[i] = match o {
                         Outcome::Success => 1.0,
-                        Outcome::Timeout => still_driving(&c.worlds[i], &worlds[c.source[i]], self.cfg.collision_cost),
+                        Outcome::Timeout => scoring.still_driving(&c.worlds[i], &worlds[c.source[i]]),
                         Outcome::Deadlock => -self.cfg.collision_cost / 2.0,
                         _ => -self.cfg.collision_cost,
                     };
@@ -312,7 +365,14 @@ impl CausalPlanner {
         }
         for i in 0..n {
             if c.active[i] {
-                c.score[i] = still_driving(&c.worlds[i], &worlds[c.source[i]], self.cfg.collision_cost);
+                c.score[i] = scoring.still_driving(&c.worlds[i], &worlds[c.source[i]]);
+            }
+        }
+        // The copies never simulated end as their group's first (an earlier one).
+        for i in 0..n {
+            if c.score[i].is_nan() {
+                let p = c.plan[i];
+                c.score[i] = c.score[i - (p - lead[p * h + last]) * nf];
             }
         }
         self.decisions += deciders.len() as u64;
@@ -337,16 +397,49 @@ impl CausalPlanner {
     }
 }
 
-/// The score of `copy` still driving, planned from `from`.
-fn still_driving(copy: &World, from: &World, collision_cost: f64) -> f64 {
-    let e = copy.ego_path_state();
-    // Standing short of the cars' boxes is a wait like any other (the
-    // lower lane's band begins a metre before them).
-    let top = copy.ego_corners().iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.y));
-    if top > CARS_FROM_Y && e.v_s < STUCK_SPEED {
-        return -collision_cost / 2.0;
+/// For every plan `p` and step `t < horizon`, `lead[p * horizon + t]`: the
+/// first plan whose actions agree with `p`'s over steps `0..=t`.
+fn leads(plans: &[Plan], horizon: u32) -> Vec<usize> {
+    let h = horizon as usize;
+    let mut lead = vec![0; plans.len() * h];
+    for t in 0..h {
+        for p in 0..plans.len() {
+            let a = plans[p].action(t as u32);
+            // Groups only split: the first of p's group at t - 1 that acts as p does at t.
+            lead[p * h + t] = (0..=p)
+                .find(|&q| (t == 0 || lead[q * h + t - 1] == lead[p * h + t - 1]) && plans[q].action(t as u32) == a)
+                .unwrap_or(p);
+        }
     }
-    0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
+    lead
+}
+
+/// How copies still driving are scored.
+#[derive(Clone, Copy, Debug)]
+struct Scoring {
+    /// Whether the traffic is IDM's.
+    idm: bool,
+    /// Where the ego's box enters the lower lane's band (arclength).
+    lane_s: f64,
+    collision_cost: f64,
+}
+
+impl Scoring {
+    /// The score of `copy` still driving, planned from `from`.
+    fn still_driving(&self, copy: &World, from: &World) -> f64 {
+        let e = copy.ego_path_state();
+        let inside = if self.idm {
+            // Among IDM cars standing short of the cars' boxes is a wait
+            // like any other (the lower lane's band begins a metre before them).
+            copy.ego_corners().iter().any(|p| p.y > CARS_FROM_Y)
+        } else {
+            e.s >= self.lane_s
+        };
+        if inside && e.v_s < STUCK_SPEED {
+            return -self.collision_cost / 2.0;
+        }
+        0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
+    }
 }
 
 impl Policy for CausalPlanner {
@@ -391,5 +484,29 @@ impl Policy for CausalPlanner {
 
     fn try_clone(&self) -> Option<Box<dyn Policy>> {
         Some(Box::new(self.clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plans_share_their_steps_until_they_part() {
+        let plans = PlanLibrary::default().plans();
+        let h = 70;
+        let lead = leads(&plans, h);
+        let at = |p: usize, t: usize| lead[p * h as usize + t];
+        let first_of = |a: u8| plans.iter().position(|q| q.action(0) == a).unwrap_or(usize::MAX);
+        for (p, plan) in plans.iter().enumerate() {
+            // At the first step each plan follows the first plan of its first action.
+            assert_eq!(at(p, 0), first_of(plan.action(0)), "{}", plan.describe());
+            for t in 0..h as usize {
+                let q = at(p, t);
+                assert!(q <= p && (0..=t as u32).all(|s| plans[q].action(s) == plan.action(s)));
+            }
+            // By the horizon the default plans have all parted.
+            assert_eq!(at(p, h as usize - 1), p, "{}", plan.describe());
+        }
     }
 }
