@@ -267,37 +267,10 @@ impl CausalPlanner {
 
     /// Plans for the worlds `deciders` (indices into `worlds`): the best plan of each.
     fn decide(&mut self, worlds: &[World], deciders: &[usize]) -> Result<Vec<usize>, AgentError> {
+        self.make_copies(worlds, deciders);
         let (np, nf) = (self.plans.len(), self.cfg.futures);
         let n = deciders.len() * np * nf;
         let c = &mut self.copies;
-        c.worlds.truncate(n);
-        c.source.clear();
-        c.plan.clear();
-        c.seeds.clear();
-        let mut k = 0;
-        for &e in deciders {
-            let w = &worlds[e];
-            let decision = derive_seed(derive_seed(self.cfg.seed, w.seed()), w.step_count() as u64);
-            for p in 0..np {
-                for f in 0..nf as u64 {
-                    if k < c.worlds.len() {
-                        c.worlds[k].clone_from(w);
-                    } else {
-                        c.worlds.push(w.clone());
-                    }
-                    c.worlds[k].set_history(false);
-                    if self.model.is_none() {
-                        c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
-                    }
-                    // The same draws for future f of every plan.
-                    c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
-                    c.seeds.push(derive_seed(decision, 2 * f + 1));
-                    c.source.push(e);
-                    c.plan.push(p);
-                    k += 1;
-                }
-            }
-        }
         let h = self.cfg.horizon as usize;
         let lead = &self.lead;
         let scoring = Scoring {
@@ -375,10 +348,54 @@ impl CausalPlanner {
                 c.score[i] = c.score[i - (p - lead[p * h + last]) * nf];
             }
         }
+        Ok(self.best_plans(worlds.len(), deciders))
+    }
+
+    /// One copy of every decider's world per plan and future, in
+    /// (decider, plan, future) order, each reseeded with the future's draws
+    /// (the same for every plan), and the drivers' samplers' seeds.
+    fn make_copies(&mut self, worlds: &[World], deciders: &[usize]) {
+        let (np, nf) = (self.plans.len(), self.cfg.futures);
+        let n = deciders.len() * np * nf;
+        let c = &mut self.copies;
+        c.worlds.truncate(n);
+        c.source.clear();
+        c.plan.clear();
+        c.seeds.clear();
+        let mut k = 0;
+        for &e in deciders {
+            let w = &worlds[e];
+            let decision = derive_seed(derive_seed(self.cfg.seed, w.seed()), w.step_count() as u64);
+            for p in 0..np {
+                for f in 0..nf as u64 {
+                    if k < c.worlds.len() {
+                        c.worlds[k].clone_from(w);
+                    } else {
+                        c.worlds.push(w.clone());
+                    }
+                    c.worlds[k].set_history(false);
+                    if self.model.is_none() {
+                        c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
+                    }
+                    // The same draws for future f of every plan.
+                    c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
+                    c.seeds.push(derive_seed(decision, 2 * f + 1));
+                    c.source.push(e);
+                    c.plan.push(p);
+                    k += 1;
+                }
+            }
+        }
+    }
+
+    /// The best plan of each decider: the highest mean score over its
+    /// futures, the first on ties; the means are kept for [`Self::last_scores`].
+    fn best_plans(&mut self, n_worlds: usize, deciders: &[usize]) -> Vec<usize> {
+        let (np, nf) = (self.plans.len(), self.cfg.futures);
+        let c = &self.copies;
         self.decisions += deciders.len() as u64;
-        // The best plan of each decider: the highest mean score, the first on ties.
         let mut best = Vec::with_capacity(deciders.len());
-        self.scores.resize(worlds.len(), Vec::new());
+        self.scores.resize(n_worlds, Vec::new());
         for (d, &e) in deciders.iter().enumerate() {
             let mut top = (0, f64::NEG_INFINITY);
             let means = &mut self.scores[e];
@@ -393,7 +410,7 @@ impl CausalPlanner {
             }
             best.push(top.0);
         }
-        Ok(best)
+        best
     }
 }
 
