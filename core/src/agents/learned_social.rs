@@ -299,6 +299,28 @@ impl LearnedSocial {
         Ok(())
     }
 
+    /// Makes this driver drive `seeds.len()` copies of worlds whose cars
+    /// start with the recurrent states `hidden` (`[copies × 12 × H]`), those
+    /// whose `live` entry (`[copies × 12]`) is unset afresh, each copy
+    /// drawing its actions from its own sampler seeded with `seeds[i]`: a
+    /// planner that gives each copy's cars states of its own choosing (the
+    /// `ego_plan`'s, one per β it drew).
+    pub fn set_copies(&mut self, hidden: &[f32], live: &[bool], seeds: &[u64]) -> Result<(), AgentError> {
+        let h = self.nets.first().map_or(0, |s| s.net.hidden());
+        let n = seeds.len();
+        for (got, expected) in [(hidden.len(), n * MAX_SOCIAL * h), (live.len(), n * MAX_SOCIAL)] {
+            if got != expected {
+                return Err(AgentError::BadLength { got, expected });
+            }
+        }
+        self.resize(n);
+        self.hidden.copy_from_slice(hidden);
+        self.live.copy_from_slice(live);
+        self.per_world.clear();
+        self.per_world.extend(seeds.iter().map(|&s| Rng::new(s)));
+        Ok(())
+    }
+
     /// Makes copy `to` (of those [`LearnedSocial::sync_copies`] set up)
     /// continue from where copy `from` is now: its cars' recurrent states
     /// and its sampler, so that both draw alike from here on. A planner

@@ -7,7 +7,9 @@
 //! slot), and reset when a world starts a new episode or a slot gets a new
 //! car.
 
+pub mod beta_filter;
 pub mod builtin;
+pub mod ego_plan;
 pub mod label_tracker;
 pub mod learned_ego;
 pub mod learned_social;
@@ -20,7 +22,9 @@ pub mod trait_tracker;
 use crate::sim::{N_ACTIONS, World};
 use thiserror::Error;
 
+pub use beta_filter::{BetaFilter, BetaFilterConfig};
 pub use builtin::{ConstantPolicy, RandomPolicy};
+pub use ego_plan::ego_plan;
 pub use label_tracker::LabelTracker;
 pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
 pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
@@ -103,6 +107,13 @@ pub trait Policy: Send {
     /// The latent traits this policy inferred for the social cars of world
     /// `env` (`[12 × 2]`, slot k + 1 at k), if it infers traits.
     fn latents(&self, _env: usize) -> Option<&[f32]> {
+        None
+    }
+
+    /// What this policy believes of the preference β of the car in `slot`
+    /// of world `env`: its posterior mean and standard deviation, if it
+    /// infers β and has watched that car.
+    fn beliefs(&self, _env: usize, _slot: usize) -> Option<(f64, f64)> {
         None
     }
 

@@ -41,6 +41,8 @@
 //! (a2c_u-1_3, 30 episodes: timeouts 0.13 to 0.33), so there the planner
 //! scores as before.
 
+use super::beta_filter::BetaFilter;
+use super::ego_plan::Beliefs;
 use super::learned_social::LearnedSocial;
 use super::plan::{CREEP, GO, Plan, WAIT};
 use super::shield::Shield;
@@ -193,6 +195,9 @@ pub struct CausalPlanner {
     model: Option<LearnedSocial>,
     /// Its copy that drives the simulated futures.
     sim: Option<LearnedSocial>,
+    /// What it believes of the cars instead of knowing their types (the
+    /// `ego_plan`: see [`super::ego_plan`]).
+    beliefs: Option<Box<Beliefs>>,
     /// Per world: the plan driven and the step it was chosen at.
     current: Vec<Option<(usize, u32)>>,
     /// Per world: the mean score of every plan at the last decision.
@@ -222,6 +227,7 @@ impl CausalPlanner {
             plans,
             sim: model.clone(),
             model,
+            beliefs: None,
             cfg,
             current: Vec::new(),
             scores: Vec::new(),
@@ -244,6 +250,21 @@ impl CausalPlanner {
         self.model.as_ref()
     }
 
+    /// Its β filter, if it plans on beliefs (`ego_plan`).
+    pub fn filter(&self) -> Option<&BetaFilter> {
+        self.beliefs.as_deref().map(|b| &b.filter)
+    }
+
+    /// Plans on beliefs instead of types: its copies' cars are driven by
+    /// the model of `beliefs` with the β it infers (the `ego_plan`).
+    pub(super) fn with_beliefs(mut self, name: &str, beliefs: Beliefs, sim: LearnedSocial) -> Self {
+        self.name = name.into();
+        self.model = None;
+        self.sim = Some(sim);
+        self.beliefs = Some(Box::new(beliefs));
+        self
+    }
+
     /// Its plans, in order.
     pub fn plans(&self) -> &[Plan] {
         &self.plans
@@ -260,6 +281,11 @@ impl CausalPlanner {
         self.scores.get(env).map(Vec::as_slice).filter(|s| !s.is_empty())
     }
 
+    /// Whether it plans among IDM cars it knows to be IDM cars.
+    fn idm(&self) -> bool {
+        self.model.is_none() && self.beliefs.is_none()
+    }
+
     /// Decisions taken and copy-steps simulated so far.
     pub fn work(&self) -> (u64, u64) {
         (self.decisions, self.simulated)
@@ -270,11 +296,12 @@ impl CausalPlanner {
         self.make_copies(worlds, deciders);
         let (np, nf) = (self.plans.len(), self.cfg.futures);
         let n = deciders.len() * np * nf;
+        let idm = self.idm();
         let c = &mut self.copies;
         let h = self.cfg.horizon as usize;
         let lead = &self.lead;
         let scoring = Scoring {
-            idm: self.model.is_none(),
+            idm,
             lane_s: self.lane_s,
             collision_cost: self.cfg.collision_cost,
         };
@@ -284,7 +311,9 @@ impl CausalPlanner {
         c.score.clear();
         c.score.resize(n, f64::NAN);
         c.acts.resize(n * MAX_SOCIAL, 0);
-        if let (Some(model), Some(sim)) = (&self.model, &mut self.sim) {
+        if let (Some(b), Some(sim)) = (&self.beliefs, &mut self.sim) {
+            sim.set_copies(&b.copy_hidden, &b.copy_live, &c.seeds)?;
+        } else if let (Some(model), Some(sim)) = (&self.model, &mut self.sim) {
             sim.sync_copies(model, &c.source, &c.seeds)?;
         }
         // The step whose groups the copies not simulated follow at the end.
@@ -357,6 +386,10 @@ impl CausalPlanner {
     fn make_copies(&mut self, worlds: &[World], deciders: &[usize]) {
         let (np, nf) = (self.plans.len(), self.cfg.futures);
         let n = deciders.len() * np * nf;
+        let idm = self.idm();
+        if let Some(b) = &mut self.beliefs {
+            b.prepare(n);
+        }
         let c = &mut self.copies;
         c.worlds.truncate(n);
         c.source.clear();
@@ -365,7 +398,15 @@ impl CausalPlanner {
         let mut k = 0;
         for &e in deciders {
             let w = &worlds[e];
-            let decision = derive_seed(derive_seed(self.cfg.seed, w.seed()), w.step_count() as u64);
+            // A believing ego keys its draws to what it sees, never to the episode's seed.
+            let key = match &self.beliefs {
+                Some(_) => super::ego_plan::observed_key(w),
+                None => w.seed(),
+            };
+            let decision = derive_seed(derive_seed(self.cfg.seed, key), w.step_count() as u64);
+            if let Some(b) = &mut self.beliefs {
+                b.draw_futures(e, nf, decision);
+            }
             for p in 0..np {
                 for f in 0..nf as u64 {
                     if k < c.worlds.len() {
@@ -374,8 +415,11 @@ impl CausalPlanner {
                         c.worlds.push(w.clone());
                     }
                     c.worlds[k].set_history(false);
-                    if self.model.is_none() {
+                    if idm {
                         c.worlds[k].cfg.deadlock_steps = DEADLOCK_STEPS;
+                    }
+                    if let Some(b) = &mut self.beliefs {
+                        b.believe(&mut c.worlds[k], k, e, f as usize);
                     }
                     // The same draws for future f of every plan.
                     c.worlds[k].reseed_future(derive_seed(decision, 2 * f));
@@ -478,6 +522,9 @@ impl Policy for CausalPlanner {
                 !w.is_done() && (w.step_count().is_multiple_of(every) || self.current[e].is_none())
             })
             .collect();
+        if let Some(b) = &mut self.beliefs {
+            b.filter.update(worlds);
+        }
         // Plan from the drivers' states before they see this step, as the
         // copies' first step will show it to them.
         if !deciders.is_empty() {
@@ -496,7 +543,15 @@ impl Policy for CausalPlanner {
             self.scratch.resize(worlds.len() * MAX_SOCIAL, 0);
             model.act(worlds, &mut self.scratch)?;
         }
+        if let Some(b) = &mut self.beliefs {
+            b.filter.advance(worlds)?;
+        }
         Ok(())
+    }
+
+    fn beliefs(&self, env: usize, slot: usize) -> Option<(f64, f64)> {
+        let f: &BetaFilter = &self.beliefs.as_ref()?.filter;
+        f.tracks(env, slot).then(|| f.mean_std(env, slot)).flatten()
     }
 
     fn try_clone(&self) -> Option<Box<dyn Policy>> {

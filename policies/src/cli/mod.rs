@@ -6,7 +6,8 @@ pub mod pipeline;
 
 use crate::bench;
 use crate::eval::{
-    ceiling as oracle, cross_eval, cross_eval_seeds, dial, ego as cli_eval, qualitative, social_report, vae_report,
+    ceiling as oracle, cross_eval, cross_eval_seeds, dial, ego as cli_eval, ego_plan, qualitative, social_report,
+    vae_report,
 };
 use crate::train::{ego as train_ego, social, vae};
 use anyhow::Result;
@@ -45,6 +46,9 @@ pub enum Command {
     /// The ceiling of every social set: a clairvoyant ego that plans on
     /// copies of the world and of the social drivers.
     Oracle(oracle::OracleArgs),
+    /// The ego that reads each car's β from its driving and plans on it
+    /// (`ego_plan`), against every social set.
+    EgoPlan(ego_plan::EgoPlanArgs),
     /// Turn the β dial: an ego among cars all at one β, for every β.
     Dial(dial::DialArgs),
     /// One seeded episode per ego as a strip of frames (the paper's Fig. 8).
@@ -77,6 +81,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::CrossEval(a) => cross_eval::run(&a),
         Command::CrossEvalSeeds(a) => cross_eval_seeds::run(&a),
         Command::Oracle(a) => oracle::run(&a),
+        Command::EgoPlan(a) => ego_plan::run(&a),
         Command::Dial(a) => dial::run(&a),
         Command::Qualitative(a) => qualitative::run(&a),
         Command::BenchTrain(a) => bench::bench_train(&a),

@@ -7,13 +7,17 @@ use crate::progress;
 use anyhow::{Context, Result};
 
 use std::path::PathBuf;
+use tjunction_core::agents::ego_plan;
 use tjunction_core::agents::shield::{self, Shield, Shielded};
-use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
+use tjunction_core::agents::{
+    BetaFilterConfig, CausalPlanner, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, load_policy,
+};
 
 /// Options of `eval`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct EvalArgs {
-    /// Ego: a checkpoint name, or `wait`, `fast`, `random`.
+    /// Ego: a checkpoint name, or `wait`, `fast`, `random`, or `ego_plan`
+    /// (it reads each car's β with `social_meta` and plans on it).
     #[arg(long)]
     pub ego: String,
     /// Social set: `idm`, or a learned set: `meta`, `meta_wo_guides`,
@@ -52,6 +56,7 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
         "wait" => Box::new(ConstantPolicy::new(Role::Ego, 0)?),
         "fast" => Box::new(ConstantPolicy::new(Role::Ego, 2)?),
         "random" => Box::new(RandomPolicy::new(Role::Ego, seed)),
+        ego_plan::NAME => Box::new(plan_ego(dir, PlannerConfig::default(), BetaFilterConfig::default())?),
         _ => {
             let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
                 format!(
@@ -62,6 +67,14 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
             load_policy(&manifest, &bytes, Role::Ego)?
         }
     })
+}
+
+/// The `ego_plan` with the planner `cfg` and the filter `filter`, its
+/// model of every car the meta-policy `social_meta` of `dir`.
+pub fn plan_ego(dir: &std::path::Path, cfg: PlannerConfig, filter: BetaFilterConfig) -> Result<CausalPlanner> {
+    let meta = crate::drivers::load_social_net(dir, "social_meta", "social_meta")
+        .context("the ego_plan models every car with the meta-policy")?;
+    Ok(ego_plan::ego_plan(cfg, filter, meta)?)
 }
 
 /// Runs `eval`.

@@ -10,6 +10,7 @@ pub mod cross_eval;
 pub mod cross_eval_seeds;
 pub mod dial;
 pub mod ego;
+pub mod ego_plan;
 pub mod episodes;
 pub mod qualitative;
 pub mod social_report;

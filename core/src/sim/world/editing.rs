@@ -34,7 +34,7 @@ impl World {
     }
 
     /// Refuses `slot` unless it holds a social car.
-    fn check_social_car(&self, slot: usize) -> Result<()> {
+    pub(super) fn check_social_car(&self, slot: usize) -> Result<()> {
         slots::check_social_slot(slot)?;
         if !self.present[slot] {
             Err(SimError::InvalidSlot {

@@ -15,12 +15,15 @@
 //! - `accessors`: what callers read, per episode and per slot.
 //! - `ego_box`: the ego's box and its bounding intervals.
 //! - `output`: what a step reports ([`StepOutput`], [`Outcome`]).
+//! - `predict`: what a watcher can work out of a car's next step, and a
+//!   copy of the world built from what the ego sees only.
 
 mod accessors;
 mod editing;
 mod ego_box;
 mod fronts;
 mod output;
+mod predict;
 mod spawn;
 mod step;
 

@@ -66,7 +66,7 @@ impl Ending {
 
 /// A velocity scaled down to [`MAX_SPEED`] if it is faster.
 #[inline]
-fn capped(mut vx: f64, mut vy: f64) -> (f64, f64) {
+pub(super) fn capped(mut vx: f64, mut vy: f64) -> (f64, f64) {
     let sp2 = vx * vx + vy * vy;
     if sp2 > MAX_SPEED * MAX_SPEED {
         let k = MAX_SPEED / sp2.sqrt();

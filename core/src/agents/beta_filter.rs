@@ -1,0 +1,347 @@
+//! [`BetaFilter`]: what an ego can learn of each car's preference β from
+//! how it drives, with the meta-policy π(a | o, β) as its model of drivers.
+//!
+//! A Bayesian filter per social car over a grid of β. Each step, the
+//! likelihood of what the car did is read at every grid point: the
+//! meta-policy's probability of each action at that β (run on the
+//! observation the car had, with its own β set to the grid point and its
+//! neighbours' to their posterior means), times how well that action
+//! explains the speed the car then showed ([`World::external_next_speeds`]:
+//! a Gaussian of width [`BetaFilterConfig::speed_noise`] on the speed
+//! error). Only positions and velocities enter; no car's β, trait, driver or
+//! random draws are read.
+//!
+//! Cars that drive like no β (IDM cars, A2C drivers) get a posterior anyway.
+//! To keep it from collapsing on one wrong point, each step's likelihood is
+//! mixed with a uniform action model: `(1 − ε) · Σₐ π(a | β) N(a) + ε · Σₐ
+//! N(a) / 3`. One step can then shift the odds of two grid points by at most
+//! a factor of about `3 / ε`, however badly the model fits, while a car that
+//! keeps acting as one β does keeps pulling the posterior there. A tempered
+//! likelihood would bound each step as well, but it weakens the evidence of
+//! the meta-policy's own cars by the same power; the mixture costs them
+//! little (ε of each step).
+//!
+//! Each grid point keeps its own recurrent state per car, so a planner can
+//! hand a copy of a car the state that goes with the β it drew for it.
+
+use super::AgentError;
+use super::learned_social::{SocialNet, step_rows};
+use crate::obs::{SOCIAL_NODE_DIM, SOCIAL_NODES_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
+use crate::rng::Rng;
+use crate::sim::config::BETA_LIMIT;
+use crate::sim::{MAX_SOCIAL, N_ACTIONS, N_SLOTS, World};
+use candle_core::Device;
+use serde::Serialize;
+
+/// How the filter reads β.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BetaFilterConfig {
+    /// The grid of β (ascending); the prior is uniform over it.
+    pub grid: Vec<f64>,
+    /// ε: the weight of the uniform action model in each step's likelihood.
+    pub uniform_mix: f64,
+    /// How far (m/s) a car's speed may stray from what its action predicts.
+    pub speed_noise: f64,
+}
+
+impl Default for BetaFilterConfig {
+    fn default() -> Self {
+        Self {
+            // 13 points on [−3, 3]: the whole dial of the sandbox and of the
+            // widest social set.
+            grid: (0..13).map(|i| -3.0 + 0.5 * i as f64).collect(),
+            uniform_mix: 0.1,
+            speed_noise: 0.1,
+        }
+    }
+}
+
+impl BetaFilterConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), AgentError> {
+        let bad = |what: &str| Err(AgentError::Net(format!("β filter settings: {what}")));
+        if self.grid.is_empty() {
+            return bad("the β grid is empty");
+        }
+        if self.grid.iter().any(|b| !b.is_finite() || b.abs() > BETA_LIMIT) {
+            return bad("every β of the grid must be finite and within ±10");
+        }
+        if self.grid.windows(2).any(|w| w[0] >= w[1]) {
+            return bad("the β grid must be ascending");
+        }
+        if !(self.uniform_mix > 0.0 && self.uniform_mix <= 1.0) {
+            return bad("the uniform mixture must be in (0, 1]");
+        }
+        if !(self.speed_noise.is_finite() && self.speed_noise > 0.0) {
+            return bad("the speed noise must be positive");
+        }
+        Ok(())
+    }
+}
+
+/// A β filter for every social car of a batch of worlds (see the module's
+/// documentation). Call [`BetaFilter::update`] on each new state before
+/// reading the posteriors, then [`BetaFilter::advance`].
+#[derive(Clone, Debug)]
+pub struct BetaFilter {
+    cfg: BetaFilterConfig,
+    nets: Vec<SocialNet>,
+    device: Device,
+    hidden_size: usize,
+    n: usize,
+    /// `[n × 12 × G]` posteriors.
+    post: Vec<f64>,
+    /// `[n × 12 × G × H]` recurrent states, after the last advance.
+    hidden: Vec<f32>,
+    /// `[n × 12 × G]` action probabilities at the last advance.
+    probs: Vec<[f32; N_ACTIONS]>,
+    /// `[n × 12]` the speeds each action would give the car (last advance).
+    next: Vec<[f64; N_ACTIONS]>,
+    /// `[n × 12]` whether the car was advanced at the last advance and is
+    /// the same car now.
+    tracked: Vec<bool>,
+    /// Per world: the step of its last advance.
+    at: Vec<Option<u32>>,
+    /// Per world: the step of its last update.
+    updated: Vec<Option<u32>>,
+    rows: Vec<f32>,
+    betas: Vec<f32>,
+    idx: Vec<usize>,
+}
+
+impl BetaFilter {
+    /// A filter reading β with the meta-policy `net`. Fails on bad settings
+    /// or on a network that is not conditioned on β.
+    pub fn new(cfg: BetaFilterConfig, net: SocialNet) -> Result<Self, AgentError> {
+        cfg.validate()?;
+        if !matches!(
+            net.net.config().heads,
+            crate::nets::policy_net::HeadKind::BetaConditioned
+        ) {
+            return Err(AgentError::Net(
+                "the β filter needs a meta-policy (a network conditioned on β)".into(),
+            ));
+        }
+        let hidden_size = net.net.hidden();
+        Ok(Self {
+            cfg,
+            nets: vec![net],
+            device: Device::Cpu,
+            hidden_size,
+            n: 0,
+            post: Vec::new(),
+            hidden: Vec::new(),
+            probs: Vec::new(),
+            next: Vec::new(),
+            tracked: Vec::new(),
+            at: Vec::new(),
+            updated: Vec::new(),
+            rows: Vec::new(),
+            betas: Vec::new(),
+            idx: Vec::new(),
+        })
+    }
+
+    /// Its settings.
+    pub fn config(&self) -> &BetaFilterConfig {
+        &self.cfg
+    }
+
+    /// The grid of β.
+    pub fn grid(&self) -> &[f64] {
+        &self.cfg.grid
+    }
+
+    /// The meta-policy it reads β with.
+    pub fn net(&self) -> &SocialNet {
+        &self.nets[0]
+    }
+
+    fn g(&self) -> usize {
+        self.cfg.grid.len()
+    }
+
+    fn resize(&mut self, n: usize) {
+        if self.n == n {
+            return;
+        }
+        let (g, h) = (self.g(), self.hidden_size);
+        let cars = n * MAX_SOCIAL;
+        self.n = n;
+        self.post = vec![1.0 / g as f64; cars * g];
+        self.hidden = vec![0.0; cars * g * h];
+        self.probs = vec![[1.0 / N_ACTIONS as f32; N_ACTIONS]; cars * g];
+        self.next = vec![[0.0; N_ACTIONS]; cars];
+        self.tracked = vec![false; cars];
+        self.at = vec![None; n];
+        self.updated = vec![None; n];
+        self.rows = vec![0.0; cars * g * SOCIAL_OBS_DIM];
+        self.betas = vec![0.0; cars * g];
+    }
+
+    fn reset_car(&mut self, i: usize) {
+        let g = self.g();
+        self.post[i * g..(i + 1) * g].fill(1.0 / g as f64);
+        self.tracked[i] = false;
+    }
+
+    /// Takes in what every car did since the last [`BetaFilter::advance`]
+    /// (the speed it shows now): each posterior is updated, and a car new
+    /// to its slot starts from the prior. Calling it again on the same
+    /// state changes nothing.
+    pub fn update(&mut self, worlds: &[World]) {
+        self.resize(worlds.len());
+        let g = self.g();
+        let (eps, sigma) = (self.cfg.uniform_mix, self.cfg.speed_noise);
+        for (e, w) in worlds.iter().enumerate() {
+            let step = w.step_count();
+            if self.updated[e] == Some(step) {
+                continue;
+            }
+            self.updated[e] = Some(step);
+            let follows = self.at[e].is_some_and(|a| a + 1 == step);
+            for k in 0..MAX_SOCIAL {
+                let (slot, i) = (k + 1, e * MAX_SOCIAL + k);
+                if !(follows && self.tracked[i] && w.is_present(slot) && !w.last_step().spawned[slot]) {
+                    self.reset_car(i);
+                    continue;
+                }
+                let v = w.velocity(slot).x * w.direction(slot);
+                // Gaussians of the speed error, scaled so that the best action's is 1.
+                let z: [f64; N_ACTIONS] = std::array::from_fn(|a| ((v - self.next[i][a]) / sigma).powi(2));
+                let z_min = z.iter().copied().fold(f64::INFINITY, f64::min);
+                let lik: [f64; N_ACTIONS] = std::array::from_fn(|a| (-0.5 * (z[a] - z_min)).exp());
+                let uniform = lik.iter().sum::<f64>() / N_ACTIONS as f64;
+                let post = &mut self.post[i * g..(i + 1) * g];
+                let mut total = 0.0;
+                for (q, p) in post.iter_mut().zip(&self.probs[i * g..(i + 1) * g]) {
+                    let model: f64 = (0..N_ACTIONS).map(|a| p[a] as f64 * lik[a]).sum();
+                    *q *= (1.0 - eps) * model + eps * uniform;
+                    total += *q;
+                }
+                if total.is_finite() && total > 0.0 {
+                    post.iter_mut().for_each(|q| *q /= total);
+                } else {
+                    post.fill(1.0 / g as f64);
+                }
+            }
+        }
+    }
+
+    /// Runs the meta-policy at every grid point on the present state of
+    /// every car, for the next [`BetaFilter::update`]: its action
+    /// probabilities, its recurrent states, and the speeds each action would
+    /// give the car. Calling it again on the same state changes nothing.
+    pub fn advance(&mut self, worlds: &[World]) -> Result<(), AgentError> {
+        self.resize(worlds.len());
+        let (g, h) = (self.g(), self.hidden_size);
+        self.idx.clear();
+        let mut row = [0f32; SOCIAL_OBS_DIM];
+        for (e, w) in worlds.iter().enumerate() {
+            let step = w.step_count();
+            if w.is_done() || self.at[e] == Some(step) {
+                continue;
+            }
+            if self.updated[e] != Some(step) {
+                return Err(AgentError::Net(
+                    "the β filter advanced a state it was not updated on".into(),
+                ));
+            }
+            let means: [f64; N_SLOTS] = std::array::from_fn(|slot| match slot {
+                0 => 0.0,
+                s => self.mean_std(e, s).map_or(0.0, |m| m.0),
+            });
+            for k in 0..MAX_SOCIAL {
+                let (slot, i) = (k + 1, e * MAX_SOCIAL + k);
+                if !w.is_present(slot) {
+                    self.tracked[i] = false;
+                    continue;
+                }
+                if !self.tracked[i] {
+                    self.hidden[i * g * h..(i + 1) * g * h].fill(0.0);
+                }
+                self.tracked[i] = true;
+                self.next[i] = w.external_next_speeds(slot)?;
+                write_social_obs(w, slot, &mut row)?;
+                // Its neighbours as the ego believes them, never as they are.
+                for (j, m) in means.iter().enumerate().skip(1) {
+                    if j != slot && w.is_present(j) {
+                        row[SOCIAL_NODES_OFFSET + j * SOCIAL_NODE_DIM + 4] = *m as f32;
+                    }
+                }
+                for (q, &b) in self.cfg.grid.iter().enumerate() {
+                    let r = i * g + q;
+                    row[2] = b as f32;
+                    self.rows[r * SOCIAL_OBS_DIM..(r + 1) * SOCIAL_OBS_DIM].copy_from_slice(&row);
+                    self.betas[r] = b as f32;
+                    self.idx.push(r);
+                }
+            }
+            self.at[e] = Some(step);
+        }
+        if self.idx.is_empty() {
+            return Ok(());
+        }
+        let out = step_rows(
+            &self.nets,
+            &self.rows,
+            &self.hidden,
+            &self.betas,
+            &self.idx,
+            &self.device,
+        )?;
+        for (j, &r) in self.idx.iter().enumerate() {
+            self.probs[r] = out.probs[j];
+            self.hidden[r * h..(r + 1) * h].copy_from_slice(&out.hidden[j * h..(j + 1) * h]);
+        }
+        Ok(())
+    }
+
+    /// The posterior over the grid of the car in `slot` (1..=12) of world
+    /// `env` (the prior for a car not yet seen).
+    pub fn posterior(&self, env: usize, slot: usize) -> Option<&[f64]> {
+        let g = self.g();
+        if env >= self.n || slot == 0 || slot > MAX_SOCIAL {
+            return None;
+        }
+        let i = env * MAX_SOCIAL + slot - 1;
+        Some(&self.post[i * g..(i + 1) * g])
+    }
+
+    /// The posterior mean of β and its standard deviation for the car in
+    /// `slot` of world `env`.
+    pub fn mean_std(&self, env: usize, slot: usize) -> Option<(f64, f64)> {
+        let p = self.posterior(env, slot)?;
+        let grid = &self.cfg.grid;
+        let mean: f64 = p.iter().zip(grid).map(|(q, b)| q * b).sum();
+        let var: f64 = p.iter().zip(grid).map(|(q, b)| q * (b - mean).powi(2)).sum();
+        Some((mean, var.max(0.0).sqrt()))
+    }
+
+    /// Whether the car in `slot` of world `env` has been watched for a step
+    /// at least (its recurrent states belong to it).
+    pub fn tracks(&self, env: usize, slot: usize) -> bool {
+        env < self.n && (1..=MAX_SOCIAL).contains(&slot) && self.tracked[env * MAX_SOCIAL + slot - 1]
+    }
+
+    /// A grid index drawn from the posterior of the car in `slot` of world `env`.
+    pub fn draw(&self, env: usize, slot: usize, rng: &mut Rng) -> usize {
+        let Some(p) = self.posterior(env, slot) else { return 0 };
+        let u = rng.uniform();
+        let mut acc = 0.0;
+        for (q, w) in p.iter().enumerate() {
+            acc += w;
+            if u < acc {
+                return q;
+            }
+        }
+        p.len() - 1
+    }
+
+    /// The recurrent state of the car in `slot` of world `env` at grid point `q`.
+    pub fn hidden_at(&self, env: usize, slot: usize, q: usize) -> &[f32] {
+        let (g, h) = (self.g(), self.hidden_size);
+        let r = (env * MAX_SOCIAL + slot - 1) * g + q;
+        &self.hidden[r * h..(r + 1) * h]
+    }
+}

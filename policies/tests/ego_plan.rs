@@ -1,0 +1,178 @@
+//! The `ego_plan`: nothing privileged reaches its decisions, its filter
+//! finds a meta-policy car's β, and bad settings are refused.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use tjunction_core::agents::{
+    BetaFilter, BetaFilterConfig, CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling, ego_plan,
+};
+use tjunction_core::rng::derive_seed;
+use tjunction_core::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
+use tjunction_policies::drivers::{learned_social_set, load_social_net, social_set};
+
+fn checkpoints() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("checkpoints")
+}
+
+/// A small planner, so the debug-built tests stay quick.
+fn small() -> PlannerConfig {
+    PlannerConfig {
+        futures: 2,
+        horizon: 20,
+        library: PlanLibrary {
+            wait_then_go: vec![10],
+            creep_then_go: vec![],
+            go_then_wait: vec![5],
+            creep_then_wait: vec![],
+        },
+        ..PlannerConfig::default()
+    }
+}
+
+fn meta_cfg(beta: BetaDist) -> ScenarioConfig {
+    ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 1.0,
+            beta,
+        },
+        ..ScenarioConfig::default()
+    }
+}
+
+/// `a` with everything the ego cannot observe changed: every car's β (and
+/// every other car handed to its IDM driver), the world's future draws.
+fn hidden_changed(a: &World, step: u32) -> World {
+    let mut b = a.clone();
+    for slot in 1..=MAX_SOCIAL {
+        if b.is_present(slot) {
+            if slot % 2 == 0 {
+                b.set_external(slot, None).unwrap();
+            } else {
+                b.set_beta(slot, -2.5 + 0.37 * slot as f64).unwrap();
+            }
+        }
+    }
+    b.reseed_future(derive_seed(99, step as u64));
+    b
+}
+
+/// Drives `a` for `steps` steps with the meta-policy's cars, and at every
+/// step asks `pa` to act on it and `pb` on its copy with the hidden state
+/// changed; returns the steps at which they disagreed (actions or scores).
+fn disagreements(pa: &mut CausalPlanner, pb: &mut CausalPlanner, steps: u32) -> usize {
+    let cfg = meta_cfg(BetaDist::Uniform { lo: -1.0, hi: 3.0 });
+    let (_, mut real) = social_set("meta", &checkpoints(), 5).unwrap();
+    let mut a = World::new(cfg, derive_seed(21, 0)).unwrap();
+    let (mut x, mut y, mut acts) = ([0u8], [0u8], vec![0u8; MAX_SOCIAL]);
+    let mut differ = 0;
+    for _ in 0..steps {
+        let b = hidden_changed(&a, a.step_count());
+        pa.act(std::slice::from_ref(&a), &mut x).unwrap();
+        pb.act(std::slice::from_ref(&b), &mut y).unwrap();
+        let beliefs = |p: &CausalPlanner| (1..=MAX_SOCIAL).map(|s| p.beliefs(0, s)).collect::<Vec<_>>();
+        if x != y || pa.last_scores(0) != pb.last_scores(0) || beliefs(pa) != beliefs(pb) {
+            differ += 1;
+        }
+        real.act(std::slice::from_ref(&a), &mut acts).unwrap();
+        if a.step(x[0], &acts).unwrap().outcome.is_some() {
+            break;
+        }
+    }
+    differ
+}
+
+fn plan_ego() -> CausalPlanner {
+    let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
+    ego_plan(small(), BetaFilterConfig::default(), meta).unwrap()
+}
+
+#[test]
+fn nothing_the_ego_cannot_observe_changes_its_decisions() {
+    let (mut pa, mut pb) = (plan_ego(), plan_ego());
+    assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);
+    // It watched cars and planned on what it believes of them.
+    assert!((1..=MAX_SOCIAL).any(|s| pa.beliefs(0, s).is_some_and(|(_, sd)| sd > 0.0)));
+    assert!(pa.work().0 >= 6, "{} decisions", pa.work().0);
+    // The same check catches a planner that reads the cars' types.
+    let (_, model) = learned_social_set("meta", &checkpoints(), Sampling::Greedy).unwrap();
+    let mut ta = CausalPlanner::new(small(), Some(model.clone())).unwrap();
+    let mut tb = CausalPlanner::new(small(), Some(model)).unwrap();
+    assert!(disagreements(&mut ta, &mut tb, 30) > 0);
+}
+
+#[test]
+fn the_filter_finds_the_beta_of_meta_policy_cars() {
+    // Every car at one β, far from the prior's mean: after a while of
+    // watching, the posterior means lean towards it.
+    let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
+    let mut errs = Vec::new();
+    for beta in [-2.0, 2.5] {
+        let mut filter = BetaFilter::new(BetaFilterConfig::default(), meta.clone()).unwrap();
+        let (_, mut real) = social_set("meta", &checkpoints(), 3).unwrap();
+        let mut w = World::new(meta_cfg(BetaDist::Fixed(beta)), derive_seed(4, 0)).unwrap();
+        let mut acts = vec![0u8; MAX_SOCIAL];
+        for _ in 0..60 {
+            let ws = std::slice::from_ref(&w);
+            filter.update(ws);
+            filter.advance(ws).unwrap();
+            real.act(ws, &mut acts).unwrap();
+            // The ego creeps, so the cars have someone to react to.
+            if w.step(1, &acts).unwrap().outcome.is_some() {
+                break;
+            }
+        }
+        let means: Vec<f64> = (1..=MAX_SOCIAL)
+            .filter(|&s| filter.tracks(0, s))
+            .map(|s| filter.mean_std(0, s).unwrap().0)
+            .collect();
+        assert!(!means.is_empty());
+        let mean = means.iter().sum::<f64>() / means.len() as f64;
+        errs.push((beta, mean));
+        // A posterior is a distribution over the grid.
+        let p = filter.posterior(0, 1).unwrap();
+        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-9 && p.iter().all(|q| *q >= 0.0));
+    }
+    let ((lo, lo_mean), (hi, hi_mean)) = (errs[0], errs[1]);
+    assert!(
+        lo_mean < hi_mean,
+        "β {lo}: mean {lo_mean:.2}; β {hi}: mean {hi_mean:.2}"
+    );
+}
+
+#[test]
+fn bad_filter_settings_and_models_are_refused() {
+    let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
+    for cfg in [
+        BetaFilterConfig {
+            grid: vec![],
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            grid: vec![1.0, 0.0],
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            grid: vec![f64::NAN],
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            uniform_mix: 0.0,
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            speed_noise: -1.0,
+            ..BetaFilterConfig::default()
+        },
+    ] {
+        let e = ego_plan(small(), cfg, meta.clone()).err().unwrap().to_string();
+        assert!(e.contains("β filter settings"), "{e}");
+    }
+    // An A2C driver is no model of the dial.
+    let a2c = load_social_net(&checkpoints(), "social_a2c_b0", "social_a2c").unwrap();
+    let e = ego_plan(small(), BetaFilterConfig::default(), a2c)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("conditioned on β"), "{e}");
+}
