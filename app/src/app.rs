@@ -369,6 +369,7 @@ impl SandboxApp {
                             mirror: self.mirror,
                             title,
                             legend: i == last,
+                            beliefs: std::array::from_fn(|s| if s == EGO { None } else { seat.beliefs(s) }),
                         },
                     )
                 })

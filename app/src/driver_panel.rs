@@ -164,6 +164,9 @@ fn ego_ui(ui: &mut Ui, runner: &Runner, index: usize, catalogue: &Catalogue, out
                 ui.selectable_value(&mut choice, EgoChoice::Constant(a), EgoChoice::Constant(a).to_string());
             }
             ui.selectable_value(&mut choice, EgoChoice::Random, "random");
+            if catalogue.find(crate::drivers::PLAN_MODEL).is_some() {
+                ui.selectable_value(&mut choice, EgoChoice::Plan, EgoChoice::Plan.to_string());
+            }
             for e in catalogue.offered_for(Role::Ego) {
                 let c = EgoChoice::Checkpoint(e.name.clone());
                 let label = c.to_string();

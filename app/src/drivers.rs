@@ -12,7 +12,9 @@ use crate::checkpoints::Catalogue;
 use std::fmt;
 use std::str::FromStr;
 use tjunction_core::agents::shield::{self, Shield, Shielded};
-use tjunction_core::agents::{AgentError, ConstantPolicy, Policy, RandomPolicy, Role};
+use tjunction_core::agents::{
+    AgentError, BetaFilterConfig, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, ego_plan,
+};
 use tjunction_core::nets::checkpoint;
 use tjunction_core::nets::manifest::Manifest;
 use tjunction_core::rng::derive_seed;
@@ -32,6 +34,9 @@ pub enum EgoChoice {
     Random,
     /// A learned policy from the named checkpoint.
     Checkpoint(String),
+    /// The `ego_plan`: it reads each car's β with the meta-policy
+    /// `social_meta` and plans on what it reads.
+    Plan,
 }
 
 impl fmt::Display for EgoChoice {
@@ -41,6 +46,7 @@ impl fmt::Display for EgoChoice {
             EgoChoice::Constant(a) => write!(f, "constant {}", speed_label(*a)),
             EgoChoice::Random => write!(f, "random"),
             EgoChoice::Checkpoint(name) => write!(f, "checkpoint {name}"),
+            EgoChoice::Plan => write!(f, "{}", ego_plan::NAME),
         }
     }
 }
@@ -49,16 +55,18 @@ impl FromStr for EgoChoice {
     type Err = String;
 
     /// `manual`, `constant:A` (A = 0, 1, 2 for 0, 0.5, 3 m/s), `random` or
-    /// `checkpoint:NAME` (`checkpoint:NAME+shield`: with the safety layer).
+    /// `checkpoint:NAME` (`checkpoint:NAME+shield`: with the safety
+    /// layer), or `ego_plan`.
     fn from_str(s: &str) -> Result<Self, String> {
         let (head, arg) = split_arg(s);
         match (head, arg) {
             ("manual", None) => Ok(EgoChoice::Manual),
+            (ego_plan::NAME, None) => Ok(EgoChoice::Plan),
             ("random", None) => Ok(EgoChoice::Random),
             ("constant", Some(a)) => parse_action(a).map(EgoChoice::Constant),
             ("checkpoint", Some(name)) if !name.is_empty() => Ok(EgoChoice::Checkpoint(name.to_string())),
             _ => Err(format!(
-                "unknown ego driver `{s}`: use manual, constant:0|1|2, random or checkpoint:NAME"
+                "unknown ego driver `{s}`: use manual, constant:0|1|2, random, checkpoint:NAME or ego_plan"
             )),
         }
     }
@@ -272,6 +280,18 @@ pub fn load_checkpoint_policy(catalogue: &Catalogue, name: &str, role: Role) -> 
     load_policy(&manifest, &bytes, role).map_err(|e| e.to_string())
 }
 
+/// The checkpoint the `ego_plan` models every car with.
+pub const PLAN_MODEL: &str = "social_meta";
+
+/// Builds the `ego_plan` (the evaluated settings) on the catalogue's meta-policy.
+pub fn load_plan_ego(catalogue: &Catalogue) -> Result<tjunction_core::agents::CausalPlanner, String> {
+    let (manifest, bytes) = catalogue.read(PLAN_MODEL, Role::Social)?;
+    checkpoint::read_tensors(&bytes, &candle_core::Device::Cpu)
+        .map_err(|e| format!("checkpoint `{PLAN_MODEL}`: {e}"))?;
+    let net = tjunction_core::agents::loader::social_net(&manifest, &bytes).map_err(|e| e.to_string())?;
+    ego_plan::ego_plan(PlannerConfig::default(), BetaFilterConfig::default(), net).map_err(|e| e.to_string())
+}
+
 /// Reads the checkpoints `names` from the catalogue and builds one social
 /// policy from them, each car driven by the network of the nearest β.
 pub fn load_per_beta(catalogue: &Catalogue, label: &str, names: &[String]) -> Result<Box<dyn Policy>, String> {
@@ -339,6 +359,7 @@ pub fn build_ego(choice: &EgoChoice, catalogue: &Catalogue, seed: u64) -> Built<
                 .map(|p| EgoDriver::Policy(Box::new(p))),
             None => load_checkpoint_policy(catalogue, name, Role::Ego).map(EgoDriver::Policy),
         },
+        EgoChoice::Plan => load_plan_ego(catalogue).map(|p| EgoDriver::Policy(Box::new(p))),
     };
     match result {
         Ok(driver) => Built {
@@ -417,6 +438,37 @@ mod tests {
         assert_eq!(set.learned_prob(), 0.5);
         assert!("per-beta:".parse::<SocialChoice>().is_err());
         assert!("per-beta:a,,b".parse::<SocialChoice>().is_err());
+    }
+
+    #[test]
+    fn the_ego_plan_is_chosen_by_name_and_reads_the_cars() {
+        assert_eq!("ego_plan".parse::<EgoChoice>(), Ok(EgoChoice::Plan));
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/checkpoints");
+        let built = build_ego(&EgoChoice::Plan, &Catalogue::scan(&dir), 1);
+        assert!(built.error.is_none(), "{:?}", built.error);
+        let EgoDriver::Policy(mut p) = built.driver else {
+            panic!("a policy")
+        };
+        assert_eq!(p.name(), "ego_plan");
+        let cfg = tjunction_core::sim::ScenarioConfig {
+            social: tjunction_core::sim::SocialMix {
+                learned_prob: 1.0,
+                beta: BetaDist::Fixed(1.0),
+            },
+            ..Default::default()
+        };
+        let mut w = tjunction_core::sim::World::new(cfg, 3).unwrap();
+        let mut a = [0u8];
+        for _ in 0..3 {
+            p.act(std::slice::from_ref(&w), &mut a).unwrap();
+            w.step(a[0], &[0; tjunction_core::sim::MAX_SOCIAL]).unwrap();
+        }
+        p.act(std::slice::from_ref(&w), &mut a).unwrap();
+        assert!((1..tjunction_core::sim::N_SLOTS).any(|s| p.beliefs(0, s).is_some()));
+        // Without the meta-policy it falls back, and says why.
+        let empty = Catalogue::scan(std::path::Path::new("/nonexistent-tjunction-checkpoints"));
+        let e = build_ego(&EgoChoice::Plan, &empty, 1).error.expect("a message");
+        assert!(e.contains("social_meta"), "{e}");
     }
 
     #[test]

@@ -26,8 +26,14 @@ const EGOS_ABOUT: [(&str, &str); 5] = [
 
 /// What a shipped ego is, in a few words.
 pub fn ego_about(choice: &EgoChoice) -> Option<&'static str> {
-    let EgoChoice::Checkpoint(name) = choice else {
-        return None;
+    let name = match choice {
+        EgoChoice::Checkpoint(name) => name,
+        EgoChoice::Plan => {
+            return Some(
+                "reads each car's β from its driving (social_meta as the model) and plans on it; the mark beside a car: its estimate ± spread",
+            );
+        }
+        _ => return None,
     };
     EGOS_ABOUT.iter().find(|(n, _)| n == name).map(|(_, about)| *about)
 }

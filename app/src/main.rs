@@ -25,7 +25,8 @@ struct Cli {
     #[arg(long, value_name = "DIR")]
     checkpoints: Option<PathBuf>,
     /// One ego, in one world: manual, constant:0|1|2 (0, 0.5, 3 m/s), random
-    /// or checkpoint:NAME (checkpoint:NAME+shield wears the safety layer)
+    /// or checkpoint:NAME (checkpoint:NAME+shield wears the safety layer),
+    /// or ego_plan (reads each car's β and plans)
     /// [default: compare mode, see --compare].
     #[arg(long, value_parser = parse_ego, conflicts_with = "compare")]
     ego: Option<EgoChoice>,

@@ -18,6 +18,8 @@ pub const TRAINING_BAND: Color32 = Color32::from_rgb(90, 150, 200);
 pub const COLLISION: Color32 = Color32::from_rgb(255, 60, 30);
 /// Success.
 pub const GOAL: Color32 = Color32::from_rgb(60, 220, 90);
+/// An ego's reading of a car's β (the `ego_plan`'s estimate ± spread).
+pub const BELIEF: Color32 = Color32::from_rgb(120, 220, 255);
 /// The selected car's outline.
 pub const SELECTED: Color32 = Color32::from_rgb(255, 215, 0);
 /// Error messages in the panels.

@@ -93,7 +93,7 @@ impl Seat {
 
     /// Whether the ego is driven by a learned policy (its checkpoint loaded).
     pub fn is_learned(&self) -> bool {
-        matches!(self.choice, EgoChoice::Checkpoint(_)) && self.error.is_none()
+        matches!(self.choice, EgoChoice::Checkpoint(_) | EgoChoice::Plan) && self.error.is_none()
     }
 
     /// The trails of this ego's world.
@@ -121,6 +121,7 @@ impl Seat {
         match &self.choice {
             EgoChoice::Checkpoint(name) if self.error.is_none() => name.clone(),
             EgoChoice::Checkpoint(name) => format!("{name} (not loaded)"),
+            EgoChoice::Plan if self.error.is_some() => format!("{} (not loaded)", self.choice),
             other => other.to_string(),
         }
     }
@@ -131,6 +132,15 @@ impl Seat {
         match &self.driver {
             EgoDriver::Manual => None,
             EgoDriver::Policy(p) => p.latents(0),
+        }
+    }
+
+    /// What the ego believes of the β of the car in `slot` (posterior
+    /// mean, standard deviation), if its driver infers β and has watched it.
+    pub fn beliefs(&self, slot: usize) -> Option<(f64, f64)> {
+        match &self.driver {
+            EgoDriver::Manual => None,
+            EgoDriver::Policy(p) => p.beliefs(0, slot),
         }
     }
 

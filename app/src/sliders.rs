@@ -27,17 +27,30 @@ pub fn lock_label(slot: usize) -> String {
     format!("lock beta of car {slot}")
 }
 
-/// A horizontal β slider with the training range marked.
+/// A horizontal β slider with the training range marked, and what an ego
+/// believes of the car's β (its estimate ± spread) under the rail.
 pub struct BetaSlider<'a> {
     value: &'a mut f64,
     label: String,
     color: Color32,
+    belief: Option<(f64, f64)>,
 }
 
 impl<'a> BetaSlider<'a> {
     /// A slider editing `value`, announced as `label`, with a handle of `color`.
     pub fn new(value: &'a mut f64, label: String, color: Color32) -> Self {
-        Self { value, label, color }
+        Self {
+            value,
+            label,
+            color,
+            belief: None,
+        }
+    }
+
+    /// Shows an ego's posterior mean and standard deviation of the β.
+    pub fn belief(mut self, belief: Option<(f64, f64)>) -> Self {
+        self.belief = belief;
+        self
     }
 }
 
@@ -87,6 +100,13 @@ impl Widget for BetaSlider<'_> {
                 [pos2(zero, cy - 6.0), pos2(zero, cy + 6.0)],
                 Stroke::new(1.0, ui.visuals().text_color()),
             );
+            if let Some((mean, sd)) = self.belief {
+                // The ego's reading: a whisker of ±1 sd and a ring at the mean, below the rail.
+                let y = cy + 6.5;
+                let ink = Stroke::new(1.5, palette::BELIEF);
+                painter.line_segment([pos2(x_of(rect, mean - sd), y), pos2(x_of(rect, mean + sd), y)], ink);
+                painter.circle_stroke(pos2(x_of(rect, mean), y), 3.0, ink);
+            }
             painter.circle(
                 pos2(x_of(rect, value), cy),
                 6.0,
@@ -139,11 +159,18 @@ pub fn show(ui: &mut Ui, runner: &Runner, selected: Option<usize>, out: &mut Vec
                     }
                 });
                 let mut beta = world.beta(slot);
-                if ui.add(BetaSlider::new(&mut beta, slider_label(slot), col)).changed() {
+                let belief = runner.seats().iter().find_map(|s| s.beliefs(slot));
+                let slider = BetaSlider::new(&mut beta, slider_label(slot), col).belief(belief);
+                if ui.add(slider).changed() {
                     out.push(Command::SetBeta(slot, beta));
                 }
                 let tag = if world.driver(slot) == Driver::Idm { "IDM" } else { "" };
-                ui.label(format!("{beta:+.2} {tag}"));
+                let r = ui.label(format!("{beta:+.2} {tag}"));
+                if let Some((m, sd)) = belief {
+                    r.on_hover_text(format!(
+                        "the ego_plan reads this car's β as {m:+.2} ± {sd:.2} (the ring under the slider)"
+                    ));
+                }
                 let mut locked = runner.is_locked(slot);
                 let r = ui
                     .checkbox(&mut locked, "lock")

@@ -7,7 +7,9 @@ use crate::store::Store;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
-use tjunction_core::agents::{ConstantPolicy, Policy, RandomPolicy, Role, load_policy};
+use tjunction_core::agents::{
+    BetaFilterConfig, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, ego_plan, load_policy, loader,
+};
 use tjunction_policies::eval::episodes::{EpisodeSet, Rate};
 
 fn ego(name: &str, store: &Store, seed: u64) -> PyResult<Box<dyn Policy>> {
@@ -15,6 +17,14 @@ fn ego(name: &str, store: &Store, seed: u64) -> PyResult<Box<dyn Policy>> {
         "wait" => Box::new(ConstantPolicy::new(Role::Ego, 0).map_err(agent_err)?),
         "fast" => Box::new(ConstantPolicy::new(Role::Ego, 2).map_err(agent_err)?),
         "random" => Box::new(RandomPolicy::new(Role::Ego, seed)),
+        ego_plan::NAME => {
+            // It models every car with the meta-policy.
+            let (m, bytes) = store.read("social_meta").map_err(value_err)?;
+            let meta = loader::social_net(&m, &bytes).map_err(agent_err)?;
+            Box::new(
+                ego_plan::ego_plan(PlannerConfig::default(), BetaFilterConfig::default(), meta).map_err(agent_err)?,
+            )
+        }
         _ => {
             let (m, bytes) = store.read(name).map_err(value_err)?;
             load_policy(&m, &bytes, Role::Ego).map_err(agent_err)?
@@ -30,7 +40,8 @@ fn rate<'py>(py: Python<'py>, r: &Rate) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// Evaluates ego `ego` (a checkpoint name, or `wait`, `fast`, `random`)
+/// Evaluates ego `ego` (a checkpoint name, or `wait`, `fast`, `random`,
+/// or `ego_plan`, which reads each car's β with `social_meta` and plans)
 /// among the social set `social` over `episodes` episodes from base seed
 /// `seed` (default: the evaluation base of `tjunction-policies eval`).
 /// Returns `success`, `collision`, `timeout` (each `{p, lo, hi}`, 95%

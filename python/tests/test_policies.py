@@ -86,3 +86,12 @@ def test_a2c_set_picks_the_network_of_each_beta():
         one = tjunction.load_policy(f"social_a2c_b{b}")
         _, p, _ = one.step({k: v[i : i + 1] for k, v in obs.items()} | {"beta": betas[i : i + 1]}, one.initial_state(1))
         assert np.allclose(p[0], probs_set[i], atol=1e-6)
+
+
+def test_the_ego_plan_is_an_ego_by_name(tmp_path):
+    # It drives an episode among meta-policy cars through the evaluator...
+    r = tjunction.evaluate("ego_plan", "meta", episodes=1)
+    assert len(r["outcomes"]) == 1
+    # ...and without its model of the drivers it says which checkpoint it lacks.
+    with pytest.raises(ValueError, match="social_meta"):
+        tjunction.evaluate("ego_plan", "idm", episodes=1, checkpoints=str(tmp_path))

@@ -16,10 +16,14 @@
 //! mixed with a uniform action model: `(1 − ε) · Σₐ π(a | β) N(a) + ε · Σₐ
 //! N(a) / 3`. One step can then shift the odds of two grid points by at most
 //! a factor of about `3 / ε`, however badly the model fits, while a car that
-//! keeps acting as one β does keeps pulling the posterior there. A tempered
-//! likelihood would bound each step as well, but it weakens the evidence of
-//! the meta-policy's own cars by the same power; the mixture costs them
-//! little (ε of each step).
+//! keeps acting as one β does keeps pulling the posterior there. The mixture
+//! does not bound the other way a posterior goes wrong: the model's small
+//! differences between nearby β (0.95 against 0.90 for `go`), summed over
+//! many steps of ordinary driving in which every β acts alike, make it surer
+//! than it is right. So each step's likelihood is also tempered, raised to
+//! [`BetaFilterConfig::temperature`] (½ by default: on 10 episodes of
+//! meta-policy cars the true β lay within one standard deviation of the
+//! mean after 5 s for 77% of the cars, 63% untempered).
 //!
 //! Each grid point keeps its own recurrent state per car, so a planner can
 //! hand a copy of a car the state that goes with the β it drew for it.
@@ -42,6 +46,11 @@ pub struct BetaFilterConfig {
     pub uniform_mix: f64,
     /// How far (m/s) a car's speed may stray from what its action predicts.
     pub speed_noise: f64,
+    /// τ: each step's likelihood is raised to this power (1: the full
+    /// likelihood), since the model's small differences between nearby β,
+    /// summed over many steps of ordinary driving, would otherwise make a
+    /// posterior surer of its β than it is right.
+    pub temperature: f64,
 }
 
 impl Default for BetaFilterConfig {
@@ -52,6 +61,8 @@ impl Default for BetaFilterConfig {
             grid: (0..13).map(|i| -3.0 + 0.5 * i as f64).collect(),
             uniform_mix: 0.1,
             speed_noise: 0.1,
+            // See the module's documentation.
+            temperature: 0.5,
         }
     }
 }
@@ -74,6 +85,9 @@ impl BetaFilterConfig {
         }
         if !(self.speed_noise.is_finite() && self.speed_noise > 0.0) {
             return bad("the speed noise must be positive");
+        }
+        if !(self.temperature > 0.0 && self.temperature <= 1.0) {
+            return bad("the temperature must be in (0, 1]");
         }
         Ok(())
     }
@@ -192,7 +206,7 @@ impl BetaFilter {
     pub fn update(&mut self, worlds: &[World]) {
         self.resize(worlds.len());
         let g = self.g();
-        let (eps, sigma) = (self.cfg.uniform_mix, self.cfg.speed_noise);
+        let (eps, sigma, tau) = (self.cfg.uniform_mix, self.cfg.speed_noise, self.cfg.temperature);
         for (e, w) in worlds.iter().enumerate() {
             let step = w.step_count();
             if self.updated[e] == Some(step) {
@@ -216,7 +230,7 @@ impl BetaFilter {
                 let mut total = 0.0;
                 for (q, p) in post.iter_mut().zip(&self.probs[i * g..(i + 1) * g]) {
                     let model: f64 = (0..N_ACTIONS).map(|a| p[a] as f64 * lik[a]).sum();
-                    *q *= (1.0 - eps) * model + eps * uniform;
+                    *q *= ((1.0 - eps) * model + eps * uniform).powf(tau);
                     total += *q;
                 }
                 if total.is_finite() && total > 0.0 {
@@ -324,10 +338,10 @@ impl BetaFilter {
         env < self.n && (1..=MAX_SOCIAL).contains(&slot) && self.tracked[env * MAX_SOCIAL + slot - 1]
     }
 
-    /// A grid index drawn from the posterior of the car in `slot` of world `env`.
-    pub fn draw(&self, env: usize, slot: usize, rng: &mut Rng) -> usize {
+    /// The grid index at quantile `u` ∈ [0, 1) of the posterior of the car
+    /// in `slot` of world `env`.
+    pub fn quantile(&self, env: usize, slot: usize, u: f64) -> usize {
         let Some(p) = self.posterior(env, slot) else { return 0 };
-        let u = rng.uniform();
         let mut acc = 0.0;
         for (q, w) in p.iter().enumerate() {
             acc += w;
@@ -336,6 +350,11 @@ impl BetaFilter {
             }
         }
         p.len() - 1
+    }
+
+    /// A grid index drawn from the posterior of the car in `slot` of world `env`.
+    pub fn draw(&self, env: usize, slot: usize, rng: &mut Rng) -> usize {
+        self.quantile(env, slot, rng.uniform())
     }
 
     /// The recurrent state of the car in `slot` of world `env` at grid point `q`.

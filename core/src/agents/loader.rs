@@ -63,7 +63,7 @@ pub fn load_social_set(name: &str, parts: &[(Manifest, &[u8])]) -> Result<Box<dy
 
 /// The network of social checkpoint `manifest`, from its model description
 /// and weight bytes (every tensor checked).
-fn social_net(manifest: &Manifest, bytes: &[u8]) -> Result<SocialNet, AgentError> {
+pub fn social_net(manifest: &Manifest, bytes: &[u8]) -> Result<SocialNet, AgentError> {
     let cfg: SocialModelConfig = serde_json::from_value(manifest.model.clone()).map_err(|e| AgentError::Load {
         name: manifest.name.clone(),
         reason: format!("bad model description in the manifest: {e}"),

@@ -7,6 +7,7 @@
 //! slot), and reset when a world starts a new episode or a slot gets a new
 //! car.
 
+pub mod beliefs;
 pub mod beta_filter;
 pub mod builtin;
 pub mod ego_plan;

@@ -41,8 +41,8 @@
 //! (a2c_u-1_3, 30 episodes: timeouts 0.13 to 0.33), so there the planner
 //! scores as before.
 
+use super::beliefs::{self, Beliefs};
 use super::beta_filter::BetaFilter;
-use super::ego_plan::Beliefs;
 use super::learned_social::LearnedSocial;
 use super::plan::{CREEP, GO, Plan, WAIT};
 use super::shield::Shield;
@@ -400,7 +400,7 @@ impl CausalPlanner {
             let w = &worlds[e];
             // A believing ego keys its draws to what it sees, never to the episode's seed.
             let key = match &self.beliefs {
-                Some(_) => super::ego_plan::observed_key(w),
+                Some(_) => beliefs::observed_key(w),
                 None => w.seed(),
             };
             let decision = derive_seed(derive_seed(self.cfg.seed, key), w.step_count() as u64);

@@ -1,4 +1,4 @@
-//! `ego-plan`: the `ego_plan` ([`tjunction_core::agents::ego_plan`], an ego
+//! `ego-plan`: the `ego_plan` ([`tjunction_core::agents::ego_plan()`], an ego
 //! that reads each car's β from its driving with the meta-policy and plans
 //! on it) over the cross-evaluation's episodes of every set.
 //!
@@ -47,6 +47,9 @@ pub struct FilterArgs {
     /// β filter: how far (m/s) a car's speed may stray from what its action predicts.
     #[arg(long, default_value_t = BetaFilterConfig::default().speed_noise)]
     pub speed_noise: f64,
+    /// β filter: the power each step's likelihood is raised to (1: the full likelihood).
+    #[arg(long, default_value_t = BetaFilterConfig::default().temperature)]
+    pub temperature: f64,
 }
 
 impl FilterArgs {
@@ -65,6 +68,7 @@ impl FilterArgs {
             grid,
             uniform_mix: self.uniform_mix,
             speed_noise: self.speed_noise,
+            temperature: self.temperature,
         };
         cfg.validate()?;
         Ok(cfg)

@@ -104,8 +104,10 @@ def evaluate(
     con_prob: float = 0.75,
     checkpoints: str | None = None,
 ) -> dict:
-    """``ego`` among the social set ``social`` over seeded episodes: the code
-    of ``tjunction-policies eval``, so the same seed gives its numbers.
+    """``ego`` (a checkpoint's name, ``wait``, ``fast``, ``random``, or
+    ``ego_plan``, the ego that reads each car's β and plans) among the
+    social set ``social`` over seeded episodes: the code of
+    ``tjunction-policies eval``, so the same seed gives its numbers.
     Returns ``success``, ``collision``, ``timeout`` (``{p, lo, hi}``, 95%
     Wilson intervals), ``mean_time_to_goal_s`` and each episode's outcome."""
     if seed is None:
