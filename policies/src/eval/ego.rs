@@ -59,10 +59,14 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
         ego_plan::NAME => Box::new(plan_ego(dir, PlannerConfig::default(), BetaFilterConfig::default())?),
         _ => {
             let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
-                format!(
-                    "ego `{name}` is neither a built-in policy nor a checkpoint in {}",
-                    dir.display()
-                )
+                if checkpoint::exists(dir, name) {
+                    format!("the ego checkpoint `{name}` in {} cannot be read", dir.display())
+                } else {
+                    format!(
+                        "ego `{name}` is neither a built-in policy nor a checkpoint in {}",
+                        dir.display()
+                    )
+                }
             })?;
             load_policy(&manifest, &bytes, Role::Ego)?
         }
