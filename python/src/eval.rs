@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use tjunction_core::agents::{
     BetaFilterConfig, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, ego_plan, load_policy, loader,
 };
-use tjunction_policies::eval::episodes::{EpisodeSet, Rate};
+use tjunction_policies::eval::episodes::{EpisodeSet, EvalResult, Rate};
 
 fn ego(name: &str, store: &Store, seed: u64) -> PyResult<Box<dyn Policy>> {
     Ok(match name {
@@ -86,6 +86,13 @@ pub fn evaluate<'py>(
     let r = py
         .detach(|| set.evaluate(&cfg, ego.as_mut(), &mut social_policy, |_| {}))
         .map_err(value_err)?;
+    result_dict(py, &r)
+}
+
+/// An evaluation as Python reads it: `episodes`, `seed`, `success`,
+/// `collision`, `timeout` (each `{p, lo, hi}`), `mean_time_to_goal_s`,
+/// `outcomes` (per episode).
+pub fn result_dict<'py>(py: Python<'py>, r: &EvalResult) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("episodes", r.episodes)?;
     d.set_item("seed", r.seed)?;

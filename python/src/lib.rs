@@ -12,6 +12,7 @@
 //!   sets and trait inference, and how errors become exceptions.
 
 pub mod agent_world;
+pub mod bench_run;
 pub mod config;
 pub mod drivers;
 pub mod errors;
@@ -101,15 +102,28 @@ fn layout(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("ACTION_SPEEDS", ACTION_SPEEDS.to_vec())?;
     d.set_item("BETA_LIMIT", tjunction_core::sim::config::BETA_LIMIT)?;
     d.set_item("EVAL_SEED_BASE", tjunction_policies::eval::episodes::EVAL_SEED_BASE)?;
+    // The bases of the validation episodes model selection runs on (the
+    // egos', the social drivers'): an evaluation must not use them.
+    d.set_item(
+        "VALIDATION_SEED_BASES",
+        vec![
+            tjunction_policies::train::selection::VALIDATION_SEED_BASE,
+            tjunction_policies::train::social::seeds::VALIDATION_SEED_BASE,
+        ],
+    )?;
     Ok(d)
 }
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vec_env::VecEnv>()?;
+    m.add_class::<bench_run::BenchRun>()?;
     m.add_class::<agent_world::AgentWorld>()?;
     m.add_class::<policy::ObsPolicy>()?;
     m.add_function(wrap_pyfunction!(eval::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_run::trained_sets, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_run::plot_cross_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_run::shipped_report, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(derive_seed, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory_hash, m)?)?;

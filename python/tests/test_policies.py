@@ -95,3 +95,39 @@ def test_the_ego_plan_is_an_ego_by_name(tmp_path):
     # ...and without its model of the drivers it says which checkpoint it lacks.
     with pytest.raises(ValueError, match="social_meta"):
         tjunction.evaluate("ego_plan", "idm", episodes=1, checkpoints=str(tmp_path))
+
+
+def test_benchmark_gives_a_shipped_ego_its_row_and_any_callable_the_evaluators_episodes(repo_root, tmp_path):
+    # A shipped ego through the benchmark: its cell of cross_eval.csv, digit for digit.
+    r = tjunction.benchmark("ego_liu2022", sets=["idm"], progress=False)
+    row = _cross_eval_row(repo_root, "liu2022", "idm")
+    assert r.to_csv().splitlines()[1] == ",".join(row[k] for k in ("ego", "social", "success", "collision", "timeout", "ood"))
+    assert r.rows[0]["success_lo"] < r.rows[0]["success"] < r.rows[0]["success_hi"]
+    # A numpy driver that always goes gets the built-in `fast` ego's numbers.
+    fast = tjunction.benchmark(lambda obs: np.full(len(obs["self"]), 2), sets=["idm", "meta"], episodes=30, name="numpy_fast", progress=False)
+    for row in fast.rows:
+        ref = tjunction.evaluate("fast", row["social"], episodes=30)
+        assert [row[k] for k in ("success", "collision", "timeout")] == [ref[k]["p"] for k in ("success", "collision", "timeout")]
+        assert row["ood"]
+    md = fast.to_markdown()
+    assert "| numpy_fast |" in md and "| ours |" in md and "clairvoyant" in md
+    fast.plot(tmp_path / "b.png")
+    assert (tmp_path / "b.png").stat().st_size > 1000
+    fast.to_csv(tmp_path / "b.csv")
+    assert (tmp_path / "b.csv").read_text().startswith("ego,social,success,collision,timeout,ood\n")
+
+
+def test_benchmark_refuses_tuned_seeds_and_bad_actions():
+    base = tjunction._core.LAYOUT["VALIDATION_SEED_BASES"][0]
+    with pytest.raises(ValueError, match="validation base"):
+        tjunction.benchmark("ego_liu2022", seed=base)
+    with pytest.raises(ValueError, match="training seed"):
+        tjunction.benchmark("ego_liu2022", seed=tjunction.load_policy("ego_liu2022").manifest["seed"])
+    with pytest.raises(ValueError, match=r"shape \(3,\); expected \(1,\)"):
+        tjunction.benchmark(lambda obs: np.zeros(3, dtype=np.int64), sets=["idm"], episodes=1, progress=False)
+    with pytest.raises(ValueError, match="dtype float64"):
+        tjunction.benchmark(lambda obs: np.zeros(len(obs["self"])), sets=["idm"], episodes=1, progress=False)
+    with pytest.raises(ValueError, match="not one of 0, 1, 2"):
+        tjunction.benchmark(lambda obs: np.full(len(obs["self"]), 7), sets=["idm"], episodes=1, progress=False)
+    with pytest.raises(ValueError, match="unknown social sets"):
+        tjunction.benchmark("ego_liu2022", sets=["nope"])

@@ -6,8 +6,8 @@ pub mod pipeline;
 
 use crate::bench;
 use crate::eval::{
-    ceiling as oracle, cross_eval, cross_eval_seeds, dial, ego as cli_eval, ego_plan, qualitative, social_report,
-    vae_report,
+    benchmark, ceiling as oracle, cross_eval, cross_eval_seeds, dial, ego as cli_eval, ego_plan, qualitative,
+    social_report, vae_report,
 };
 use crate::train::{ego as train_ego, social, vae};
 use anyhow::Result;
@@ -39,6 +39,8 @@ pub enum Command {
     TrainEgo(train_ego::TrainEgoArgs),
     /// Evaluate an ego driver over seeded episodes.
     Eval(cli_eval::EvalArgs),
+    /// One ego (any checkpoint) through the paper's evaluation, as rows of `cross_eval.csv`.
+    Benchmark(benchmark::BenchmarkArgs),
     /// Every ego method against every social set (the paper's Fig. 7).
     CrossEval(cross_eval::CrossEvalArgs),
     /// Merge per-seed cross-evaluations: mean and spread over seeds per cell.
@@ -78,6 +80,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Pipeline(a) => pipeline::run(&a),
         Command::TrainEgo(a) => train_ego::train_ego(&a),
         Command::Eval(a) => cli_eval::run(&a),
+        Command::Benchmark(a) => benchmark::run(&a),
         Command::CrossEval(a) => cross_eval::run(&a),
         Command::CrossEvalSeeds(a) => cross_eval_seeds::run(&a),
         Command::Oracle(a) => oracle::run(&a),

@@ -3,11 +3,11 @@
 //! collision (off-road counts) and timeout rates, 95% Wilson intervals and
 //! the mean time to goal.
 
-use anyhow::{Context, Result};
+pub use super::episode_run::EpisodeRun;
+use anyhow::Result;
 use serde::Serialize;
 use tjunction_core::agents::Policy;
-use tjunction_core::rng::derive_seed;
-use tjunction_core::sim::{Contact, Driver, MAX_SOCIAL, Outcome, ScenarioConfig, World};
+use tjunction_core::sim::{Contact, Driver, Outcome, ScenarioConfig};
 
 /// The base of every evaluation seed; training streams use other bases.
 pub const EVAL_SEED_BASE: u64 = 0x5EED_0E7A_1000_0000;
@@ -235,65 +235,29 @@ impl EvalResult {
 }
 
 /// Runs `episodes` seeded episodes of `cfg` with `ego` (and `social` for
-/// cars with external drivers), `parallel` worlds at a time.
+/// cars with external drivers), `parallel` worlds at a time: the steps of
+/// an [`EpisodeRun`], each with the ego's actions on every world.
 pub fn evaluate(
     cfg: &ScenarioConfig,
     ego: &mut dyn Policy,
-    mut social: Option<&mut dyn Policy>,
+    social: Option<&mut dyn Policy>,
     episodes: usize,
     seed: u64,
     parallel: usize,
     mut progress: impl FnMut(usize),
 ) -> Result<EvalResult> {
-    anyhow::ensure!(episodes > 0, "need at least one episode");
-    let n = parallel.clamp(1, episodes);
-    let mut worlds: Vec<World> = (0..n)
-        .map(|k| World::new(cfg.clone(), derive_seed(seed, k as u64)))
-        .collect::<tjunction_core::Result<_>>()
-        .context("building the evaluation worlds")?;
-    let mut next = n;
-    // Which episode each world is running.
-    let mut episode_of: Vec<usize> = (0..n).collect();
-    let mut records = Vec::with_capacity(episodes);
-    let mut running = vec![true; n];
-    let mut ego_actions = vec![0u8; n];
-    let mut social_actions = vec![0u8; n * MAX_SOCIAL];
-    while running.iter().any(|r| *r) {
-        ego.act(&worlds, &mut ego_actions)?;
-        if let Some(s) = social.as_deref_mut() {
-            s.act(&worlds, &mut social_actions)?;
-        }
-        for e in 0..n {
-            if !running[e] {
-                continue;
-            }
-            let acts = &social_actions[e * MAX_SOCIAL..(e + 1) * MAX_SOCIAL];
-            let outcome = worlds[e].step(ego_actions[e], acts)?.outcome;
-            if let Some(outcome) = outcome {
-                let w = &worlds[e];
-                let path = w.ego_path_state();
-                records.push(EpisodeRecord {
-                    episode: episode_of[e],
-                    seed: w.seed(),
-                    outcome,
-                    steps: w.step_count(),
-                    ego_s: path.s,
-                    ego_v: path.v_s,
-                    social_cars: w.social_count(),
-                    contact: w.ego_contact(),
-                });
-                progress(records.len());
-                if next < episodes {
-                    worlds[e].reset(derive_seed(seed, next as u64));
-                    episode_of[e] = next;
-                    next += 1;
-                } else {
-                    running[e] = false;
-                }
-            }
+    let mut run = EpisodeRun::new(cfg, episodes, seed, parallel)?;
+    let mut ego_actions = vec![0u8; run.worlds().len()];
+    let mut social = social;
+    while !run.is_done() {
+        ego.act(run.worlds(), &mut ego_actions)?;
+        let before = run.finished();
+        run.step(&ego_actions, social.as_deref_mut())?;
+        if run.finished() > before {
+            progress(run.finished());
         }
     }
-    Ok(EvalResult::from_records(records, seed, cfg.dt))
+    Ok(run.result())
 }
 
 impl EvalResult {
@@ -331,6 +295,8 @@ impl EvalResult {
 mod tests {
     use super::*;
     use tjunction_core::agents::{ConstantPolicy, Role};
+    use tjunction_core::rng::derive_seed;
+    use tjunction_core::sim::MAX_SOCIAL;
 
     #[test]
     fn wilson_interval_contains_the_rate() {

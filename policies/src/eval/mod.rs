@@ -5,12 +5,14 @@
 //! reports on the social drivers and the trait VAE. Each writes its own
 //! reports.
 
+pub mod benchmark;
 pub mod ceiling;
 pub mod cross_eval;
 pub mod cross_eval_seeds;
 pub mod dial;
 pub mod ego;
 pub mod ego_plan;
+pub mod episode_run;
 pub mod episodes;
 pub mod qualitative;
 pub mod social_report;

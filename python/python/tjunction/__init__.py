@@ -6,6 +6,7 @@ a dial β, as Gymnasium and PettingZoo environments stepped in Rust.
 - :class:`TJunctionVectorEnv` (``gymnasium.make_vec(..., num_envs=N)``): N worlds in one call;
 - :func:`parallel_env`: every car an agent (PettingZoo ``ParallelEnv``);
 - :func:`load_policy`, :func:`evaluate`: the shipped drivers and the evaluator;
+- :func:`benchmark`: any driver through the paper's evaluation, beside the shipped egos;
 - :func:`run`, :func:`train`, :func:`cross_eval`: ``tjunction-policies`` in-process;
   :mod:`tjunction.sweep`: multi-seed sweeps on Ray.
 """
@@ -22,6 +23,7 @@ import gymnasium as _gym  # noqa: E402
 
 from . import _core  # noqa: E402
 from ._core import derive_seed, shipped_checkpoints  # noqa: E402
+from .benchmark import BenchmarkResult, benchmark  # noqa: E402
 from .env import TJunctionEnv  # noqa: E402
 from .parallel import TJunctionParallelEnv, parallel_env  # noqa: E402
 from .policy import Policy, evaluate, load_policy  # noqa: E402
@@ -75,12 +77,14 @@ if ENV_ID not in _gym.registry:
     )
 
 __all__ = [
+    "BenchmarkResult",
     "ENV_ID",
     "SOCIAL_SETS",
     "Policy",
     "TJunctionEnv",
     "TJunctionParallelEnv",
     "TJunctionVectorEnv",
+    "benchmark",
     "cross_eval",
     "derive_seed",
     "evaluate",
