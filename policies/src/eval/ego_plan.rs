@@ -223,19 +223,55 @@ fn eval_set(args: &EgoPlanArgs, social: &str) -> Result<PlanCell> {
     })
 }
 
-/// The CSV text of the cells, in the schema of `cross_eval.csv`.
-pub fn csv(cells: &[PlanCell]) -> String {
-    let mut s = format!("{CSV_HEADER}\n");
-    for c in cells {
-        s += &format!(
-            "{},{},{},{}\n",
+/// Writes `ego_plan.csv` and `ego_plan.json` with the cells `done` (each
+/// with the settings and revision it ran with), keeping the cells of sets
+/// not in `done` that an earlier run wrote: a long run's sets land as they
+/// finish, and a killed run loses only the set it was on.
+fn write_reports(args: &EgoPlanArgs, settings: &serde_json::Value, done: &[PlanCell]) -> Result<()> {
+    std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
+    let json_path = args.reports.join("ego_plan.json");
+    let mut cells: Vec<serde_json::Value> = std::fs::read_to_string(&json_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v.get("cells").and_then(|c| c.as_array().cloned()))
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|c| {
+            let set = c.get("social").and_then(|s| s.as_str()).unwrap_or_default();
+            !done.iter().any(|d| d.social == set)
+        })
+        .collect();
+    for d in done {
+        let mut v = serde_json::to_value(d)?;
+        v["settings"] = settings.clone();
+        cells.push(v);
+    }
+    // The cross-evaluation's order of sets.
+    let order: Vec<&str> = crate::drivers::ALL_SETS_ARG.split(',').collect();
+    let rank = |c: &serde_json::Value| {
+        let set = c.get("social").and_then(|s| s.as_str()).unwrap_or_default();
+        order.iter().position(|o| *o == set).unwrap_or(order.len())
+    };
+    cells.sort_by_key(rank);
+    let mut text = format!("{CSV_HEADER}\n");
+    for c in &cells {
+        let p = |k: &str| c["result"][k]["p"].as_f64().unwrap_or(f64::NAN);
+        text += &format!(
+            "{},{},{:.3},{:.3},{:.3},{}\n",
             tjunction_core::agents::ego_plan::NAME,
-            c.social,
-            c.result.rates_csv(),
-            u8::from(c.ood)
+            c["social"].as_str().unwrap_or_default(),
+            p("success"),
+            p("collision"),
+            p("timeout"),
+            u8::from(c["ood"].as_bool().unwrap_or(true))
         );
     }
-    s
+    write_atomic(&args.reports.join("ego_plan.csv"), text.as_bytes())?;
+    let json = serde_json::json!({
+        "what": "the ego_plan: a β filter per car with the meta-policy social_meta as its model of every driver, and the causal planner on copies whose cars get a β drawn from their posterior; it reads no car's true β, trait, driver or random stream. Each cell holds the settings and revision it ran with",
+        "cells": cells,
+    });
+    write_atomic(&json_path, serde_json::to_string_pretty(&json)?.as_bytes())
 }
 
 /// Runs `ego-plan`.
@@ -245,8 +281,19 @@ pub fn run(args: &EgoPlanArgs) -> Result<()> {
     anyhow::ensure!(!args.socials.is_empty(), "nothing to evaluate");
     let planner = args.planner.config()?;
     let filter = args.filter.config()?;
+    let settings = serde_json::json!({
+        "episodes": args.set.episodes,
+        "seed": args.set.seed,
+        "con_prob": args.set.con_prob,
+        "planner": planner.describe(),
+        "filter": filter,
+        "command": checkpoint::command_line(),
+        "git_rev": checkpoint::git_rev(),
+    });
     let start = Instant::now();
     let n = args.socials.len();
+    let finished = std::sync::Mutex::new(Vec::new());
+    let written = std::sync::Mutex::new(Ok(()));
     let cells = crate::threads::par_map(
         &args.socials,
         args.jobs,
@@ -258,26 +305,17 @@ pub fn run(args: &EgoPlanArgs) -> Result<()> {
                 c.result.progress_line(f, n, &label, start.elapsed().as_secs_f64()),
                 c.decisions_per_s
             );
+            if let (Ok(mut done), Ok(mut w)) = (finished.lock(), written.lock()) {
+                done.push(c.clone());
+                if w.is_ok() {
+                    *w = write_reports(args, &settings, &done);
+                }
+            }
         },
     )?;
-    std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
-    let csv_path = args.reports.join("ego_plan.csv");
-    write_atomic(&csv_path, csv(&cells).as_bytes())?;
-    let json = serde_json::json!({
-        "what": "the ego_plan: a β filter per car with the meta-policy social_meta as its model of every driver, and the causal planner on copies whose cars get a β drawn from their posterior; it reads no car's true β, trait, driver or random stream",
-        "episodes": args.set.episodes,
-        "seed": args.set.seed,
-        "con_prob": args.set.con_prob,
-        "planner": planner.describe(),
-        "filter": filter,
-        "command": checkpoint::command_line(),
-        "git_rev": checkpoint::git_rev(),
-        "cells": cells,
-    });
-    write_atomic(
-        &args.reports.join("ego_plan.json"),
-        serde_json::to_string_pretty(&json)?.as_bytes(),
-    )?;
+    written
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("the report lock was poisoned"))??;
     for c in &cells {
         let errs: Vec<String> = c
             .posterior_error
@@ -292,6 +330,9 @@ pub fn run(args: &EgoPlanArgs) -> Result<()> {
             if errs.is_empty() { "-".into() } else { errs.join(", ") }
         );
     }
-    println!("wrote {} and ego_plan.json", csv_path.display());
+    println!(
+        "wrote {} and ego_plan.json",
+        args.reports.join("ego_plan.csv").display()
+    );
     Ok(())
 }
