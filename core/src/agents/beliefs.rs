@@ -7,7 +7,15 @@
 use super::beta_filter::BetaFilter;
 use crate::obs::{EGO_OBS_DIM, ego::write_ego_obs};
 use crate::rng::{Rng, derive_seed};
-use crate::sim::{MAX_SOCIAL, SocialMix, World};
+use crate::sim::{Believed, MAX_SOCIAL, SocialMix, World};
+
+/// Steps the ego may stand brake-locked beside a car at rest in a copy
+/// before the copy ends as a deadlock (scored −cost/2 by the planner): an
+/// IDM car that yields to an ego inside its brake's reach never moves
+/// again, and the ego cannot tell an IDM car from a learned one, so its
+/// copies end every such lock once it has lasted long enough that a
+/// learned car would have moved (3 s).
+pub const DEADLOCK_STEPS: u32 = 30;
 
 /// What the `ego_plan` believes of the cars, and the copies built on it.
 #[derive(Clone, Debug)]
@@ -73,15 +81,18 @@ impl Beliefs {
     /// Turns `copy` (copy number `k`, of world `env`, on future `f`) into
     /// what the ego believes, and gives its cars their recurrent states.
     pub(super) fn believe(&mut self, copy: &mut World, k: usize, env: usize, f: usize) {
-        let grid = self.filter.grid();
         let draws = &self.draws[f];
-        let betas: [f64; MAX_SOCIAL] = std::array::from_fn(|j| grid[draws[j]]);
-        copy.believed_copy_of(&betas, &self.spawns);
+        let believed: [Believed; MAX_SOCIAL] = std::array::from_fn(|j| self.filter.hypothesis(env, j + 1, draws[j]));
+        copy.believed_copy_of(&believed, &self.spawns);
+        copy.cfg.deadlock_steps = DEADLOCK_STEPS;
         let h = self.filter.net().net.hidden();
         for j in 0..MAX_SOCIAL {
             let slot = j + 1;
             let at = (k * MAX_SOCIAL + j) * h;
-            let live = copy.is_present(slot) && self.filter.tracks(env, slot);
+            // A car taken for a meta-policy driver starts from the state the
+            // filter keeps for its β; an IDM driver has none.
+            let live =
+                copy.is_present(slot) && self.filter.tracks(env, slot) && matches!(believed[j], Believed::Meta(_));
             self.copy_live[k * MAX_SOCIAL + j] = live;
             if live {
                 self.copy_hidden[at..at + h].copy_from_slice(self.filter.hidden_at(env, slot, draws[j]));

@@ -33,7 +33,7 @@ use super::learned_social::{SocialNet, step_rows};
 use crate::obs::{SOCIAL_NODE_DIM, SOCIAL_NODES_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
 use crate::rng::Rng;
 use crate::sim::config::BETA_LIMIT;
-use crate::sim::{MAX_SOCIAL, N_ACTIONS, N_SLOTS, World};
+use crate::sim::{Believed, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Trait, World};
 use candle_core::Device;
 use serde::Serialize;
 
@@ -51,6 +51,10 @@ pub struct BetaFilterConfig {
     /// summed over many steps of ordinary driving, would otherwise make a
     /// posterior surer of its β than it is right.
     pub temperature: f64,
+    /// The prior probability that a car is an IDM driver (either trait,
+    /// half each) rather than a meta-policy driver; 0 takes every car for
+    /// a meta-policy driver.
+    pub idm_prior: f64,
 }
 
 impl Default for BetaFilterConfig {
@@ -63,6 +67,7 @@ impl Default for BetaFilterConfig {
             speed_noise: 0.1,
             // See the module's documentation.
             temperature: 0.5,
+            idm_prior: 0.5,
         }
     }
 }
@@ -89,6 +94,9 @@ impl BetaFilterConfig {
         if !(self.temperature > 0.0 && self.temperature <= 1.0) {
             return bad("the temperature must be in (0, 1]");
         }
+        if !(0.0..1.0).contains(&self.idm_prior) {
+            return bad("the IDM prior must be in [0, 1)");
+        }
         Ok(())
     }
 }
@@ -103,14 +111,21 @@ pub struct BetaFilter {
     device: Device,
     hidden_size: usize,
     n: usize,
-    /// `[n × 12 × G]` posteriors.
+    /// `[n × 12 × (G + 2)]` posteriors: the grid's β, then IDM
+    /// conservative and IDM aggressive.
     post: Vec<f64>,
+    /// The prior over those hypotheses.
+    prior: Vec<f64>,
+    /// `[n × 12]` the gap in front of each car when it was first seen
+    /// (infinite: none), the IDM hypotheses' minimum gap comes from it.
+    s_des0: Vec<f64>,
     /// `[n × 12 × G × H]` recurrent states, after the last advance.
     hidden: Vec<f32>,
     /// `[n × 12 × G]` action probabilities at the last advance.
     probs: Vec<[f32; N_ACTIONS]>,
-    /// `[n × 12]` the speeds each action would give the car (last advance).
-    next: Vec<[f64; N_ACTIONS]>,
+    /// `[n × 12]` the speeds each action would give the car, then each
+    /// IDM trait (last advance).
+    next: Vec<[f64; N_ACTIONS + 2]>,
     /// `[n × 12]` whether the car was advanced at the last advance and is
     /// the same car now.
     tracked: Vec<bool>,
@@ -137,8 +152,13 @@ impl BetaFilter {
             ));
         }
         let hidden_size = net.net.hidden();
+        let g = cfg.grid.len();
+        let mut prior = vec![(1.0 - cfg.idm_prior) / g as f64; g];
+        prior.extend([cfg.idm_prior / 2.0; 2]);
         Ok(Self {
             cfg,
+            prior,
+            s_des0: Vec::new(),
             nets: vec![net],
             device: Device::Cpu,
             hidden_size,
@@ -175,6 +195,11 @@ impl BetaFilter {
         self.cfg.grid.len()
     }
 
+    /// Hypotheses per car: the grid, then the two IDM traits.
+    fn hyp(&self) -> usize {
+        self.cfg.grid.len() + 2
+    }
+
     fn resize(&mut self, n: usize) {
         if self.n == n {
             return;
@@ -182,10 +207,11 @@ impl BetaFilter {
         let (g, h) = (self.g(), self.hidden_size);
         let cars = n * MAX_SOCIAL;
         self.n = n;
-        self.post = vec![1.0 / g as f64; cars * g];
+        self.post = self.prior.repeat(cars);
+        self.s_des0 = vec![f64::INFINITY; cars];
         self.hidden = vec![0.0; cars * g * h];
         self.probs = vec![[1.0 / N_ACTIONS as f32; N_ACTIONS]; cars * g];
-        self.next = vec![[0.0; N_ACTIONS]; cars];
+        self.next = vec![[0.0; N_ACTIONS + 2]; cars];
         self.tracked = vec![false; cars];
         self.at = vec![None; n];
         self.updated = vec![None; n];
@@ -194,8 +220,8 @@ impl BetaFilter {
     }
 
     fn reset_car(&mut self, i: usize) {
-        let g = self.g();
-        self.post[i * g..(i + 1) * g].fill(1.0 / g as f64);
+        let k = self.hyp();
+        self.post[i * k..(i + 1) * k].copy_from_slice(&self.prior);
         self.tracked[i] = false;
     }
 
@@ -205,7 +231,7 @@ impl BetaFilter {
     /// state changes nothing.
     pub fn update(&mut self, worlds: &[World]) {
         self.resize(worlds.len());
-        let g = self.g();
+        let (g, nh) = (self.g(), self.hyp());
         let (eps, sigma, tau) = (self.cfg.uniform_mix, self.cfg.speed_noise, self.cfg.temperature);
         for (e, w) in worlds.iter().enumerate() {
             let step = w.step_count();
@@ -221,22 +247,28 @@ impl BetaFilter {
                     continue;
                 }
                 let v = w.velocity(slot).x * w.direction(slot);
-                // Gaussians of the speed error, scaled so that the best action's is 1.
-                let z: [f64; N_ACTIONS] = std::array::from_fn(|a| ((v - self.next[i][a]) / sigma).powi(2));
+                // Gaussians of the speed error (the three actions, then the
+                // two IDM traits), scaled so that the best one's is 1.
+                let z: [f64; N_ACTIONS + 2] = std::array::from_fn(|a| ((v - self.next[i][a]) / sigma).powi(2));
                 let z_min = z.iter().copied().fold(f64::INFINITY, f64::min);
-                let lik: [f64; N_ACTIONS] = std::array::from_fn(|a| (-0.5 * (z[a] - z_min)).exp());
-                let uniform = lik.iter().sum::<f64>() / N_ACTIONS as f64;
-                let post = &mut self.post[i * g..(i + 1) * g];
+                let lik: [f64; N_ACTIONS + 2] = std::array::from_fn(|a| (-0.5 * (z[a] - z_min)).exp());
+                let uniform = lik[..N_ACTIONS].iter().sum::<f64>() / N_ACTIONS as f64;
+                let post = &mut self.post[i * nh..(i + 1) * nh];
                 let mut total = 0.0;
-                for (q, p) in post.iter_mut().zip(&self.probs[i * g..(i + 1) * g]) {
-                    let model: f64 = (0..N_ACTIONS).map(|a| p[a] as f64 * lik[a]).sum();
+                for (h, q) in post.iter_mut().enumerate() {
+                    let model = if h < g {
+                        let p = &self.probs[i * g + h];
+                        (0..N_ACTIONS).map(|a| p[a] as f64 * lik[a]).sum()
+                    } else {
+                        lik[N_ACTIONS + h - g]
+                    };
                     *q *= ((1.0 - eps) * model + eps * uniform).powf(tau);
                     total += *q;
                 }
                 if total.is_finite() && total > 0.0 {
                     post.iter_mut().for_each(|q| *q /= total);
                 } else {
-                    post.fill(1.0 / g as f64);
+                    post.copy_from_slice(&self.prior);
                 }
             }
         }
@@ -273,9 +305,15 @@ impl BetaFilter {
                 }
                 if !self.tracked[i] {
                     self.hidden[i * g * h..(i + 1) * g * h].fill(0.0);
+                    // The gap an IDM driver keeps a fraction of: the one it first saw.
+                    self.s_des0[i] = w.front_gap(slot);
                 }
                 self.tracked[i] = true;
-                self.next[i] = w.external_next_speeds(slot)?;
+                let ext = w.external_next_speeds(slot)?;
+                self.next[i][..N_ACTIONS].copy_from_slice(&ext);
+                for (t, tr) in [Trait::Conservative, Trait::Aggressive].into_iter().enumerate() {
+                    self.next[i][N_ACTIONS + t] = w.idm_next_speed(slot, tr, self.s_des0[i] * mid_s0(tr))?;
+                }
                 write_social_obs(w, slot, &mut row)?;
                 // Its neighbours as the ego believes them, never as they are.
                 for (j, m) in means.iter().enumerate().skip(1) {
@@ -311,25 +349,54 @@ impl BetaFilter {
         Ok(())
     }
 
-    /// The posterior over the grid of the car in `slot` (1..=12) of world
-    /// `env` (the prior for a car not yet seen).
+    /// The posterior of the car in `slot` (1..=12) of world `env` (the
+    /// prior for a car not yet seen): over the grid's β, then IDM
+    /// conservative, then IDM aggressive ([`BetaFilter::hypothesis`]).
     pub fn posterior(&self, env: usize, slot: usize) -> Option<&[f64]> {
-        let g = self.g();
+        let k = self.hyp();
         if env >= self.n || slot == 0 || slot > MAX_SOCIAL {
             return None;
         }
         let i = env * MAX_SOCIAL + slot - 1;
-        Some(&self.post[i * g..(i + 1) * g])
+        Some(&self.post[i * k..(i + 1) * k])
+    }
+
+    /// What hypothesis `h` of a posterior takes the car in `slot` of world
+    /// `env` to be.
+    pub fn hypothesis(&self, env: usize, slot: usize, h: usize) -> Believed {
+        let g = self.g();
+        match h.checked_sub(g) {
+            None => Believed::Meta(self.cfg.grid[h]),
+            Some(t) => Believed::Idm {
+                tr: if t == 0 { Trait::Conservative } else { Trait::Aggressive },
+                s_des0: self
+                    .s_des0
+                    .get(env * MAX_SOCIAL + slot.max(1) - 1)
+                    .copied()
+                    .unwrap_or(f64::INFINITY),
+            },
+        }
     }
 
     /// The posterior mean of β and its standard deviation for the car in
-    /// `slot` of world `env`.
+    /// `slot` of world `env`, given that it is a meta-policy driver.
     pub fn mean_std(&self, env: usize, slot: usize) -> Option<(f64, f64)> {
-        let p = self.posterior(env, slot)?;
+        let p = &self.posterior(env, slot)?[..self.g()];
+        let mass: f64 = p.iter().sum();
+        if mass <= 0.0 {
+            return None;
+        }
         let grid = &self.cfg.grid;
-        let mean: f64 = p.iter().zip(grid).map(|(q, b)| q * b).sum();
-        let var: f64 = p.iter().zip(grid).map(|(q, b)| q * (b - mean).powi(2)).sum();
+        let mean: f64 = p.iter().zip(grid).map(|(q, b)| q * b).sum::<f64>() / mass;
+        let var: f64 = p.iter().zip(grid).map(|(q, b)| q * (b - mean).powi(2)).sum::<f64>() / mass;
         Some((mean, var.max(0.0).sqrt()))
+    }
+
+    /// The posterior probability that the car in `slot` of world `env` is
+    /// an IDM driver (either trait).
+    pub fn idm_probability(&self, env: usize, slot: usize) -> Option<f64> {
+        let p = self.posterior(env, slot)?;
+        Some(p[self.g()..].iter().sum())
     }
 
     /// Whether the car in `slot` of world `env` has been watched for a step
@@ -338,7 +405,7 @@ impl BetaFilter {
         env < self.n && (1..=MAX_SOCIAL).contains(&slot) && self.tracked[env * MAX_SOCIAL + slot - 1]
     }
 
-    /// The grid index at quantile `u` ∈ [0, 1) of the posterior of the car
+    /// The hypothesis at quantile `u` ∈ [0, 1) of the posterior of the car
     /// in `slot` of world `env`.
     pub fn quantile(&self, env: usize, slot: usize, u: f64) -> usize {
         let Some(p) = self.posterior(env, slot) else { return 0 };
@@ -352,15 +419,25 @@ impl BetaFilter {
         p.len() - 1
     }
 
-    /// A grid index drawn from the posterior of the car in `slot` of world `env`.
+    /// A hypothesis drawn from the posterior of the car in `slot` of world `env`.
     pub fn draw(&self, env: usize, slot: usize, rng: &mut Rng) -> usize {
         self.quantile(env, slot, rng.uniform())
     }
 
-    /// The recurrent state of the car in `slot` of world `env` at grid point `q`.
+    /// The recurrent state of the car in `slot` of world `env` at grid
+    /// point `q` (a hypothesis below the grid's length).
     pub fn hidden_at(&self, env: usize, slot: usize, q: usize) -> &[f32] {
         let (g, h) = (self.g(), self.hidden_size);
         let r = (env * MAX_SOCIAL + slot - 1) * g + q;
         &self.hidden[r * h..(r + 1) * h]
+    }
+}
+
+/// The middle of the fraction of its first gap an IDM driver of trait `tr`
+/// keeps as its minimum gap (it draws a fresh one every step).
+fn mid_s0(tr: Trait) -> f64 {
+    match tr {
+        Trait::Conservative => 0.6,
+        Trait::Aggressive => 0.4,
     }
 }

@@ -26,8 +26,10 @@ pub const NAME: &str = "ego_plan";
 /// filter with `filter` infers, with the meta-policy `meta` as its model
 /// of every car. Fails on bad settings or a network not conditioned on β.
 pub fn ego_plan(cfg: PlannerConfig, filter: BetaFilterConfig, meta: SocialNet) -> Result<CausalPlanner, AgentError> {
+    // Cars still to come: meta-policy drivers (β uniform over the grid) or
+    // IDM drivers (the road's traits), as the filter's prior has them.
     let spawns = SocialMix {
-        learned_prob: 1.0,
+        learned_prob: 1.0 - filter.idm_prior,
         beta: BetaDist::Set(filter.grid.clone()),
     };
     let filter = BetaFilter::new(filter, meta.clone())?;

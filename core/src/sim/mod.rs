@@ -15,4 +15,6 @@ pub use config::{BetaDist, RewardConfig, ScenarioConfig, SocialMix};
 pub use geometry::Lane;
 pub use slots::{EGO, MAX_SOCIAL, N_SLOTS};
 pub use traits::Trait;
-pub use world::{ACTION_SPEEDS, AgentEvent, Contact, Driver, EgoPathState, N_ACTIONS, Outcome, StepOutput, World};
+pub use world::{
+    ACTION_SPEEDS, AgentEvent, Believed, Contact, Driver, EgoPathState, N_ACTIONS, Outcome, StepOutput, World,
+};

@@ -50,6 +50,10 @@ pub struct FilterArgs {
     /// β filter: the power each step's likelihood is raised to (1: the full likelihood).
     #[arg(long, default_value_t = BetaFilterConfig::default().temperature)]
     pub temperature: f64,
+    /// β filter: the prior probability that a car is an IDM driver (half
+    /// each trait) rather than a meta-policy driver.
+    #[arg(long, default_value_t = BetaFilterConfig::default().idm_prior)]
+    pub idm_prior: f64,
 }
 
 impl FilterArgs {
@@ -69,6 +73,7 @@ impl FilterArgs {
             uniform_mix: self.uniform_mix,
             speed_noise: self.speed_noise,
             temperature: self.temperature,
+            idm_prior: self.idm_prior,
         };
         cfg.validate()?;
         Ok(cfg)

@@ -39,6 +39,7 @@ use glam::DVec2;
 use std::f64::consts::FRAC_PI_2;
 
 pub use self::output::{AgentEvent, Outcome, StepOutput};
+pub use self::predict::Believed;
 pub use super::slots::{EGO, MAX_SOCIAL, N_SLOTS, SLOTS_PER_LANE};
 
 /// The discrete action space of every agent: desired speed (m/s).

@@ -7,11 +7,16 @@
 //! would move after one step under each action; a filter that reads which
 //! action a car took compares them with the speed it then shows.
 //!
+//! An IDM driver's acceleration follows from its trait, its speed, the car
+//! in front and the ego in the same way: [`World::idm_next_speed`] is the
+//! speed it would show under each trait.
+//!
 //! [`World::believed_copy_of`] turns a copy of the world into what an ego
-//! that plans on its own beliefs may simulate: every car handed to an
-//! external driver with a preference the ego chose, every hidden quantity
-//! (traits, IDM state, the episode's draws of drivers) set to one value
-//! that does not depend on the real world's.
+//! that plans on its own beliefs may simulate: every car driven as the ego
+//! takes it to be (a meta-policy driver of a β, or an IDM driver of a
+//! trait), every other hidden quantity (traits, IDM state, the episode's
+//! draws of drivers) set to one value that does not depend on the real
+//! world's.
 
 use super::step::capped;
 use super::{ACTION_SPEEDS, Driver, N_ACTIONS, World};
@@ -43,26 +48,68 @@ impl World {
         Ok(out)
     }
 
+    /// The speed along its lane that the social car in `slot` would have
+    /// after one step as an IDM driver of trait `tr` with minimum gap `s0`
+    /// (where a car is in front of it), from the present state: its target
+    /// speed, the car in front and, for a conservative driver, the ego if it
+    /// is entering the lane ahead. The IDM noise is left out. Fails on a
+    /// slot without a car.
+    pub fn idm_next_speed(&self, slot: usize, tr: Trait, s0: f64) -> Result<f64> {
+        self.check_social_car(slot)?;
+        let dir = self.dir[slot];
+        let v = self.vx[slot] * dir;
+        let sf = self.social_front(slot);
+        let pre = self.ego_box;
+        let mut front = sf;
+        if tr.yields()
+            && !self.ego_relation(slot, &pre).is_normal()
+            && let Some(e) = self.ego_as_front(slot, &pre)
+            && front.is_none_or(|f| e.gap < f.gap)
+        {
+            front = Some(e);
+        }
+        let s0 = if s0.is_finite() { s0 } else { DEFAULT_S0 };
+        let dt = self.cfg.dt;
+        let a = idm::no_reverse(v, idm::accel(&IDM, v, tr.target_speed(sf), s0, front), dt) * dir;
+        let lane_y = Lane::of_y(self.y[slot]).center_y();
+        let ay = (2.0 * (lane_y - self.y[slot]) - 2.0 * self.vy[slot]).clamp(-1.0, 1.0);
+        Ok(capped(self.vx[slot] + a * dt, self.vy[slot] + ay * dt).0 * dir)
+    }
+
     /// Makes this world (a copy of a real one) what a believing ego may
-    /// simulate: the car in slot `k` is driven externally with preference
-    /// `betas[k - 1]` (`NaN` where no car is), every car has the same trait
-    /// and no IDM state, and the cars still to come spawn as `spawns` says
-    /// (its own draws, every episode alike). The physical state (positions,
+    /// simulate: the car in slot `k` is driven as `believed[k - 1]` says
+    /// (an external driver with a preference, or an IDM driver of a trait),
+    /// every other hidden quantity (traits, IDM state, the episode's draws
+    /// of drivers) is set to one value that does not depend on the real
+    /// world's, and the cars still to come spawn as `spawns` says (its own
+    /// draws, every episode alike). The physical state (positions,
     /// velocities, headings, the ego) is kept; draws still to come are the
     /// caller's to reseed ([`World::reseed_future`]).
-    pub fn believed_copy_of(&mut self, betas: &[f64], spawns: &SocialMix) {
+    pub fn believed_copy_of(&mut self, believed: &[Believed], spawns: &SocialMix) {
         for i in 1..N_SLOTS {
             self.trait_[i] = Trait::Conservative;
             self.s0[i] = DEFAULT_S0;
             self.s_des0[i] = f64::INFINITY;
             self.seen[i] = false;
             self.v_des[i] = V_DES0;
-            if self.present[i] {
-                self.driver[i] = Driver::External;
-                self.beta[i] = betas.get(i - 1).copied().filter(|b| b.is_finite()).unwrap_or(0.0);
-            } else {
-                self.driver[i] = Driver::Idm;
-                self.beta[i] = 0.0;
+            self.driver[i] = Driver::Idm;
+            self.beta[i] = 0.0;
+            if !self.present[i] {
+                continue;
+            }
+            match believed.get(i - 1) {
+                Some(Believed::Idm { tr, s_des0 }) => {
+                    self.trait_[i] = *tr;
+                    if s_des0.is_finite() {
+                        self.s_des0[i] = *s_des0;
+                        self.seen[i] = true;
+                    }
+                }
+                Some(Believed::Meta(b)) => {
+                    self.driver[i] = Driver::External;
+                    self.beta[i] = if b.is_finite() { *b } else { 0.0 };
+                }
+                None => self.driver[i] = Driver::External,
             }
         }
         let cfg: &mut ScenarioConfig = &mut self.cfg;
@@ -73,4 +120,19 @@ impl World {
         self.episode_beta = None;
         self.ego_contact = None;
     }
+}
+
+/// What a believing ego takes a car to be.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Believed {
+    /// A meta-policy driver with this preference.
+    Meta(f64),
+    /// An IDM driver of this trait, which first saw the gap `s_des0` in
+    /// front of it (infinite: none).
+    Idm {
+        /// Its trait.
+        tr: Trait,
+        /// The gap it first saw.
+        s_des0: f64,
+    },
 }

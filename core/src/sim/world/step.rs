@@ -402,7 +402,7 @@ impl World {
     /// How the ego stands relative to social car `i` (pre-step), for its
     /// yield decision.
     #[inline]
-    fn ego_relation(&self, i: usize, pre: &EgoBox) -> EgoRelation {
+    pub(super) fn ego_relation(&self, i: usize, pre: &EgoBox) -> EgoRelation {
         let car_y = Interval::around(self.y[i], geometry::CAR_WIDTH * 0.5);
         let side = if self.y[i] - self.y[EGO] >= 0.0 { 1.0 } else { -1.0 };
         EgoRelation {
