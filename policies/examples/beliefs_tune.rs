@@ -26,6 +26,8 @@ fn main() -> Result<()> {
         let fc = BetaFilterConfig {
             temperature: tau,
             uniform_mix: eps,
+            // The meta-policy's hypotheses only, as when τ was chosen.
+            idm_prior: 0.0,
             ..BetaFilterConfig::default()
         };
         let mut filter = BetaFilter::new(fc, meta.clone())?;
