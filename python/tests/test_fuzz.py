@@ -149,3 +149,35 @@ def test_close_twice_and_calls_out_of_order():
     par.reset(seed=0)
     par.close()
     par.close()
+
+
+config_values = st.one_of(
+    st.integers(min_value=-(2**40), max_value=2**40),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.booleans(),
+    st.text(max_size=5),
+    st.none(),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=3),
+    st.tuples(st.floats(-20, 20), st.floats(-20, 20)),
+    st.just({"uniform": [-1.0, 3.0]}),
+)
+
+
+@seed(37)
+@FUZZ
+@given(key=st.sampled_from(list(tjunction._core.SCENARIO_KEYS)), value=config_values, social=st.sampled_from(["idm", "meta"]))
+def test_every_scenario_field_is_refused_naming_it_or_simulated_without_nan(key, value, social):
+    # Through the vector env's config dict, one field at a time.
+    try:
+        env = tjunction._core.VecEnv(2, 0, social, {key: value})
+    except Exception as e:
+        msg = str(e)
+        assert msg, "an exception without a message"
+        # The field is named (β through its own wording).
+        assert key in msg or (key == "beta" and ("β" in msg or "beta" in msg)), f"{key}={value!r}: {msg}"
+        return
+    b = env.buffers()
+    env.reset([1, 2])
+    for _ in range(30):
+        env.step(np.full(2, 2, dtype=np.int64))
+        assert np.isfinite(b["obs"]).all() and np.isfinite(b["reward"]).all(), f"{key}={value!r}"
