@@ -4,14 +4,15 @@
 //! green, one medium shade each, drawn with a white outline).
 
 use egui::Color32;
+use tjunction_core::frame;
 use tjunction_core::sim::{Driver, EGO, Trait, World};
 
 /// The ego.
-pub const EGO_BLUE: Color32 = Color32::from_rgb(40, 100, 230);
+pub const EGO_BLUE: Color32 = Color32::from_rgb(frame::EGO_BLUE[0], frame::EGO_BLUE[1], frame::EGO_BLUE[2]);
 /// A learned car with β = 0.
-pub const NEUTRAL: Color32 = Color32::from_rgb(214, 212, 200);
+pub const NEUTRAL: Color32 = Color32::from_rgb(frame::NEUTRAL[0], frame::NEUTRAL[1], frame::NEUTRAL[2]);
 /// The |β| at which the colour is darkest.
-pub const BETA_FULL: f64 = 3.0;
+pub const BETA_FULL: f64 = frame::BETA_FULL;
 /// The shaded training range of β on the sliders.
 pub const TRAINING_BAND: Color32 = Color32::from_rgb(90, 150, 200);
 /// Collisions.
@@ -27,30 +28,19 @@ pub const ERROR: Color32 = Color32::from_rgb(230, 80, 60);
 /// Text on the dark backgrounds: the caption, the views' labels and legend.
 pub const LIGHT_TEXT: Color32 = Color32::from_gray(235);
 
-fn lerp(a: Color32, b: Color32, t: f64) -> Color32 {
-    let t = t.clamp(0.0, 1.0) as f32;
-    let mix = |x: u8, y: u8| (x as f32 + (y as f32 - x as f32) * t).round() as u8;
-    Color32::from_rgb(mix(a.r(), b.r()), mix(a.g(), b.g()), mix(a.b(), b.b()))
+fn rgb(c: frame::Rgb) -> Color32 {
+    Color32::from_rgb(c[0], c[1], c[2])
 }
 
-/// The colour of preference β: red below 0, green above, darker with |β|.
+/// The colour of preference β: red below 0, green above, darker with |β|
+/// (the frames' colours, [`frame::beta_rgb`]).
 pub fn beta_color(beta: f64) -> Color32 {
-    let t = (beta.abs() / BETA_FULL).clamp(0.0, 1.0);
-    if beta < 0.0 {
-        lerp(Color32::from_rgb(250, 185, 178), Color32::from_rgb(125, 8, 8), t)
-    } else if beta > 0.0 {
-        lerp(Color32::from_rgb(185, 236, 182), Color32::from_rgb(8, 100, 30), t)
-    } else {
-        NEUTRAL
-    }
+    rgb(frame::beta_rgb(beta))
 }
 
 /// The colour of an IDM driver's trait.
 pub fn trait_color(tr: Trait) -> Color32 {
-    match tr {
-        Trait::Aggressive => Color32::from_rgb(222, 86, 66),
-        Trait::Conservative => Color32::from_rgb(86, 178, 96),
-    }
+    rgb(frame::trait_rgb(tr))
 }
 
 /// The fill colour of the vehicle in `slot`.

@@ -14,17 +14,18 @@ use crate::stats::OutcomeStats;
 use crate::trails::Trails;
 use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Shape, Stroke, StrokeKind, Ui, Vec2, pos2, vec2};
 use glam::DVec2;
+use tjunction_core::frame;
 use tjunction_core::sim::ego_path::{self, GOAL_X, GOAL_Y_MAX, GOAL_Y_MIN, START_S};
 use tjunction_core::sim::geometry::{self, LANE_DIVIDER_Y, MAIN_ROAD, SIDE_ROAD, WINDOW_LEFT, WINDOW_RIGHT};
 use tjunction_core::sim::{AgentEvent, Driver, EGO, N_SLOTS, Outcome, World};
 
 /// The part of the plane shown (m): x range, then y range.
-const VIEW_X: (f64, f64) = (-25.0, 25.0);
-const VIEW_Y: (f64, f64) = (-10.5, 10.5);
+const VIEW_X: (f64, f64) = frame::VIEW.0;
+const VIEW_Y: (f64, f64) = frame::VIEW.1;
 
-const GRASS: Color32 = Color32::from_rgb(72, 96, 70);
-const ASPHALT: Color32 = Color32::from_rgb(58, 60, 64);
-const MARKING: Color32 = Color32::from_rgb(235, 235, 228);
+const GRASS: Color32 = Color32::from_rgb(frame::GRASS[0], frame::GRASS[1], frame::GRASS[2]);
+const ASPHALT: Color32 = Color32::from_rgb(frame::ASPHALT[0], frame::ASPHALT[1], frame::ASPHALT[2]);
+const MARKING: Color32 = Color32::from_rgb(frame::MARKING[0], frame::MARKING[1], frame::MARKING[2]);
 
 /// The map between the plane (m) and the screen (points).
 #[derive(Clone, Copy, Debug, PartialEq)]

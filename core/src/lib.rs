@@ -59,6 +59,7 @@ pub mod agents;
 pub mod determinism;
 pub mod env;
 pub mod error;
+pub mod frame;
 pub mod nets;
 pub mod obs;
 pub mod rng;

@@ -370,6 +370,37 @@ impl VecEnv {
         self.with_out(py, move |inner, out| inner.step(acts, out))
     }
 
+    /// World `e` drawn as an `height × width × 3` RGB frame in the viewer's
+    /// colours (mirrored in x, as the viewer shows it, unless `mirror` is
+    /// false), on the CPU.
+    #[pyo3(signature = (e, width=600, height=252, mirror=true))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        e: usize,
+        width: usize,
+        height: usize,
+        mirror: bool,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        if width == 0 || height == 0 || width > 8192 || height > 8192 {
+            return Err(bad(format!(
+                "a frame of {width} × {height} pixels: each side must be 1 to 8192"
+            )));
+        }
+        let inner = self
+            .inner
+            .lock()
+            .map_err(|_| bad("the environment's lock is poisoned"))?;
+        let w = inner
+            .worlds
+            .get(e)
+            .ok_or_else(|| bad(format!("no environment {e} (there are {})", self.n)))?;
+        let mut px = vec![0u8; width * height * 3];
+        tjunction_core::frame::draw(w, width, height, mirror, &mut px).map_err(value_err)?;
+        let arr = PyArray1::from_vec(py, px);
+        arr.reshape([height, width, 3])
+    }
+
     /// The pinned state hash of world `e` (for determinism checks).
     fn state_hash(&self, e: usize) -> PyResult<u64> {
         let inner = self

@@ -114,8 +114,11 @@ def scenario(
 def make_worlds(num_envs: int, social, con_prob, beta, reward, latents, checkpoints, render_mode, who: str):
     """The Rust worlds behind an environment, from the options every
     environment class takes."""
-    if render_mode is not None:
-        raise ValueError(f"{who} renders nothing itself: use the viewer (tjunction-app)")
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(
+            f"{who} renders render_mode='rgb_array' (frames drawn on the CPU) or nothing; "
+            f"got {render_mode!r} (for a window, use the viewer: tjunction-app)"
+        )
     opts = scenario(con_prob=con_prob, beta=beta, reward=reward)
     return _core.VecEnv(num_envs, 0, social, opts, checkpoints, latents)
 

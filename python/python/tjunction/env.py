@@ -43,7 +43,7 @@ class TJunctionEnv(gym.Env):
     ``episode_step``.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -68,6 +68,7 @@ class TJunctionEnv(gym.Env):
         # None before the first reset, then whether the episode has ended.
         self._ended: bool | None = None
         self.social = social
+        self.render_mode = render_mode
 
     def _obs(self) -> dict:
         # One copy of the flat row, then views of it (the step's hot path).
@@ -106,6 +107,14 @@ class TJunctionEnv(gym.Env):
             self._core.reset(None)
         self._ended = False
         return self._obs(), self._info()
+
+    def render(self):
+        """With ``render_mode="rgb_array"``: the scene as an ``H × W × 3``
+        uint8 frame (252 × 600) in the viewer's colours, drawn on the CPU;
+        otherwise None."""
+        if self.render_mode != "rgb_array":
+            return None
+        return self._core.render(0)
 
     def step(self, action):
         """One step of 0.1 s with the ego's desired speed ``action`` (an

@@ -31,7 +31,7 @@ class TJunctionVectorEnv(VectorEnv):
     and ``betas`` ``[N, 12]``.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -63,6 +63,14 @@ class TJunctionVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, n)
         self._seeded = False
         self.social = social
+        self.render_mode = render_mode
+
+    def render(self):
+        """With ``render_mode="rgb_array"``: a tuple of one ``H × W × 3``
+        uint8 frame per world (252 × 600), drawn on the CPU; otherwise None."""
+        if self.render_mode != "rgb_array":
+            return None
+        return tuple(self._core.render(e) for e in range(self.num_envs))
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         """Starts an episode in every world (see the class docs for seeds)."""
