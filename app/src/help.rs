@@ -30,7 +30,7 @@ pub fn ego_about(choice: &EgoChoice) -> Option<&'static str> {
         EgoChoice::Checkpoint(name) => name,
         EgoChoice::Plan => {
             return Some(
-                "reads each car's β from its driving (social_meta as the model) and plans on it; the mark beside a car: its estimate ± spread",
+                "reads each car from its driving (an IDM driver, or a β of social_meta) and plans on it; the mark under a car: its reading",
             );
         }
         _ => return None,

@@ -112,8 +112,8 @@ pub struct SceneInput<'a> {
     pub title: Option<SceneTitle<'a>>,
     /// Whether to draw the colour legend.
     pub legend: bool,
-    /// What this view's ego believes of each car's β (mean, sd), by slot.
-    pub beliefs: [Option<(f64, f64)>; N_SLOTS],
+    /// What this view's ego believes of each car, by slot.
+    pub beliefs: [Option<tjunction_core::agents::Belief>; N_SLOTS],
 }
 
 /// The heading of one world's view in compare mode: its ego and counters.
@@ -299,13 +299,18 @@ fn paint_cars(painter: &egui::Painter, t: &ViewTransform, input: &SceneInput<'_>
         if input.selected == Some(slot) {
             painter.add(Shape::closed_line(pts, Stroke::new(2.5, palette::SELECTED)));
         }
-        if let Some((mean, sd)) = input.beliefs[slot] {
-            // The ego's reading of this car, under it.
+        if let Some(b) = input.beliefs[slot] {
+            // The ego's reading of this car, under it: an IDM driver, or a β.
             let below = t.to_screen(world.position(slot)) + vec2(0.0, 1.4 * t.scale.max(6.0));
+            let text = if b.idm > 0.5 {
+                format!("IDM {:.0}%", 100.0 * b.idm)
+            } else {
+                format!("β̂ {:+.1}±{:.1}", b.mean, b.sd)
+            };
             painter.text(
                 below,
                 Align2::CENTER_TOP,
-                format!("β̂ {mean:+.1}±{sd:.1}"),
+                text,
                 FontId::proportional((0.8 * t.scale).clamp(8.0, 11.0)),
                 palette::BELIEF,
             );

@@ -135,9 +135,9 @@ impl Seat {
         }
     }
 
-    /// What the ego believes of the β of the car in `slot` (posterior
-    /// mean, standard deviation), if its driver infers β and has watched it.
-    pub fn beliefs(&self, slot: usize) -> Option<(f64, f64)> {
+    /// What the ego believes of the car in `slot`, if its driver infers
+    /// the drivers and has watched it.
+    pub fn beliefs(&self, slot: usize) -> Option<tjunction_core::agents::Belief> {
         match &self.driver {
             EgoDriver::Manual => None,
             EgoDriver::Policy(p) => p.beliefs(0, slot),

@@ -160,15 +160,20 @@ pub fn show(ui: &mut Ui, runner: &Runner, selected: Option<usize>, out: &mut Vec
                 });
                 let mut beta = world.beta(slot);
                 let belief = runner.seats().iter().find_map(|s| s.beliefs(slot));
-                let slider = BetaSlider::new(&mut beta, slider_label(slot), col).belief(belief);
+                // The ring shows a β the ego reads; not while it takes the car for an IDM driver.
+                let ring = belief.filter(|b| b.idm <= 0.5).map(|b| (b.mean, b.sd));
+                let slider = BetaSlider::new(&mut beta, slider_label(slot), col).belief(ring);
                 if ui.add(slider).changed() {
                     out.push(Command::SetBeta(slot, beta));
                 }
                 let tag = if world.driver(slot) == Driver::Idm { "IDM" } else { "" };
                 let r = ui.label(format!("{beta:+.2} {tag}"));
-                if let Some((m, sd)) = belief {
+                if let Some(b) = belief {
                     r.on_hover_text(format!(
-                        "the ego_plan reads this car's β as {m:+.2} ± {sd:.2} (the ring under the slider)"
+                        "the ego_plan takes this car for an IDM driver with probability {:.0}%, else reads its β as {:+.2} ± {:.2} (the ring under the slider)",
+                        100.0 * b.idm,
+                        b.mean,
+                        b.sd
                     ));
                 }
                 let mut locked = runner.is_locked(slot);

@@ -92,7 +92,10 @@ fn nothing_the_ego_cannot_observe_changes_its_decisions() {
     let (mut pa, mut pb) = (plan_ego(), plan_ego());
     assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);
     // It watched cars and planned on what it believes of them.
-    assert!((1..=MAX_SOCIAL).any(|s| pa.beliefs(0, s).is_some_and(|(_, sd)| sd > 0.0)));
+    assert!((1..=MAX_SOCIAL).any(|s| {
+        pa.beliefs(0, s)
+            .is_some_and(|b| b.sd > 0.0 && (0.0..=1.0).contains(&b.idm))
+    }));
     assert!(pa.work().0 >= 6, "{} decisions", pa.work().0);
     // The same check catches a planner that reads the cars' types.
     let (_, model) = learned_social_set("meta", &checkpoints(), Sampling::Greedy).unwrap();

@@ -111,10 +111,9 @@ pub trait Policy: Send {
         None
     }
 
-    /// What this policy believes of the preference β of the car in `slot`
-    /// of world `env`: its posterior mean and standard deviation, if it
-    /// infers β and has watched that car.
-    fn beliefs(&self, _env: usize, _slot: usize) -> Option<(f64, f64)> {
+    /// What this policy believes of the car in `slot` of world `env`, if
+    /// it infers the drivers and has watched that car.
+    fn beliefs(&self, _env: usize, _slot: usize) -> Option<Belief> {
         None
     }
 
@@ -125,6 +124,17 @@ pub trait Policy: Send {
     fn try_clone(&self) -> Option<Box<dyn Policy>> {
         None
     }
+}
+
+/// What an ego that infers the drivers believes of one car.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Belief {
+    /// The posterior mean of its β, given that it is a meta-policy driver.
+    pub mean: f64,
+    /// The posterior standard deviation of that β.
+    pub sd: f64,
+    /// The posterior probability that it is an IDM driver instead.
+    pub idm: f64,
 }
 
 /// Checks an action buffer's length for a role.

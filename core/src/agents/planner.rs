@@ -46,7 +46,7 @@ use super::beta_filter::BetaFilter;
 use super::learned_social::LearnedSocial;
 use super::plan::{CREEP, GO, Plan, WAIT};
 use super::shield::Shield;
-use super::{AgentError, Policy, Role, check_out};
+use super::{AgentError, Belief, Policy, Role, check_out};
 use crate::rng::derive_seed;
 use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y, Lane};
 use crate::sim::{MAX_SOCIAL, Outcome, World};
@@ -549,9 +549,17 @@ impl Policy for CausalPlanner {
         Ok(())
     }
 
-    fn beliefs(&self, env: usize, slot: usize) -> Option<(f64, f64)> {
+    fn beliefs(&self, env: usize, slot: usize) -> Option<Belief> {
         let f: &BetaFilter = &self.beliefs.as_ref()?.filter;
-        f.tracks(env, slot).then(|| f.mean_std(env, slot)).flatten()
+        if !f.tracks(env, slot) {
+            return None;
+        }
+        let (mean, sd) = f.mean_std(env, slot)?;
+        Some(Belief {
+            mean,
+            sd,
+            idm: f.idm_probability(env, slot)?,
+        })
     }
 
     fn try_clone(&self) -> Option<Box<dyn Policy>> {

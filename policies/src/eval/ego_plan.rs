@@ -164,7 +164,7 @@ impl Policy for Probe {
         for (e, w) in worlds.iter().enumerate() {
             for k in 0..MAX_SOCIAL {
                 let i = e * MAX_SOCIAL + k;
-                let Some((mean, _)) = self.inner.beliefs(e, k + 1) else {
+                let Some(tjunction_core::agents::Belief { mean, .. }) = self.inner.beliefs(e, k + 1) else {
                     self.age[i] = 0;
                     continue;
                 };
