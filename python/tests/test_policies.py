@@ -103,6 +103,10 @@ def test_benchmark_gives_a_shipped_ego_its_row_and_any_callable_the_evaluators_e
     row = _cross_eval_row(repo_root, "liu2022", "idm")
     assert r.to_csv().splitlines()[1] == ",".join(row[k] for k in ("ego", "social", "success", "collision", "timeout", "ood"))
     assert r.rows[0]["success_lo"] < r.rows[0]["success"] < r.rows[0]["success_hi"]
+    # An ego that reads latent traits, among learned cars, through its Python Policy: its cell too.
+    ours = tjunction.benchmark("ego_ours", sets=["meta"], progress=False)
+    row = _cross_eval_row(repo_root, "ours", "meta")
+    assert ours.to_csv().splitlines()[1] == ",".join(row[k] for k in ("ego", "social", "success", "collision", "timeout", "ood"))
     # A numpy driver that always goes gets the built-in `fast` ego's numbers.
     fast = tjunction.benchmark(lambda obs: np.full(len(obs["self"]), 2), sets=["idm", "meta"], episodes=30, name="numpy_fast", progress=False)
     for row in fast.rows:
