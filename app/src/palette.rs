@@ -5,7 +5,7 @@
 
 use egui::Color32;
 use tjunction_core::frame;
-use tjunction_core::sim::{Driver, EGO, Trait, World};
+use tjunction_core::sim::{Driver, Trait, World};
 
 /// The ego.
 pub const EGO_BLUE: Color32 = Color32::from_rgb(frame::EGO_BLUE[0], frame::EGO_BLUE[1], frame::EGO_BLUE[2]);
@@ -45,14 +45,7 @@ pub fn trait_color(tr: Trait) -> Color32 {
 
 /// The fill colour of the vehicle in `slot`.
 pub fn car_color(world: &World, slot: usize) -> Color32 {
-    if slot == EGO {
-        EGO_BLUE
-    } else {
-        match world.driver(slot) {
-            Driver::External => beta_color(world.beta(slot)),
-            Driver::Idm => trait_color(world.trait_of(slot)),
-        }
-    }
+    rgb(frame::car_rgb(world, slot))
 }
 
 /// A short description of a car's driver: "IDM conservative" or "β = +1.50".

@@ -67,21 +67,7 @@ impl BenchRun {
             seed,
             con_prob,
         };
-        let mut cfg = set.scenario();
-        let mut social_policy = None;
-        if social != "idm" {
-            if !tjunction_policies::drivers::SOCIAL_SETS.contains(&social) {
-                return Err(bad(format!(
-                    "unknown social set `{social}` (available: {})",
-                    crate::drivers::social_set_names().join(", ")
-                )));
-            }
-            let read = |n: &str| store.read(n);
-            let (mix, p) = tjunction_policies::drivers::social_set_from(social, &read, seed).map_err(value_err)?;
-            cfg.social = mix;
-            social_policy = Some(p);
-        }
-        cfg.validate().map_err(value_err)?;
+        let (cfg, social_policy) = crate::eval::evaluation_scenario(&set, social, &store)?;
         let run = EpisodeRun::new(&cfg, episodes, seed, PARALLEL).map_err(value_err)?;
         let n = run.worlds().len();
         let traits = latents.map(|name| Traits::load(name, &store, n)).transpose()?;

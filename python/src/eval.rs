@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use tjunction_core::agents::{
     BetaFilterConfig, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, ego_plan, load_policy, loader,
 };
+use tjunction_core::sim::ScenarioConfig;
 use tjunction_policies::eval::episodes::{EpisodeSet, EvalResult, Rate};
 
 fn ego(name: &str, store: &Store, seed: u64) -> PyResult<Box<dyn Policy>> {
@@ -66,8 +67,23 @@ pub fn evaluate<'py>(
         seed,
         con_prob,
     };
+    let (cfg, mut social_policy) = evaluation_scenario(&set, social, &store)?;
+    let mut ego = self::ego(ego, &store, seed)?;
+    let r = py
+        .detach(|| set.evaluate(&cfg, ego.as_mut(), &mut social_policy, |_| {}))
+        .map_err(value_err)?;
+    result_dict(py, &r)
+}
+
+/// The scenario of the episodes `set` among the social set `social` and
+/// the policy of its learned cars, seeded as `tjunction-policies eval`
+/// seeds them (none for `idm`); an unknown set is refused with the list.
+pub fn evaluation_scenario(
+    set: &EpisodeSet,
+    social: &str,
+    store: &Store,
+) -> PyResult<(ScenarioConfig, Option<Box<dyn Policy>>)> {
     let mut cfg = set.scenario();
-    // The same social set, seeded the same way, as `eval`.
     let mut social_policy: Option<Box<dyn Policy>> = None;
     if social != "idm" {
         if !tjunction_policies::drivers::SOCIAL_SETS.contains(&social) {
@@ -77,16 +93,12 @@ pub fn evaluate<'py>(
             )));
         }
         let read = |n: &str| store.read(n);
-        let (mix, p) = tjunction_policies::drivers::social_set_from(social, &read, seed).map_err(value_err)?;
+        let (mix, p) = tjunction_policies::drivers::social_set_from(social, &read, set.seed).map_err(value_err)?;
         cfg.social = mix;
         social_policy = Some(p);
     }
     cfg.validate().map_err(value_err)?;
-    let mut ego = self::ego(ego, &store, seed)?;
-    let r = py
-        .detach(|| set.evaluate(&cfg, ego.as_mut(), &mut social_policy, |_| {}))
-        .map_err(value_err)?;
-    result_dict(py, &r)
+    Ok((cfg, social_policy))
 }
 
 /// An evaluation as Python reads it: `episodes`, `seed`, `success`,
