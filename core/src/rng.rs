@@ -23,6 +23,33 @@ pub fn splitmix64(state: &mut u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// A 64-bit FNV-1a hash fed `u64`s as little-endian bytes: the world's
+/// state hash and the keys of what an ego observes.
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Takes in the eight bytes of `v`.
+    #[inline]
+    pub fn eat(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    /// The hash so far.
+    pub fn finish(self) -> u64 {
+        self.0
+    }
+}
+
 /// Derives a seed for stream `index` of a base seed (for example episode `k`
 /// of environment `e`), so that streams do not overlap in practice.
 pub fn derive_seed(base: u64, index: u64) -> u64 {

@@ -6,7 +6,7 @@
 
 use super::beta_filter::BetaFilter;
 use crate::obs::{EGO_OBS_DIM, ego::write_ego_obs};
-use crate::rng::{Rng, derive_seed};
+use crate::rng::{Fnv1a, Rng, derive_seed};
 use crate::sim::{Believed, MAX_SOCIAL, SocialMix, World};
 
 /// Steps the ego may stand brake-locked beside a car at rest in a copy
@@ -108,16 +108,8 @@ pub fn observed_key(world: &World) -> u64 {
     let mut row = [0f32; EGO_OBS_DIM];
     // The row's length is right by construction.
     let _ = write_ego_obs(world, &mut row);
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for v in row
-        .iter()
-        .map(|v| v.to_bits() as u64)
-        .chain([world.step_count() as u64])
-    {
-        for b in v.to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h
+    let mut h = Fnv1a::default();
+    row.iter().for_each(|v| h.eat(v.to_bits() as u64));
+    h.eat(world.step_count() as u64);
+    h.finish()
 }

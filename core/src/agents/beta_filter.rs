@@ -31,7 +31,6 @@
 use super::AgentError;
 use super::learned_social::{SocialNet, step_rows};
 use crate::obs::{SOCIAL_NODE_DIM, SOCIAL_NODES_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
-use crate::rng::Rng;
 use crate::sim::config::BETA_LIMIT;
 use crate::sim::{Believed, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Trait, World};
 use candle_core::Device;
@@ -417,11 +416,6 @@ impl BetaFilter {
             }
         }
         p.len() - 1
-    }
-
-    /// A hypothesis drawn from the posterior of the car in `slot` of world `env`.
-    pub fn draw(&self, env: usize, slot: usize, rng: &mut Rng) -> usize {
-        self.quantile(env, slot, rng.uniform())
     }
 
     /// The recurrent state of the car in `slot` of world `env` at grid

@@ -2,14 +2,15 @@
 //!
 //! It is the causal planner ([`super::planner`]) with what it knows of the
 //! cars replaced by what it can see: a [`BetaFilter`] watches every car with
-//! the meta-policy π(a | o, β) as its model of drivers, and each copy of
-//! the world the planner simulates has every car handed to that model with
-//! a β drawn from the car's posterior (the same draws for every plan of a
-//! future), the recurrent state the filter keeps for that β, and the
-//! world's future draws sampled. Cars still to come spawn as meta-policy
-//! cars with β uniform over the grid (the filter's prior). It never reads a
-//! car's true β, trait, driver or random stream, nor the episode's seed:
-//! its own draws are keyed to what it observes.
+//! the meta-policy π(a | o, β) and the two IDM traits as its models of
+//! drivers, and each copy of the world the planner simulates has every car
+//! driven as a hypothesis drawn from the car's posterior (stratified, the
+//! same draws for every plan of a future): the meta-policy at a β, with the
+//! recurrent state the filter keeps for that β, or an IDM driver of a
+//! trait; the world's future draws are sampled. Cars still to come spawn as
+//! the filter's prior has them. It never reads a car's true β, trait,
+//! driver or random stream, nor the episode's seed: its own draws are keyed
+//! to what it observes.
 
 use super::AgentError;
 use super::beliefs::Beliefs;

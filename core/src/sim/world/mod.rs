@@ -239,13 +239,8 @@ impl World {
     /// A 64-bit FNV-1a hash of the full physical state and step count, for
     /// determinism checks across runs and platforms.
     pub fn state_hash(&self) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |v: u64| {
-            for b in v.to_le_bytes() {
-                h ^= b as u64;
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        };
+        let mut h = crate::rng::Fnv1a::default();
+        let mut eat = |v: u64| h.eat(v);
         eat(self.step as u64);
         for i in 0..N_SLOTS {
             eat(self.present[i] as u64);
@@ -262,6 +257,6 @@ impl World {
                 }
             }
         }
-        h
+        h.finish()
     }
 }

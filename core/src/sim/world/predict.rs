@@ -22,8 +22,7 @@ use super::step::capped;
 use super::{ACTION_SPEEDS, Driver, N_ACTIONS, World};
 use crate::error::Result;
 use crate::sim::config::{ScenarioConfig, SocialMix};
-use crate::sim::geometry::Lane;
-use crate::sim::idm::{self, DEFAULT_S0, IDM};
+use crate::sim::idm::{self, DEFAULT_S0, Front, IDM};
 use crate::sim::slots::N_SLOTS;
 use crate::sim::traits::{Trait, V_DES0};
 
@@ -34,18 +33,8 @@ impl World {
     /// it). Fails on a slot without a car.
     pub fn external_next_speeds(&self, slot: usize) -> Result<[f64; N_ACTIONS]> {
         self.check_social_car(slot)?;
-        let dir = self.dir[slot];
-        let v = self.vx[slot] * dir;
         let front = self.social_front(slot);
-        let lane_y = Lane::of_y(self.y[slot]).center_y();
-        let ay = (2.0 * (lane_y - self.y[slot]) - 2.0 * self.vy[slot]).clamp(-1.0, 1.0);
-        let dt = self.cfg.dt;
-        let mut out = [0.0; N_ACTIONS];
-        for (o, &v_des) in out.iter_mut().zip(ACTION_SPEEDS.iter()) {
-            let a = idm::no_reverse(v, idm::accel(&IDM, v, v_des, DEFAULT_S0, front), dt) * dir;
-            *o = capped(self.vx[slot] + a * dt, self.vy[slot] + ay * dt).0 * dir;
-        }
-        Ok(out)
+        Ok(ACTION_SPEEDS.map(|v_des| self.next_lane_speed(slot, v_des, DEFAULT_S0, front)))
     }
 
     /// The speed along its lane that the social car in `slot` would have
@@ -56,24 +45,20 @@ impl World {
     /// slot without a car.
     pub fn idm_next_speed(&self, slot: usize, tr: Trait, s0: f64) -> Result<f64> {
         self.check_social_car(slot)?;
-        let dir = self.dir[slot];
-        let v = self.vx[slot] * dir;
         let sf = self.social_front(slot);
-        let pre = self.ego_box;
-        let mut front = sf;
-        if tr.yields()
-            && !self.ego_relation(slot, &pre).is_normal()
-            && let Some(e) = self.ego_as_front(slot, &pre)
-            && front.is_none_or(|f| e.gap < f.gap)
-        {
-            front = Some(e);
-        }
+        let front = self.idm_front(slot, tr, sf, &self.ego_box);
         let s0 = if s0.is_finite() { s0 } else { DEFAULT_S0 };
-        let dt = self.cfg.dt;
-        let a = idm::no_reverse(v, idm::accel(&IDM, v, tr.target_speed(sf), s0, front), dt) * dir;
-        let lane_y = Lane::of_y(self.y[slot]).center_y();
-        let ay = (2.0 * (lane_y - self.y[slot]) - 2.0 * self.vy[slot]).clamp(-1.0, 1.0);
-        Ok(capped(self.vx[slot] + a * dt, self.vy[slot] + ay * dt).0 * dir)
+        Ok(self.next_lane_speed(slot, tr.target_speed(sf), s0, front))
+    }
+
+    /// The speed along its lane car `slot` shows after one step of the IDM
+    /// towards `v_des` with minimum gap `s0` behind `front`, as the step
+    /// integrates it (no noise).
+    fn next_lane_speed(&self, slot: usize, v_des: f64, s0: f64, front: Option<Front>) -> f64 {
+        let (dir, dt) = (self.dir[slot], self.cfg.dt);
+        let v = self.vx[slot] * dir;
+        let a = idm::no_reverse(v, idm::accel(&IDM, v, v_des, s0, front), dt) * dir;
+        capped(self.vx[slot] + a * dt, self.vy[slot] + self.lane_keeping(slot) * dt).0 * dir
     }
 
     /// Makes this world (a copy of a real one) what a believing ego may

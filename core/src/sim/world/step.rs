@@ -10,9 +10,10 @@ use crate::error::{Result, SimError};
 use crate::sim::ego_controller::{self, PathAccel};
 use crate::sim::ego_path;
 use crate::sim::geometry::{self, CAR_RADIUS, Interval, Lane, MAX_SPEED};
+use crate::sim::idm::Front;
 use crate::sim::idm::{self, DEFAULT_S0, IDM};
 use crate::sim::slots::{EGO, MAX_SOCIAL, N_SLOTS};
-use crate::sim::traits::EgoRelation;
+use crate::sim::traits::{EgoRelation, Trait};
 use glam::DVec2;
 
 /// How the ego's episode stands after a step: what the collision, road and
@@ -218,8 +219,7 @@ impl World {
         for &i in cars {
             let i = i as usize;
             ax[i] = self.social_accel(i, social_actions[i - 1], pre);
-            let lane_y = Lane::of_y(self.y[i]).center_y();
-            ay[i] = (2.0 * (lane_y - self.y[i]) - 2.0 * self.vy[i]).clamp(-1.0, 1.0);
+            ay[i] = self.lane_keeping(i);
         }
         (ax, ay)
     }
@@ -380,15 +380,7 @@ impl World {
                 if sf.is_some() && self.s_des0[i].is_finite() {
                     self.s0[i] = tr.sample_s0(self.s_des0[i], &mut self.rng);
                 }
-                let mut front = sf;
-                if tr.yields()
-                    && !self.ego_relation(i, pre).is_normal()
-                    && let Some(e) = self.ego_as_front(i, pre)
-                    && front.is_none_or(|f| e.gap < f.gap)
-                {
-                    front = Some(e);
-                }
-                (tr.target_speed(sf), front, true)
+                (tr.target_speed(sf), self.idm_front(i, tr, sf, pre), true)
             }
         };
         self.v_des[i] = v_des;
@@ -397,6 +389,29 @@ impl World {
             a += self.cfg.idm_noise * self.rng.normal();
         }
         idm::no_reverse(v, a, self.cfg.dt) * dir
+    }
+
+    /// The lateral acceleration that keeps social car `i` on its lane's centre.
+    #[inline]
+    pub(super) fn lane_keeping(&self, i: usize) -> f64 {
+        let lane_y = Lane::of_y(self.y[i]).center_y();
+        (2.0 * (lane_y - self.y[i]) - 2.0 * self.vy[i]).clamp(-1.0, 1.0)
+    }
+
+    /// The front an IDM driver of trait `tr` in slot `i` follows, its social
+    /// front car being `sf`: the ego instead, where a yielding driver sees
+    /// it entering the lane closer ahead (pre-step box `pre`).
+    #[inline]
+    pub(super) fn idm_front(&self, i: usize, tr: Trait, sf: Option<Front>, pre: &EgoBox) -> Option<Front> {
+        if tr.yields()
+            && !self.ego_relation(i, pre).is_normal()
+            && let Some(e) = self.ego_as_front(i, pre)
+            && sf.is_none_or(|f| e.gap < f.gap)
+        {
+            Some(e)
+        } else {
+            sf
+        }
     }
 
     /// How the ego stands relative to social car `i` (pre-step), for its
