@@ -22,6 +22,20 @@ pub fn paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
     )
 }
 
+/// The entries under `key` of the JSON report at `path` whose `social` set
+/// is none of `rerun` (none where the file is missing or unreadable): what
+/// a report that writes some sets again keeps of its other sets.
+pub fn kept_cells(path: &Path, key: &str, rerun: &[&str]) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v.get(key).and_then(|c| c.as_array().cloned()))
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|c| !rerun.contains(&c.get("social").and_then(|s| s.as_str()).unwrap_or_default()))
+        .collect()
+}
+
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(parent) = path.parent() {

@@ -4,29 +4,17 @@
 
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
-use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
+mod common;
+
+use common::checkpoints;
+use tjunction_core::agents::{CausalPlanner, PlannerConfig, Policy, Sampling};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
 use tjunction_policies::drivers::{learned_social_set, social_set};
 
-fn checkpoints() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("checkpoints")
-}
-
 /// A small planner, so the debug-built tests stay quick.
 fn small() -> PlannerConfig {
-    PlannerConfig {
-        futures: 2,
-        horizon: 30,
-        library: PlanLibrary {
-            wait_then_go: vec![10],
-            creep_then_go: vec![],
-            go_then_wait: vec![5],
-            creep_then_wait: vec![],
-        },
-        ..PlannerConfig::default()
-    }
+    common::small(30)
 }
 
 #[test]

@@ -3,31 +3,17 @@
 
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
-use tjunction_core::agents::{
-    BetaFilter, BetaFilterConfig, CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling, ego_plan,
-};
+mod common;
+
+use common::checkpoints;
+use tjunction_core::agents::{BetaFilter, BetaFilterConfig, CausalPlanner, PlannerConfig, Policy, Sampling, ego_plan};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
 use tjunction_policies::drivers::{learned_social_set, load_social_net, social_set};
 
-fn checkpoints() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("checkpoints")
-}
-
 /// A small planner, so the debug-built tests stay quick.
 fn small() -> PlannerConfig {
-    PlannerConfig {
-        futures: 2,
-        horizon: 20,
-        library: PlanLibrary {
-            wait_then_go: vec![10],
-            creep_then_go: vec![],
-            go_then_wait: vec![5],
-            creep_then_wait: vec![],
-        },
-        ..PlannerConfig::default()
-    }
+    common::small(20)
 }
 
 fn meta_cfg(beta: BetaDist) -> ScenarioConfig {

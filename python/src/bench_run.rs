@@ -16,7 +16,7 @@ use std::sync::Mutex;
 use tjunction_core::agents::Policy;
 use tjunction_core::nets::inputs::LATENT_DIM;
 use tjunction_core::obs::{EGO_OBS_DIM, ego::write_ego_obs};
-use tjunction_core::sim::{MAX_SOCIAL, N_ACTIONS};
+use tjunction_core::sim::MAX_SOCIAL;
 use tjunction_policies::eval::episode_run::EpisodeRun;
 use tjunction_policies::eval::episodes::EpisodeSet;
 
@@ -146,13 +146,11 @@ impl BenchRun {
         }
         let mut inner = self.inner.lock().map_err(|_| bad("the benchmark's lock is poisoned"))?;
         for (e, a) in acts.iter().enumerate() {
-            let ok = (0..N_ACTIONS as i64).contains(a);
-            if !ok && inner.run.running(e) {
-                return Err(bad(format!(
-                    "action {a} of world {e} is not one of 0, 1, 2 (desired speed 0, 0.5, 3 m/s)"
-                )));
-            }
-            inner.actions[e] = if ok { *a as u8 } else { 0 };
+            // A finished world's action is ignored, whatever it is.
+            inner.actions[e] = match crate::vec_env::ego_action(*a, "world", e) {
+                Err(err) if inner.run.running(e) => return Err(err),
+                r => r.unwrap_or(0),
+            };
         }
         let Inner {
             run,

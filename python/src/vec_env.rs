@@ -37,6 +37,18 @@ pub fn outcome_code(o: Option<Outcome>) -> i8 {
     }
 }
 
+/// Ego action `a` as the simulator takes it, or, out of 0, 1, 2, an error
+/// naming it and where it was given (`what` `e`: "env 3").
+pub fn ego_action(a: i64, what: &str, e: usize) -> PyResult<u8> {
+    if (0..N_ACTIONS as i64).contains(&a) {
+        Ok(a as u8)
+    } else {
+        Err(bad(format!(
+            "action {a} of {what} {e} is not one of 0, 1, 2 (desired speed 0, 0.5, 3 m/s)"
+        )))
+    }
+}
+
 /// The world seed of episode `k` of the stream seeded `s`: `s` itself
 /// first (so `reset(seed=s)` plays the world seeded `s`, as the evaluator's
 /// episodes are), then `derive_seed(s, k)`.
@@ -155,12 +167,7 @@ impl Inner {
     fn step(&mut self, actions: &[i64], out: &mut Out<'_>) -> PyResult<()> {
         let n = self.worlds.len();
         for (e, a) in actions.iter().enumerate() {
-            if !(0..N_ACTIONS as i64).contains(a) {
-                return Err(bad(format!(
-                    "action {a} of env {e} is not one of 0, 1, 2 (desired speed 0, 0.5, 3 m/s)"
-                )));
-            }
-            self.ego_actions[e] = *a as u8;
+            self.ego_actions[e] = ego_action(*a, "env", e)?;
         }
         for e in 0..n {
             self.stepped[e] = !self.needs_reset[e];

@@ -6,13 +6,11 @@
 //! shipped ego's cells of `cross_eval.csv` to the last digit.
 
 use crate::checkpoint::{self, write_atomic};
-use crate::drivers::social_set;
-use crate::eval::cross_eval::{Cell, csv, markdown, trained_sets};
+use crate::eval::cross_eval::{Cell, csv, markdown, run_cell, trained_sets};
 use crate::eval::ego::ego_policy;
-use crate::eval::episodes::{EpisodeSet, collisions_by_car};
+use crate::eval::episodes::EpisodeSet;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
-use tjunction_core::agents::Policy;
 
 /// Options of `benchmark`.
 #[derive(clap::Args, Debug, Clone)]
@@ -64,25 +62,16 @@ pub fn run(args: &BenchmarkArgs) -> Result<()> {
         &args.socials,
         args.jobs,
         |social| {
-            let mut cfg = args.set.scenario();
-            let mut social_p: Option<Box<dyn Policy>> = None;
-            if social != "idm" {
-                let (mix, p) = social_set(social, &args.checkpoints, args.set.seed)?;
-                cfg.social = mix;
-                social_p = Some(p);
-            }
             let mut ego = ego_policy(&args.ego, &args.checkpoints, args.set.seed)?;
-            let r = args
-                .set
-                .evaluate(&cfg, ego.as_mut(), &mut social_p, |_| {})
-                .with_context(|| format!("benchmarking {} against {social}", args.ego))?;
-            Ok(Cell {
-                ego: short(&args.ego).to_string(),
-                social: social.clone(),
-                ood: !sets.contains(social),
-                collisions_by_car: collisions_by_car(&r.records),
-                result: r,
-            })
+            let label = short(&args.ego).to_string();
+            run_cell(
+                &args.set,
+                &args.checkpoints,
+                ego.as_mut(),
+                label,
+                social,
+                !sets.contains(social),
+            )
         },
         |_, c: &Cell, f| {
             eprintln!(

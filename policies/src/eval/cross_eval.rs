@@ -138,37 +138,47 @@ fn check_social(name: &str) -> Result<()> {
     Ok(())
 }
 
-/// Evaluates one cell.
-fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result<Cell> {
-    let mut cfg = args.set.scenario();
+/// Evaluates one cell: `ego`, the row `label`, over the episodes `set`
+/// among the social set `social` (its drivers read from `checkpoints`).
+pub fn run_cell(
+    set: &EpisodeSet,
+    checkpoints: &Path,
+    ego: &mut dyn Policy,
+    label: String,
+    social: &str,
+    ood: bool,
+) -> Result<Cell> {
+    let mut cfg = set.scenario();
     let mut social_policy: Option<Box<dyn Policy>> = None;
     if social != "idm" {
-        let (mix, p) = social_set(social, &args.checkpoints, args.set.seed)?;
+        let (mix, p) = social_set(social, checkpoints, set.seed)?;
         cfg.social = mix;
         social_policy = Some(p);
     }
-    let mut ego_p = ego_policy(ego_checkpoint(ego)?, args.ego_dir(), args.set.seed)?;
-    if args.shield {
-        ego_p = Box::new(tjunction_core::agents::Shielded::new(
-            ego_p,
-            tjunction_core::agents::Shield::default(),
-        )?);
-    }
-    let r = args
-        .set
-        .evaluate(&cfg, ego_p.as_mut(), &mut social_policy, |_| {})
-        .with_context(|| format!("evaluating {ego} against {social}"))?;
+    let r = set
+        .evaluate(&cfg, ego, &mut social_policy, |_| {})
+        .with_context(|| format!("evaluating {label} against {social}"))?;
     Ok(Cell {
-        ego: if args.shield {
-            format!("{ego}{}", tjunction_core::agents::shield::SUFFIX)
-        } else {
-            ego.into()
-        },
+        ego: label,
         social: social.into(),
         ood,
         collisions_by_car: crate::eval::episodes::collisions_by_car(&r.records),
         result: r,
     })
+}
+
+/// Evaluates one cell of the table.
+fn eval_cell(args: &CrossEvalArgs, ego: &str, social: &str, ood: bool) -> Result<Cell> {
+    let mut ego_p = ego_policy(ego_checkpoint(ego)?, args.ego_dir(), args.set.seed)?;
+    let mut label = ego.to_string();
+    if args.shield {
+        ego_p = Box::new(tjunction_core::agents::Shielded::new(
+            ego_p,
+            tjunction_core::agents::Shield::default(),
+        )?);
+        label.push_str(tjunction_core::agents::shield::SUFFIX);
+    }
+    run_cell(&args.set, &args.checkpoints, ego_p.as_mut(), label, social, ood)
 }
 
 /// Runs every cell, `jobs` at a time, in table order.

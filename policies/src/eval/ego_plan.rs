@@ -235,17 +235,8 @@ fn eval_set(args: &EgoPlanArgs, social: &str) -> Result<PlanCell> {
 fn write_reports(args: &EgoPlanArgs, settings: &serde_json::Value, done: &[PlanCell]) -> Result<()> {
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
     let json_path = args.reports.join("ego_plan.json");
-    let mut cells: Vec<serde_json::Value> = std::fs::read_to_string(&json_path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("cells").and_then(|c| c.as_array().cloned()))
-        .unwrap_or_default()
-        .into_iter()
-        .filter(|c| {
-            let set = c.get("social").and_then(|s| s.as_str()).unwrap_or_default();
-            !done.iter().any(|d| d.social == set)
-        })
-        .collect();
+    let rerun: Vec<&str> = done.iter().map(|d| d.social.as_str()).collect();
+    let mut cells = checkpoint::kept_cells(&json_path, "cells", &rerun);
     for d in done {
         let mut v = serde_json::to_value(d)?;
         v["settings"] = settings.clone();

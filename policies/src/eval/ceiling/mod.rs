@@ -130,17 +130,8 @@ pub fn run(args: &OracleArgs) -> Result<()> {
         "oracle.json"
     };
     // This kind's sets not rerun stay in its JSON too.
-    let mut sets: Vec<serde_json::Value> = std::fs::read_to_string(args.reports.join(json_name))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("sets").and_then(|s| s.as_array().cloned()))
-        .unwrap_or_default()
-        .into_iter()
-        .filter(|v| {
-            let set = v.get("social").and_then(|s| s.as_str()).unwrap_or_default();
-            !rows.iter().any(|c| c.social == set)
-        })
-        .collect();
+    let rerun: Vec<&str> = rows.iter().map(|c| c.social.as_str()).collect();
+    let mut sets = checkpoint::kept_cells(&args.reports.join(json_name), "sets", &rerun);
     for c in &rows {
         sets.push(serde_json::to_value(c)?);
     }
