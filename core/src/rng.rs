@@ -8,7 +8,7 @@
 //! change under us with a dependency update.
 
 /// A seeded pseudo-random generator (xoshiro256**).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq, Eq)]
 pub struct Rng {
     s: [u64; 4],
 }

@@ -2,7 +2,7 @@
 //! one (seeded). IDM social driving is not a policy here: cars whose driver
 //! is [`Driver::Idm`] drive themselves.
 
-use super::{AgentError, Policy, Role, check_out};
+use super::{AgentError, Policy, PolicyState, Role, check_out, wrong_state};
 use crate::rng::Rng;
 use crate::sim::{Driver, MAX_SOCIAL, N_ACTIONS, World};
 
@@ -72,6 +72,17 @@ impl Policy for ConstantPolicy {
         p[self.action as usize] = 1.0;
         Some(p)
     }
+
+    fn state(&self) -> Option<PolicyState> {
+        Some(PolicyState::Stateless)
+    }
+
+    fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
+        match state {
+            PolicyState::Stateless => Ok(()),
+            other => Err(wrong_state(&self.name, &other)),
+        }
+    }
 }
 
 /// A uniformly random action each step, from its own seeded generator.
@@ -109,6 +120,20 @@ impl Policy for RandomPolicy {
 
     fn probs(&self, _env: usize, _slot: usize) -> Option<[f32; N_ACTIONS]> {
         Some([1.0 / N_ACTIONS as f32; N_ACTIONS])
+    }
+
+    fn state(&self) -> Option<PolicyState> {
+        Some(PolicyState::Random(self.rng.clone()))
+    }
+
+    fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
+        match state {
+            PolicyState::Random(rng) => {
+                self.rng = rng;
+                Ok(())
+            }
+            other => Err(wrong_state(self.name(), &other)),
+        }
     }
 }
 

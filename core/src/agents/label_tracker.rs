@@ -69,7 +69,7 @@ pub fn write_prev_action(world: &World, last: Option<u8>, out: &mut [f32]) {
 }
 
 /// Inferred labels `[envs × 12 × 2]` and the classifier's recurrent state.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct LabelTracker {
     envs: usize,
     state: Vec<f32>,

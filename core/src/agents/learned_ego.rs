@@ -8,7 +8,7 @@
 
 use super::label_tracker::LabelTracker;
 use super::trait_tracker::TraitTracker;
-use super::{AgentError, Policy, Role, check_out};
+use super::{AgentError, Policy, PolicyState, Role, check_out, wrong_state};
 use crate::nets::checkpoint;
 use crate::nets::inputs::{LATENT_DIM, ego_inputs};
 use crate::nets::policy_net::{PolicyNet, PolicyNetConfig};
@@ -84,7 +84,7 @@ impl EgoModel {
 }
 
 /// How a learned policy turns probabilities into actions.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub enum Sampling {
     /// The most likely action (evaluation, the app).
     Greedy,
@@ -136,6 +136,18 @@ pub struct LearnedEgo {
     hidden: Vec<f32>,
     probs: Vec<[f32; N_ACTIONS]>,
     /// The critic's value of each world's last acted state.
+    values: Vec<f32>,
+    obs: Vec<f32>,
+}
+
+/// A [`LearnedEgo`]'s state besides its weights ([`Policy::state`]).
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
+pub struct EgoState {
+    sampling: Sampling,
+    tracker: TraitTracker,
+    labels: LabelTracker,
+    hidden: Vec<f32>,
+    probs: Vec<[f32; N_ACTIONS]>,
     values: Vec<f32>,
     obs: Vec<f32>,
 }
@@ -223,6 +235,45 @@ impl LearnedEgo {
 impl Policy for LearnedEgo {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn state(&self) -> Option<PolicyState> {
+        Some(PolicyState::LearnedEgo(EgoState {
+            sampling: self.sampling.clone(),
+            tracker: self.tracker.clone(),
+            labels: self.labels.clone(),
+            hidden: self.hidden.clone(),
+            probs: self.probs.clone(),
+            values: self.values.clone(),
+            obs: self.obs.clone(),
+        }))
+    }
+
+    fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
+        let PolicyState::LearnedEgo(s) = state else {
+            return Err(wrong_state(&self.name, &state));
+        };
+        let n = s.probs.len();
+        let h = self.model.policy.hidden();
+        if s.hidden.len() != n * h || s.values.len() != n || s.obs.len() != n * EGO_OBS_DIM {
+            return Err(AgentError::State {
+                name: self.name.clone(),
+                reason: format!(
+                    "its buffers do not fit {n} worlds of a policy with {h} recurrent units (hidden {}, values {}, observations {})",
+                    s.hidden.len(),
+                    s.values.len(),
+                    s.obs.len()
+                ),
+            });
+        }
+        self.sampling = s.sampling;
+        self.tracker = s.tracker;
+        self.labels = s.labels;
+        self.hidden = s.hidden;
+        self.probs = s.probs;
+        self.values = s.values;
+        self.obs = s.obs;
+        Ok(())
     }
 
     fn role(&self) -> Role {

@@ -16,7 +16,7 @@
 //! Weights live under `policy.` in the checkpoint.
 
 use super::learned_ego::Sampling;
-use super::{AgentError, Policy, Role, check_out};
+use super::{AgentError, Policy, PolicyState, Role, check_out, wrong_state};
 use crate::nets::checkpoint;
 use crate::nets::inputs::social_inputs;
 use crate::nets::policy_net::{HeadKind, PolicyNet, PolicyNetConfig};
@@ -201,6 +201,19 @@ pub struct LearnedSocial {
     probs: Vec<[f32; N_ACTIONS]>,
     /// Every slot's observation and β at the last call, reused between
     /// calls (only the rows driven are written and read).
+    obs: Vec<f32>,
+    betas: Vec<f32>,
+    n: usize,
+}
+
+/// A [`LearnedSocial`]'s state besides its networks ([`Policy::state`]).
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
+pub struct SocialState {
+    sampling: Sampling,
+    per_world: Vec<Rng>,
+    hidden: Vec<f32>,
+    live: Vec<bool>,
+    probs: Vec<[f32; N_ACTIONS]>,
     obs: Vec<f32>,
     betas: Vec<f32>,
     n: usize,
@@ -438,5 +451,50 @@ impl Policy for LearnedSocial {
 
     fn try_clone(&self) -> Option<Box<dyn Policy>> {
         Some(Box::new(self.clone()))
+    }
+
+    fn state(&self) -> Option<PolicyState> {
+        Some(PolicyState::LearnedSocial(SocialState {
+            sampling: self.sampling.clone(),
+            per_world: self.per_world.clone(),
+            hidden: self.hidden.clone(),
+            live: self.live.clone(),
+            probs: self.probs.clone(),
+            obs: self.obs.clone(),
+            betas: self.betas.clone(),
+            n: self.n,
+        }))
+    }
+
+    fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
+        let PolicyState::LearnedSocial(s) = state else {
+            return Err(wrong_state(&self.name, &state));
+        };
+        let h = self.nets.first().map_or(0, |s| s.net.hidden());
+        let cars = s.n * MAX_SOCIAL;
+        let fits = s.hidden.len() == cars * h
+            && s.live.len() == cars
+            && s.probs.len() == cars
+            && s.obs.len() == cars * SOCIAL_OBS_DIM
+            && s.betas.len() == cars
+            && (s.per_world.is_empty() || s.per_world.len() == s.n);
+        if !fits {
+            return Err(AgentError::State {
+                name: self.name.clone(),
+                reason: format!(
+                    "its buffers do not fit {} worlds of drivers with {h} recurrent units",
+                    s.n
+                ),
+            });
+        }
+        self.sampling = s.sampling;
+        self.per_world = s.per_world;
+        self.hidden = s.hidden;
+        self.live = s.live;
+        self.probs = s.probs;
+        self.obs = s.obs;
+        self.betas = s.betas;
+        self.n = s.n;
+        Ok(())
     }
 }

@@ -27,8 +27,8 @@ pub use beta_filter::{BetaFilter, BetaFilterConfig};
 pub use builtin::{ConstantPolicy, RandomPolicy};
 pub use ego_plan::ego_plan;
 pub use label_tracker::LabelTracker;
-pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
-pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
+pub use learned_ego::{EgoModel, EgoModelConfig, EgoState, LearnedEgo, Sampling};
+pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet, SocialState};
 pub use loader::{load_policy, load_social_set};
 pub use planner::{CausalPlanner, PlanLibrary, PlannerConfig};
 pub use shield::{Shield, Shielded};
@@ -79,6 +79,31 @@ pub enum AgentError {
     /// An error from the simulator.
     #[error(transparent)]
     Sim(#[from] crate::error::SimError),
+    /// A saved state that does not fit the policy it is restored into.
+    #[error("cannot restore the state of `{name}`: {reason}")]
+    State {
+        /// The policy's name.
+        name: String,
+        /// Why the state does not fit.
+        reason: String,
+    },
+}
+
+/// What decides how a policy acts from here on besides its weights: its
+/// recurrent states, trait trackers and action samplers. A training run
+/// keeps it in its resume state, so that a run killed and resumed acts
+/// exactly as one that was never stopped.
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
+#[non_exhaustive]
+pub enum PolicyState {
+    /// A policy whose actions depend on the worlds alone.
+    Stateless,
+    /// A [`RandomPolicy`]'s generator.
+    Random(crate::rng::Rng),
+    /// A [`LearnedEgo`]'s state.
+    LearnedEgo(learned_ego::EgoState),
+    /// A [`LearnedSocial`]'s state.
+    LearnedSocial(learned_social::SocialState),
 }
 
 /// Something that chooses actions.
@@ -123,6 +148,31 @@ pub trait Policy: Send {
     /// needs copies of the drivers too.
     fn try_clone(&self) -> Option<Box<dyn Policy>> {
         None
+    }
+
+    /// Its state now ([`PolicyState`]), if it can be saved.
+    fn state(&self) -> Option<PolicyState> {
+        None
+    }
+
+    /// Puts back a state that [`Policy::state`] returned (of a policy of the
+    /// same kind and sizes); an error, and the policy unchanged, otherwise.
+    fn set_state(&mut self, _state: PolicyState) -> Result<(), AgentError> {
+        Err(AgentError::State {
+            name: self.name().to_string(),
+            reason: "this policy keeps no state that can be saved".into(),
+        })
+    }
+}
+
+/// The error for a state of another kind of policy.
+pub(crate) fn wrong_state(name: &str, state: &PolicyState) -> AgentError {
+    AgentError::State {
+        name: name.to_string(),
+        reason: format!("it is a state of another kind of policy ({state:?})")
+            .chars()
+            .take(120)
+            .collect(),
     }
 }
 

@@ -14,7 +14,7 @@ use crate::sim::{MAX_SOCIAL, World};
 use candle_core::Device;
 
 /// Latents `[envs × 12 × LATENT_DIM]`, refreshed from the worlds.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct TraitTracker {
     z: Vec<f32>,
     refresh_every: u32,

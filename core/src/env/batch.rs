@@ -10,7 +10,7 @@ use crate::rng::derive_seed;
 use crate::sim::{MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig, World};
 
 /// An episode that ended in the last step.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct EpisodeEnd {
     /// How it ended.
     pub outcome: Outcome,
@@ -23,7 +23,7 @@ pub struct EpisodeEnd {
 }
 
 /// `n` independent worlds stepped together.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct BatchEnv {
     worlds: Vec<World>,
     base_seed: u64,

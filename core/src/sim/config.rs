@@ -13,7 +13,7 @@ pub const BETA_LIMIT: f64 = 10.0;
 pub const DEFAULT_DT: f64 = 0.1;
 
 /// How the preference β of a newly spawned learned social car is drawn.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub enum BetaDist {
     /// Every learned car gets this β.
     Fixed(f64),
@@ -77,7 +77,7 @@ impl BetaDist {
 }
 
 /// How social cars are driven when they spawn.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub struct SocialMix {
     /// Probability that a spawned social car is driven by an external
     /// (learned) policy instead of its IDM trait driver.
@@ -96,7 +96,7 @@ impl Default for SocialMix {
 }
 
 /// Reward constants of `method.md` §2.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub struct RewardConfig {
     /// Reward for reaching the goal (ego: the far lane; social: leaving the window).
     pub goal: f64,
@@ -141,7 +141,7 @@ impl RewardConfig {
 }
 
 /// The full scenario configuration.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub struct ScenarioConfig {
     /// Simulation step in seconds ([`DEFAULT_DT`]).
     pub dt: f64,

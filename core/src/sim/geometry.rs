@@ -174,7 +174,7 @@ pub fn closest_points(a: &[DVec2; 4], b: &[DVec2; 4]) -> (DVec2, DVec2, f64) {
 }
 
 /// An axis-aligned interval `[lo, hi]` (a box's projection on x or y).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct Interval {
     /// Lower end.
     pub lo: f64,

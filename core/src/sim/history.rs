@@ -10,7 +10,7 @@ use super::slots::N_SLOTS;
 pub const HISTORY_LEN: usize = 20;
 
 /// One recorded step of one vehicle, in its own driving direction.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, Default, PartialEq)]
 pub struct HistoryEntry {
     /// x · dir (m): progress along the lane.
     pub x_dir: f32,
@@ -26,7 +26,7 @@ pub struct HistoryEntry {
 }
 
 /// Ring buffer over time × slots.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct History {
     entries: [[HistoryEntry; N_SLOTS]; HISTORY_LEN],
     /// Number of valid consecutive entries per slot, ending at the newest.

@@ -7,7 +7,7 @@ use super::idm::Front;
 use crate::rng::Rng;
 
 /// The IDM trait of a social car.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Trait {
     /// Yields to the ego (\[L\] `yld = True`).
     Conservative,

@@ -6,7 +6,7 @@ use crate::sim::geometry::{self, Interval};
 use glam::DVec2;
 
 /// The ego's box and its projections, kept in step with the ego's state.
-#[derive(Clone, Copy, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug)]
 pub(crate) struct EgoBox {
     /// Its corners in the world frame.
     pub(super) corners: [DVec2; 4],

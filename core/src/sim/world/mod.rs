@@ -51,7 +51,7 @@ pub const N_ACTIONS: usize = ACTION_SPEEDS.len();
 const NO_FRONT: u8 = u8::MAX;
 
 /// The driver of a social car.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub enum Driver {
     /// The built-in IDM driver with its trait.
     Idm,
@@ -60,7 +60,7 @@ pub enum Driver {
 }
 
 /// The ego's state in path coordinates.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct EgoPathState {
     /// Arclength along the path (m).
     pub s: f64,
@@ -73,7 +73,7 @@ pub struct EgoPathState {
 }
 
 /// One T-intersection episode.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct World {
     pub(crate) cfg: ScenarioConfig,
     pub(crate) rng: Rng,
@@ -121,7 +121,7 @@ pub struct World {
 }
 
 /// The car the ego collided with, as it was at the collision.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct Contact {
     /// Its slot.
     pub slot: usize,

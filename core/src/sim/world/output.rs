@@ -5,7 +5,7 @@ use crate::sim::slots::N_SLOTS;
 
 /// How an episode ended (the original's precedence: timeout, then
 /// collision, off-road, goal).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Outcome {
     /// The ego reached its goal.
     Success,
@@ -29,7 +29,7 @@ impl Outcome {
 }
 
 /// What happened to one agent in a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum AgentEvent {
     /// Nothing terminal.
     #[default]
@@ -44,7 +44,7 @@ pub enum AgentEvent {
 /// refer to the agent that occupied the slot when the step began
 /// (`active`); observations taken after the step see the new occupant when
 /// `spawned` is set.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub struct StepOutput {
     /// Whether a vehicle occupied the slot when the step began.
     pub active: [bool; N_SLOTS],
