@@ -36,7 +36,39 @@ pub fn kept_cells(path: &Path, key: &str, rerun: &[&str]) -> Vec<serde_json::Val
         .collect()
 }
 
-/// Writes `bytes` to `path` atomically.
+/// The environment variable of the kill tests' hook: set to `n`, the `n`-th
+/// atomic write of the process (counting from 1) is cut halfway by a
+/// SIGKILL, so a test can kill a trainer in the middle of writing a file.
+pub const KILL_IN_WRITE_VAR: &str = "TJUNCTION_TEST_KILL_IN_WRITE";
+
+/// Atomic writes so far in this process (for [`KILL_IN_WRITE_VAR`]).
+static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Writes half of `bytes` to `tmp` and has the process SIGKILLed, if this
+/// write is the one [`KILL_IN_WRITE_VAR`] names.
+fn kill_in_write_hook(tmp: &Path, bytes: &[u8]) {
+    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+    let Some(at) = std::env::var(KILL_IN_WRITE_VAR)
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    else {
+        return;
+    };
+    if n != at {
+        return;
+    }
+    let _ = std::fs::write(tmp, &bytes[..bytes.len() / 2]);
+    let _ = std::process::Command::new("kill")
+        .args(["-KILL", &std::process::id().to_string()])
+        .status();
+    // The signal may take a moment to land; nothing more gets written.
+    loop {
+        std::thread::sleep(std::time::Duration::from_secs(1));
+    }
+}
+
+/// Writes `bytes` to `path` atomically: to a temporary file beside it, then
+/// renamed over it, so a kill leaves the old file or the new one whole.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
@@ -45,6 +77,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("out")
     ));
+    kill_in_write_hook(&tmp, bytes);
     std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())

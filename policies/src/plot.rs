@@ -35,30 +35,35 @@ impl CsvLog {
             .with_context(|| format!("opening {}", path.display()))?;
         let mut log = Self { file };
         if !(append && exists) {
-            writeln!(log.file, "{}", header.join(","))?;
+            log.file.write_all(format!("{}\n", header.join(",")).as_bytes())?;
         }
         Ok(log)
     }
 
-    /// Appends one row.
+    /// Appends one row, in one write: a kill leaves it whole or cut short,
+    /// never run into the next ([`truncate_csv`] drops a row cut short).
     pub fn row(&mut self, values: &[f64]) -> Result<()> {
         let s: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
-        writeln!(self.file, "{}", s.join(","))?;
+        self.file.write_all(format!("{}\n", s.join(",")).as_bytes())?;
         Ok(())
     }
 }
 
 /// Drops the rows of a numeric CSV whose first column exceeds `max` (the
-/// rows a killed run wrote after its last checkpoint), keeping the header.
+/// rows a killed run wrote after its last checkpoint) and a last row a kill
+/// cut short, keeping the header.
 pub fn truncate_csv(path: &Path, max: f64) -> Result<()> {
     if !path.is_file() {
         return Ok(());
     }
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let columns = text.lines().next().map_or(0, |h| h.split(',').count());
     let mut out = String::new();
-    for (i, line) in text.lines().enumerate() {
+    for (i, piece) in text.split_inclusive('\n').enumerate() {
+        let line = piece.trim_end_matches('\n');
         let first = line.split(',').next().and_then(|v| v.trim().parse::<f64>().ok());
-        if i == 0 || first.is_some_and(|v| v <= max) {
+        let whole = piece.ends_with('\n') && line.split(',').count() == columns;
+        if i == 0 || (whole && first.is_some_and(|v| v <= max)) {
             out.push_str(line);
             out.push('\n');
         }
@@ -118,7 +123,8 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
         x1 = x0 + 1.0;
     }
     let pad = ((y1 - y0) * 0.05).max(1e-3);
-    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
+    let tmp = partial_png(path);
+    let root = BitMapBackend::new(&tmp, (900, 540)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
@@ -154,7 +160,20 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     root.present()
         .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
-    Ok(())
+    commit_png(&tmp, path)
+}
+
+/// Where a PNG for `path` is drawn before [`commit_png`] puts it in place
+/// (`NAME.partial.png` beside it: the extension tells the encoder the
+/// format), so a kill while drawing never leaves a torn `path`.
+pub fn partial_png(path: &Path) -> std::path::PathBuf {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("plot");
+    path.with_file_name(format!("{stem}.partial.png"))
+}
+
+/// Renames the PNG drawn at `tmp` ([`partial_png`]) over `path`.
+pub fn commit_png(tmp: &Path, path: &Path) -> Result<()> {
+    std::fs::rename(tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
 }
 
 /// Plots success/collision/timeout and return from a training CSV.

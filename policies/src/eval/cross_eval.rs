@@ -327,7 +327,8 @@ pub fn plot_bars(
     let gap = 1.0;
     let width = egos.len() as f64 * (per as f64 + gap);
     let err = |e: String| anyhow::anyhow!("plotting {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (1400, 720)).into_drawing_area();
+    let tmp = crate::plot::partial_png(path);
+    let root = BitMapBackend::new(&tmp, (1400, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let (top, bottom) = root.split_vertically(520);
     let mut chart = ChartBuilder::on(&top)
@@ -375,6 +376,7 @@ pub fn plot_bars(
     // Row 3 (y 165): the legend.
     draw_legend(&bottom, !ceilings.is_empty(), !causal.is_empty()).map_err(err)?;
     root.present().map_err(|e| err(e.to_string()))?;
+    crate::plot::commit_png(&tmp, path)?;
     Ok(())
 }
 

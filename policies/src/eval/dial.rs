@@ -443,7 +443,8 @@ pub fn plot(cells: &[DialCell], path: &Path) -> Result<()> {
     };
     let err = |e: String| anyhow::anyhow!("plotting {}: {e}", path.display());
     let panel_w = 560u32;
-    let root = BitMapBackend::new(path, (panel_w * egos.len().max(1) as u32, 460)).into_drawing_area();
+    let tmp = crate::plot::partial_png(path);
+    let root = BitMapBackend::new(&tmp, (panel_w * egos.len().max(1) as u32, 460)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let colors = [BLUE, ORANGE_700, PURPLE_500, GREEN, RED, GREY_600];
     for (area, ego) in root.split_evenly((1, egos.len().max(1))).iter().zip(&egos) {
@@ -507,6 +508,7 @@ pub fn plot(cells: &[DialCell], path: &Path) -> Result<()> {
             .map_err(|e| err(e.to_string()))?;
     }
     root.present().map_err(|e| err(e.to_string()))?;
+    crate::plot::commit_png(&tmp, path)?;
     Ok(())
 }
 

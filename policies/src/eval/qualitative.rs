@@ -145,7 +145,8 @@ pub fn draw(args: &QualitativeArgs, rows: &[(String, Vec<Frame>)]) -> Result<()>
     if let Some(p) = args.out.parent() {
         std::fs::create_dir_all(p)?;
     }
-    let root = BitMapBackend::new(&args.out, (pw * cols as u32 + 110, ph * rows.len() as u32 + 60)).into_drawing_area();
+    let tmp = crate::plot::partial_png(&args.out);
+    let root = BitMapBackend::new(&tmp, (pw * cols as u32 + 110, ph * rows.len() as u32 + 60)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let title = format!(
         "one {} episode (held-out episode {}), cars coloured by β: red aggressive, blue cooperative, grey IDM, black the ego",
@@ -205,6 +206,7 @@ pub fn draw(args: &QualitativeArgs, rows: &[(String, Vec<Frame>)]) -> Result<()>
         }
     }
     root.present().map_err(|e| err(e.to_string()))?;
+    crate::plot::commit_png(&tmp, &args.out)?;
     Ok(())
 }
 

@@ -28,9 +28,8 @@ use crate::drivers::{GUIDE_BETAS, load_ego, load_guides, load_social_net};
 use crate::plot::{self, Series};
 use crate::train::rollout::Rollout;
 use crate::train::social::collect::{GuideMatch, SocialCollector, TEACHER_COLS, Teacher};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use plotters::style::full_palette::{BLUE, RED};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use tjunction_core::agents::learned_social::{LearnedSocial, SocialNet};
 use tjunction_core::agents::{Policy, Sampling};
@@ -212,9 +211,7 @@ fn write_csv(path: &Path, header: &str, rows: &[Vec<f64>]) -> Result<()> {
     if let Some(p) = path.parent() {
         std::fs::create_dir_all(p)?;
     }
-    let mut f = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
-    f.write_all(text.as_bytes())?;
-    Ok(())
+    crate::checkpoint::write_atomic(path, text.as_bytes())
 }
 
 fn plot2(path: &Path, title: &str, y: &str, rows: &[Vec<f64>]) -> Result<()> {

@@ -496,8 +496,9 @@ pub fn plot_latent(path: &Path, set: &WindowSet, mu: &[[f64; 2]], sep: &Separati
     };
     let (x0, x1) = range(0);
     let (y0, y1) = range(1);
+    let tmp = crate::plot::partial_png(path);
     let draw = || -> Result<(), Box<dyn std::error::Error + 'static>> {
-        let root = BitMapBackend::new(path, (900, 760)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, (900, 760)).into_drawing_area();
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
@@ -556,7 +557,8 @@ pub fn plot_latent(path: &Path, set: &WindowSet, mu: &[[f64; 2]], sep: &Separati
         root.present()?;
         Ok(())
     };
-    draw().map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))
+    draw().map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+    crate::plot::commit_png(&tmp, path)
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 //! VAE ([`vae`]).
 
 pub mod adam;
+pub mod adamw;
 pub mod ppo;
 pub mod ppo_args;
 pub mod resume;

@@ -4,7 +4,7 @@
 //! recurrent state at the start of the rollout, and GAE.
 
 /// One rollout of `T` steps of `B` agents (the default: an empty one).
-#[derive(Clone, Debug, Default)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, Default)]
 pub struct Rollout {
     /// Steps.
     pub t_len: usize,

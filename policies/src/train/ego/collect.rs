@@ -9,7 +9,7 @@ use crate::train::shards::shard_layout;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
 use std::time::Instant;
-use tjunction_core::agents::{EgoModel, Policy, TraitTracker};
+use tjunction_core::agents::{EgoModel, Policy, PolicyState, TraitTracker};
 use tjunction_core::env::BatchEnv;
 use tjunction_core::nets::inputs::{LATENT_DIM, ego_inputs};
 use tjunction_core::nets::policy_net::PolicyNet;
@@ -121,6 +121,90 @@ impl EgoCollector {
             self.sim_s += std::mem::take(&mut s.sim_s);
             self.infer_s += std::mem::take(&mut s.infer_s);
         }
+        Ok(())
+    }
+}
+
+/// What decides an [`EgoCollector`]'s rollouts from here on: every
+/// shard's worlds, trait tracker, recurrent states, action sampler, social
+/// drivers' state and the label recorders. Saved at an update boundary, it
+/// makes a resumed run collect exactly what the run never stopped would.
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct CollectorState {
+    shards: Vec<ShardState>,
+    labels: Option<LabelRecorder>,
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct ShardState {
+    env: BatchEnv,
+    tracker: TraitTracker,
+    hidden: Vec<f32>,
+    rng: Rng,
+    social_policy: Option<PolicyState>,
+    labels: Option<LabelRecorder>,
+}
+
+impl EgoCollector {
+    /// Its state now, between two rollouts.
+    pub fn state(&self) -> Result<CollectorState> {
+        let shards =
+            self.shards
+                .iter()
+                .map(|s| {
+                    let social_policy = match &s.social_policy {
+                        Some(p) => Some(p.state().ok_or_else(|| {
+                            anyhow::anyhow!("the social drivers `{}` cannot save their state", p.name())
+                        })?),
+                        None => None,
+                    };
+                    Ok(ShardState {
+                        env: s.env.clone(),
+                        tracker: s.tracker.clone(),
+                        hidden: s.hidden.clone(),
+                        rng: s.rng.clone(),
+                        social_policy,
+                        labels: s.labels.clone(),
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+        Ok(CollectorState {
+            shards,
+            labels: self.labels.clone(),
+        })
+    }
+
+    /// Puts back a state [`EgoCollector::state`] returned, into a collector
+    /// built with the same options (shards, worlds, drivers).
+    pub fn set_state(&mut self, state: CollectorState) -> Result<()> {
+        anyhow::ensure!(
+            state.shards.len() == self.shards.len(),
+            "the saved run had {} rollout shards, this one has {} (resume with the same --rollout-shards)",
+            state.shards.len(),
+            self.shards.len()
+        );
+        for (s, (i, saved)) in self.shards.iter_mut().zip(state.shards.into_iter().enumerate()) {
+            anyhow::ensure!(
+                saved.env.len() == s.env.len()
+                    && saved.hidden.len() == s.hidden.len()
+                    && saved.social_policy.is_some() == s.social_policy.is_some()
+                    && saved.labels.is_some() == s.labels.is_some(),
+                "rollout shard {i} of the saved run does not fit this run (its worlds, recurrent size or drivers differ)"
+            );
+            if let (Some(p), Some(st)) = (s.social_policy.as_mut(), saved.social_policy) {
+                p.set_state(st)?;
+            }
+            s.env = saved.env;
+            s.tracker = saved.tracker;
+            s.hidden = saved.hidden;
+            s.rng = saved.rng;
+            s.labels = saved.labels;
+        }
+        anyhow::ensure!(
+            state.labels.is_some() == self.labels.is_some(),
+            "the saved run and this one differ in --traits"
+        );
+        self.labels = state.labels;
         Ok(())
     }
 }

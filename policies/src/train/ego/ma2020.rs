@@ -44,7 +44,7 @@ const SUP_MAX_GRAD_NORM: f32 = 5.0;
 
 /// What a rollout records for the label baseline, `[T, B]` time-major like
 /// the [`Rollout`] it goes with.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct LabelRecorder {
     t_len: usize,
     b: usize,

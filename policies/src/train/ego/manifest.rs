@@ -60,7 +60,7 @@ pub(crate) fn write_checkpoint(
             } else {
                 serde_json::Value::Null
             },
-            "history_note": "each entry: the update a run started at, and its command; a resumed run restarts the linear learning-rate schedule at its own position",
+            "history_note": "each entry: the update a run started at, and its command; a resumed run restores its worlds, recurrent states and samplers from its resume state and goes on as the run never stopped would",
         }),
     };
     checkpoint::save(&args.checkpoints, &tr.varmap, &manifest)

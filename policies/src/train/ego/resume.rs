@@ -42,24 +42,33 @@ pub fn cut_off(dir: &Path, name: &str, target: u64, seed: u64) -> bool {
         .is_some_and(|r| r.target_samples == Some(target) && r.seed == Some(seed) && r.samples < target)
 }
 
-pub(crate) fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta) -> Result<()> {
+/// Writes the resume state: the weights, the optimisers' moments, `meta`
+/// and the run's state `run` (its collector and samplers, encoded).
+pub(crate) fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta, run: &[u8]) -> Result<()> {
     let mut tensors = tr.opt.state();
     if let Some(l) = &tr.labels {
         l.save_state(&mut tensors);
     }
-    crate::train::resume::save(dir, name, &tr.vars, tensors, meta)
+    crate::train::resume::save(dir, name, &tr.vars, tensors, meta, Some(run))
 }
 
-pub(crate) fn load_resume(dir: &Path, name: &str, tr: &mut EgoTrainer) -> Result<Option<ResumeMeta>> {
-    let Some((tensors, meta)) = crate::train::resume::load::<ResumeMeta>(dir, name)? else {
+/// Restores the weights and the optimisers' moments from the resume state,
+/// if there is one: its counters, and the run's state if it kept one.
+pub(crate) fn load_resume(
+    dir: &Path,
+    name: &str,
+    tr: &mut EgoTrainer,
+) -> Result<Option<(ResumeMeta, Option<Vec<u8>>)>> {
+    let Some(loaded) = crate::train::resume::load::<ResumeMeta>(dir, name)? else {
         return Ok(None);
     };
+    let (tensors, meta) = (loaded.tensors, loaded.meta);
     selection::set_vars(&tensors, &tr.vars, "resume state")?;
     tr.opt.restore(&tensors, meta.adam_t)?;
     if let Some(l) = tr.labels.as_mut() {
         l.restore_state(&tensors, meta.label_adam_t)?;
     }
-    Ok(Some(meta))
+    Ok(Some((meta, loaded.run)))
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! selected weights with their evaluation.
 
 use super::args::{EgoReward, TrainEgoArgs, TraitSource};
-use super::collect::EgoCollector;
+use super::collect::{CollectorState, EgoCollector};
 use super::ma2020;
 use super::manifest::write_checkpoint;
 use super::resume::{ResumeMeta, load_resume, save_resume};
@@ -14,6 +14,7 @@ use crate::eval::episodes::EVAL_SEED_BASE;
 use crate::plot::{self, CsvLog};
 use crate::progress;
 use crate::train::ppo::{self, PpoConfig, UpdateStats};
+use crate::train::resume;
 use crate::train::rollout::Rollout;
 use crate::train::selection::{self, Candidate, Selection, VALIDATION_SEED_BASE};
 use anyhow::{Context, Result};
@@ -61,12 +62,28 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         .config(args.update_threads, crate::train::ppo_args::DEFAULT_VALUE_CLIP);
     let per_update = (args.envs * args.steps) as u64;
     let total_updates = args.samples.div_ceil(per_update);
-    let mut meta = resume_or_start(args, &mut tr)?;
+    let (mut meta, saved_run) = resume_or_start(args, &mut tr)?;
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
     let mut log = open_log(&csv_path, &tr, &meta)?;
     let mut col = new_collector(args, &cfg, &tr, &meta, social_policy)?;
     let mut rollout = Rollout::new(args.steps, args.envs, EGO_OBS_DIM, MAX_SOCIAL * LATENT_DIM, args.hidden);
     let mut rng = Rng::new(derive_seed(args.seed ^ 0x9090, meta.updates));
+    let mut recent = RecentEpisodes::default();
+    match saved_run {
+        Some(bytes) => {
+            let run: RunState = resume::decode(&bytes, &args.name)?;
+            col.set_state(run.collector)
+                .with_context(|| format!("resuming `{}`", args.name))?;
+            rng = run.ppo_rng;
+            recent.0 = run.recent;
+        }
+        None if meta.updates > 0 => eprintln!(
+            "warning: the resume state of `{}` predates saved run states: its worlds and samplers start afresh, \
+             so this run will not end with the weights of one never stopped",
+            args.name
+        ),
+        None => {}
+    }
     let bar = progress::bar_from(args.quiet, args.samples, meta.samples);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} samples  {per_sec}  eta {eta}  {msg}")
@@ -74,7 +91,6 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     );
     let start = Instant::now();
     let wall0 = meta.wall_time_s;
-    let mut recent = RecentEpisodes::default();
     let mut times = UpdateTimes::default();
     while meta.updates < total_updates {
         let frac = meta.updates as f64 / total_updates as f64;
@@ -95,16 +111,26 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         meta.wall_time_s = wall0 + start.elapsed().as_secs_f64();
         recent.add(&mut col.finished);
         log_update(args, &tr, &meta, &stats, sup, &recent, &mut log, &bar)?;
-        if meta.updates.is_multiple_of(args.checkpoint_every as u64) || meta.updates == total_updates {
+        let checkpoint_due = meta.updates.is_multiple_of(args.checkpoint_every as u64) || meta.updates == total_updates;
+        let validation_due = args.select.due(meta.updates, total_updates);
+        if !(checkpoint_due || validation_due) {
+            continue;
+        }
+        let run = resume::encode(&RunState {
+            collector: col.state()?,
+            ppo_rng: rng.clone(),
+            recent: recent.0.clone(),
+        })?;
+        if checkpoint_due {
             // With selection, the last weights are not what the run ships:
             // a checkpoint of them at the full budget would pass for finished.
             if !(args.select.active() && meta.updates == total_updates) {
                 write_checkpoint(args, &tr, &meta, serde_json::Value::Null)?;
             }
-            save_resume(&args.checkpoints, &args.name, &tr, &meta)?;
+            save_resume(&args.checkpoints, &args.name, &tr, &meta, &run)?;
         }
-        if args.select.due(meta.updates, total_updates) {
-            validate(args, &cfg, &tr, &mut meta, &bar)?;
+        if validation_due {
+            validate(args, &cfg, &tr, &mut meta, &bar, &run)?;
         }
     }
     bar.finish();
@@ -194,7 +220,7 @@ fn new_trainer(args: &TrainEgoArgs) -> Result<EgoTrainer> {
 /// The run's bookkeeping: restored with the weights from a resume state
 /// (unless `--fresh`), else new; either way with this invocation added to
 /// its history and its recipe recorded.
-fn resume_or_start(args: &TrainEgoArgs, tr: &mut EgoTrainer) -> Result<ResumeMeta> {
+fn resume_or_start(args: &TrainEgoArgs, tr: &mut EgoTrainer) -> Result<(ResumeMeta, Option<Vec<u8>>)> {
     let mut meta = ResumeMeta {
         updates: 0,
         samples: 0,
@@ -206,14 +232,16 @@ fn resume_or_start(args: &TrainEgoArgs, tr: &mut EgoTrainer) -> Result<ResumeMet
         target_samples: None,
         seed: None,
     };
+    let mut run = None;
     if !args.fresh
-        && let Some(m) = load_resume(&args.checkpoints, &args.name, tr)?
+        && let Some((m, r)) = load_resume(&args.checkpoints, &args.name, tr)?
     {
         eprintln!(
             "resuming `{}` from update {} ({} samples)",
             args.name, m.updates, m.samples
         );
         meta = m;
+        run = r;
     }
     if meta.updates > 0
         && meta.history.is_empty()
@@ -226,7 +254,7 @@ fn resume_or_start(args: &TrainEgoArgs, tr: &mut EgoTrainer) -> Result<ResumeMet
     meta.history.push((meta.updates, checkpoint::command_line()));
     meta.target_samples = Some(args.samples);
     meta.seed = Some(args.seed);
-    Ok(meta)
+    Ok((meta, run))
 }
 
 /// The training CSV, cut back to the resumed update.
@@ -317,6 +345,16 @@ fn update(
     Ok((stats, sup))
 }
 
+/// What decides the run from an update boundary on besides the weights and
+/// the optimisers: the collector's state, the minibatch sampler and the
+/// log's window of recent episodes.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RunState {
+    collector: CollectorState,
+    ppo_rng: Rng,
+    recent: Vec<(Outcome, u32, f64)>,
+}
+
 /// The last [`RECENT_EPISODES`] training episodes: (outcome, steps, return).
 #[derive(Default)]
 struct RecentEpisodes(Vec<(Outcome, u32, f64)>);
@@ -395,6 +433,7 @@ fn validate(
     tr: &EgoTrainer,
     meta: &mut ResumeMeta,
     bar: &ProgressBar,
+    run: &[u8],
 ) -> Result<()> {
     let (vcfg, mut vsocial) = validation_set(args, cfg)?;
     let (r, _) = greedy_eval_with(
@@ -418,7 +457,7 @@ fn validate(
         let file = selection::weights_path(&args.checkpoints, &args.name, c.updates);
         selection::save_weights(&file, &tr.vars)?;
     }
-    save_resume(&args.checkpoints, &args.name, tr, meta)?;
+    save_resume(&args.checkpoints, &args.name, tr, meta, run)?;
     if best {
         selection::remove_others(&args.checkpoints, &args.name, Some(c.updates))?;
     }

@@ -19,8 +19,8 @@ use crate::train::rollout::Rollout;
 use crate::train::shards::shard_layout;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
-use tjunction_core::agents::Policy;
 use tjunction_core::agents::learned_social::{nearest, social_cond};
+use tjunction_core::agents::{Policy, PolicyState};
 use tjunction_core::env::BatchEnv;
 use tjunction_core::nets::inputs::social_inputs;
 use tjunction_core::nets::policy_net::{HeadKind, PolicyNet};
@@ -275,6 +275,84 @@ impl SocialCollector {
         }
         self.drain_shard_stats();
         Ok(valid)
+    }
+}
+
+/// What decides a [`SocialCollector`]'s rollouts from here on: every
+/// shard's worlds, the ego's and the trained drivers' recurrent states, the
+/// teacher's, the action sampler, the car lives' running returns and the
+/// episode pieces waiting for a batch. Saved at an update boundary, it makes
+/// a resumed stage collect exactly what the stage never stopped would.
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct SocialCollectorState {
+    shards: Vec<SocialShardState>,
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SocialShardState {
+    env: BatchEnv,
+    ego: PolicyState,
+    hidden: Vec<f32>,
+    teacher_hidden: Option<Vec<f32>>,
+    rng: Rng,
+    life_return: Vec<f64>,
+    asm: Option<EpisodeAssembler>,
+}
+
+impl SocialCollector {
+    /// Its state now, between two batches.
+    pub fn state(&self) -> Result<SocialCollectorState> {
+        let shards = self
+            .shards
+            .iter()
+            .map(|s| {
+                Ok(SocialShardState {
+                    env: s.env.clone(),
+                    ego: s
+                        .ego
+                        .state()
+                        .ok_or_else(|| anyhow::anyhow!("the ego `{}` cannot save its state", s.ego.name()))?,
+                    hidden: s.hidden.clone(),
+                    teacher_hidden: s.teacher.as_ref().map(|t| t.hidden.clone()),
+                    rng: s.rng.clone(),
+                    life_return: s.life_return.clone(),
+                    asm: s.asm.clone(),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(SocialCollectorState { shards })
+    }
+
+    /// Puts back a state [`SocialCollector::state`] returned, into a
+    /// collector built with the same options.
+    pub fn set_state(&mut self, state: SocialCollectorState) -> Result<()> {
+        anyhow::ensure!(
+            state.shards.len() == self.shards.len(),
+            "the saved run had {} rollout shards, this one has {} (resume with the same --rollout-shards)",
+            state.shards.len(),
+            self.shards.len()
+        );
+        for (i, (s, saved)) in self.shards.iter_mut().zip(state.shards).enumerate() {
+            let teacher_fits = match (&s.teacher, &saved.teacher_hidden) {
+                (Some(t), Some(h)) => t.hidden.len() == h.len(),
+                (None, None) => true,
+                _ => false,
+            };
+            anyhow::ensure!(
+                saved.env.len() == s.env.len() && saved.hidden.len() == s.hidden.len() && teacher_fits,
+                "rollout shard {i} of the saved run does not fit this run (its worlds, recurrent size or teacher differ)"
+            );
+            s.ego.set_state(saved.ego)?;
+            if let (Some(t), Some(h)) = (s.teacher.as_mut(), saved.teacher_hidden) {
+                t.hidden = h;
+            }
+            s.env = saved.env;
+            s.hidden = saved.hidden;
+            s.rng = saved.rng;
+            s.life_return = saved.life_return;
+            s.asm = saved.asm;
+        }
+        Ok(())
     }
 }
 

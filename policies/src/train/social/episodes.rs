@@ -27,7 +27,7 @@ use tjunction_core::sim::MAX_SOCIAL;
 
 /// The steps of one world's episode inside one rollout: its 12 social
 /// columns over `len ≤ T` steps (rows past `len` are invalid padding).
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 struct Piece {
     r: Rollout,
     len: usize,
@@ -48,7 +48,7 @@ impl Piece {
 }
 
 /// What one collected step of a shard's worlds carries besides the rollout.
-#[derive(Clone, Debug, Default)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, Default)]
 pub struct StepInfo {
     /// r⁰ per `[T·envs]`.
     pub ego_reward: Vec<f32>,
@@ -77,7 +77,7 @@ impl StepInfo {
 
 /// Which cars the ego's reward reaches, and how (see the module docs;
 /// `train-social-*`'s `--ego-reward`).
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Credit {
     /// Only the cars present at each step get that step's β·r⁰.
@@ -91,7 +91,7 @@ pub enum Credit {
 }
 
 /// Assembles a shard's rollouts into finished episodes.
-#[derive(Clone, Debug)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
 pub struct EpisodeAssembler {
     gamma: f32,
     lambda: f32,

@@ -4,7 +4,7 @@
 //! manifest and training-window evaluation.
 
 use super::args::SocialCommon;
-use super::collect::{GuideMatch, SocialCollector, Teacher, cond_width};
+use super::collect::{GuideMatch, SocialCollector, SocialCollectorState, Teacher, cond_width};
 use super::meta;
 use super::resume::SocialResume;
 use crate::checkpoint;
@@ -108,9 +108,9 @@ pub(crate) fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     check(c, &job)?;
     let cfg = scenario(c, &job)?;
     let mut m = new_model(c, &job)?;
-    let mut state = resume_or_start(c, &job, &mut m)?;
-    // A resumed run draws new episodes and minibatches: the same seeds would
-    // replay the first run's.
+    let (mut state, saved_run) = resume_or_start(c, &job, &mut m)?;
+    // A resumed run without a saved run state draws new episodes and
+    // minibatches: the same seeds would replay the first run's.
     let stream = |salt: u64| match state.updates {
         0 => salt,
         u => derive_seed(salt, u),
@@ -134,7 +134,25 @@ pub(crate) fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
     let xd = col.extra_dim(&job.heads);
     let mut rollout = Rollout::new(job.steps, col.columns(), SOCIAL_OBS_DIM, xd, c.hidden);
     let mut rng = Rng::new(stream(derive_seed(job.seed ^ 0x9090, 0)));
+    match saved_run {
+        Some(bytes) => {
+            let run: RunState = crate::train::resume::decode(&bytes, &job.name)?;
+            col.set_state(run.collector)
+                .with_context(|| format!("resuming `{}`", job.name))?;
+            rng = run.ppo_rng;
+        }
+        None if state.updates > 0 => eprintln!(
+            "warning: the resume state of `{}` predates saved run states: its worlds and samplers start afresh, \
+             so this run will not end with the weights of one never stopped",
+            job.name
+        ),
+        None => {}
+    }
     let csv_path = c.reports.join(format!("{}_train.csv", job.name));
+    if state.updates > 0 {
+        // Rows a killed run wrote after its last resume state go.
+        plot::truncate_csv(&csv_path, state.updates as f64)?;
+    }
     let mut log = CsvLog::open(&csv_path, &CSV_HEADER, state.updates > 0)?;
     let bar = progress::bar_from(c.quiet, job.samples, state.samples);
     bar.set_style(
@@ -194,12 +212,30 @@ pub(crate) fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             job.samples,
         )?;
         if state.updates.is_multiple_of(c.checkpoint_every as u64) {
-            save(c, &job, &m, &mut state, serde_json::Value::Null)?;
+            let run = run_state(&col, &rng)?;
+            save(c, &job, &m, &mut state, serde_json::Value::Null, &run)?;
         }
     }
     bar.finish_and_clear();
     state.wall_time_s = wall_before + start.elapsed().as_secs_f64();
-    finish(c, &job, &m, &mut state, &csv_path)
+    let run = run_state(&col, &rng)?;
+    finish(c, &job, &m, &mut state, &csv_path, &run)
+}
+
+/// What decides a stage from an update boundary on besides the weights and
+/// Adam's moments: the collector's state and the minibatch sampler.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RunState {
+    collector: SocialCollectorState,
+    ppo_rng: Rng,
+}
+
+/// The run's state now, encoded for the resume state.
+fn run_state(col: &SocialCollector, rng: &Rng) -> Result<Vec<u8>> {
+    crate::train::resume::encode(&RunState {
+        collector: col.state()?,
+        ppo_rng: rng.clone(),
+    })
 }
 
 /// Refuses options no stage can train with.
@@ -257,11 +293,14 @@ fn new_model(c: &SocialCommon, job: &Job) -> Result<Model> {
 /// The stage's progress: restored with the weights and Adam's moments from
 /// its resume state (unless `--fresh`), else new; with this invocation added
 /// to its history and its budget recorded.
-fn resume_or_start(c: &SocialCommon, job: &Job, m: &mut Model) -> Result<SocialResume> {
+fn resume_or_start(c: &SocialCommon, job: &Job, m: &mut Model) -> Result<(SocialResume, Option<Vec<u8>>)> {
     let mut state = SocialResume::default();
+    let mut run = None;
     if !c.fresh
-        && let Some((tensors, st)) = crate::train::resume::load::<SocialResume>(&c.checkpoints, &job.name)?
+        && let Some(loaded) = crate::train::resume::load::<SocialResume>(&c.checkpoints, &job.name)?
     {
+        let (tensors, st) = (loaded.tensors, loaded.meta);
+        run = loaded.run;
         crate::train::selection::set_vars(&tensors, &m.vars, "resume state")
             .with_context(|| format!("`{}`: a resume state of another model (pass --fresh)", job.name))?;
         m.opt.restore(&tensors, st.adam_t)?;
@@ -273,7 +312,7 @@ fn resume_or_start(c: &SocialCommon, job: &Job, m: &mut Model) -> Result<SocialR
     }
     state.history.push((state.updates, checkpoint::command_line()));
     state.target_samples = Some(job.samples);
-    Ok(state)
+    Ok((state, run))
 }
 
 /// Trims the training window, then writes one row of the training CSV and
@@ -325,11 +364,18 @@ fn log_update(
 }
 
 /// Writes the checkpoint, its manifest and the resume state, all from `state`.
-fn save(c: &SocialCommon, job: &Job, m: &Model, state: &mut SocialResume, evaluation: serde_json::Value) -> Result<()> {
+fn save(
+    c: &SocialCommon,
+    job: &Job,
+    m: &Model,
+    state: &mut SocialResume,
+    evaluation: serde_json::Value,
+    run: &[u8],
+) -> Result<()> {
     state.adam_t = m.opt.t;
     let manifest = manifest(job, &m.config, state, evaluation, c)?;
     checkpoint::save(&c.checkpoints, &m.varmap, &manifest)?;
-    crate::train::resume::save(&c.checkpoints, &job.name, &m.vars, m.opt.state(), &*state)
+    crate::train::resume::save(&c.checkpoints, &job.name, &m.vars, m.opt.state(), &*state, Some(run))
 }
 
 /// The last checkpoint, with the training window's evaluation, its curve and
@@ -340,9 +386,10 @@ fn finish(
     m: &Model,
     state: &mut SocialResume,
     csv_path: &std::path::Path,
+    run: &[u8],
 ) -> Result<StageSummary> {
     let evaluation = window_evaluation(job, &state.lives, &state.outcomes);
-    save(c, job, m, state, evaluation.clone())?;
+    save(c, job, m, state, evaluation.clone(), run)?;
     let (samples, wall) = (state.samples, state.wall_time_s);
     eprintln!(
         "{}: {samples} agent-samples in {wall:.0} s ({:.0}/s; rollout {:.1} s, update {:.1} s); {}",
@@ -429,7 +476,7 @@ fn manifest(
             "stage": job.notes,
             "samples_are": "agent-samples (valid car steps)",
             "history": p.history,
-            "history_note": "each entry: the update a run started at, and its command; a resumed run draws new episode and minibatch seeds from the update it starts at",
+            "history_note": "each entry: the update a run started at, and its command; a resumed run restores its worlds, recurrent states and samplers from its resume state and goes on as the run never stopped would",
         }),
     })
 }

@@ -9,6 +9,7 @@
 //! window (see [`WindowSet`]).
 
 pub mod collect;
+pub mod resume;
 pub mod train;
 
 pub use collect::{CollectArgs, collect};

@@ -16,9 +16,10 @@ use super::{DEFAULT_DATA, WindowSet};
 use crate::checkpoint;
 use crate::eval::vae_report::{self as report, Separation};
 use crate::progress;
+use crate::train::adamw::{AdamW, AdamWConfig};
 use anyhow::{Context, Result, bail, ensure};
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use candle_nn::{VarBuilder, VarMap};
 use indicatif::ProgressStyle;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -69,8 +70,9 @@ pub struct PretrainVaeArgs {
     /// Directory of the CSV log and the reports.
     #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
-    /// Continue from the checkpoint's last saved epoch (Adam's moments
-    /// restart; the learning-rate schedule continues).
+    /// Continue after the last saved epoch, from its resume state (the
+    /// weights, AdamW's moments and the shuffles: the run ends as one never
+    /// stopped would), or from the checkpoint alone if it has none.
     #[arg(long)]
     pub resume: bool,
 }
@@ -186,21 +188,34 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     let varmap = VarMap::new();
     let vae = Vae::new(cfg.clone(), VarBuilder::from_varmap(&varmap, DType::F32, &device))?;
     seeded_init(&varmap, args.seed)?;
-    let (first_epoch, prior_wall) = resume(args, &cfg, &varmap)?;
-    let csv_path = args.reports.join(format!("{}_train.csv", args.name));
-    let mut csv = open_log(args, &csv_path, first_epoch)?;
-
-    let batches_per_epoch = train.len().div_ceil(args.batch);
+    let named: Vec<(String, candle_core::Var)> = match varmap.data().lock() {
+        Ok(d) => d.iter().map(|(n, v)| (n.clone(), v.clone())).collect(),
+        Err(_) => bail!("the VAE's variables are poisoned"),
+    };
     let mut opt = AdamW::new(
-        varmap.all_vars(),
-        ParamsAdamW {
+        named,
+        AdamWConfig {
             lr: args.lr,
             weight_decay: args.weight_decay,
-            ..ParamsAdamW::default()
+            ..AdamWConfig::default()
         },
     )?;
     let mut rng = Rng::new(args.seed ^ 0x7ae1);
     let mut order: Vec<usize> = (0..train.len()).collect();
+    let (first_epoch, prior_wall) = match args.resume {
+        true => match super::resume::restore(&args.out_dir, &args.name, &cfg, &mut opt, &mut rng, &mut order)? {
+            Some((done, wall)) => {
+                println!("resuming {} after epoch {done}", args.name);
+                (done, wall)
+            }
+            None => resume(args, &cfg, &varmap)?,
+        },
+        false => (0, 0.0),
+    };
+    let csv_path = args.reports.join(format!("{}_train.csv", args.name));
+    let mut csv = open_log(args, &csv_path, first_epoch)?;
+
+    let batches_per_epoch = train.len().div_ceil(args.batch);
     let bar = progress::bar(((args.epochs.saturating_sub(first_epoch)) * batches_per_epoch) as u64);
     bar.set_style(
         ProgressStyle::with_template("pretrain-vae {bar:40} {pos}/{len} batches [{elapsed_precise}, eta {eta}] {msg}")
@@ -230,6 +245,7 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
         ));
         checkpoint::write_atomic(&csv_path, csv.as_bytes())?;
         let evaluation = evaluation_json(&sep, &ho, eval_set.len());
+        super::resume::save(&args.out_dir, &args.name, &cfg, &opt, (epochs_done, wall), &rng, &order)?;
         save(args, &cfg, &train, &varmap, epochs_done, wall, evaluation)?;
         progress::println(
             &bar,
@@ -288,8 +304,10 @@ fn load_windows(args: &PretrainVaeArgs) -> Result<(WindowSet, WindowSet)> {
     Ok((train, heldout))
 }
 
-/// With `--resume` and a checkpoint of the same config: its weights loaded
-/// into `varmap`, and the epochs done and wall time spent so far.
+/// With `--resume` and a checkpoint of the same config but no resume state
+/// (one written before they were kept): its weights loaded into `varmap`,
+/// and the epochs done and wall time spent so far. Its optimiser and
+/// shuffles start afresh, so the run differs from one never stopped.
 fn resume(args: &PretrainVaeArgs, cfg: &VaeConfig, varmap: &VarMap) -> Result<(usize, f64)> {
     if !(args.resume && checkpoint::exists(&args.out_dir, &args.name)) {
         return Ok((0, 0.0));
@@ -306,7 +324,11 @@ fn resume(args: &PretrainVaeArgs, cfg: &VaeConfig, varmap: &VarMap) -> Result<(u
     tjunction_core::nets::checkpoint::load_into(varmap, &bytes)
         .with_context(|| format!("loading checkpoint {}", args.name))?;
     let first_epoch = m.notes.get("epochs_done").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
-    println!("resuming {} after epoch {first_epoch}", args.name);
+    println!(
+        "resuming {} after epoch {first_epoch} from its checkpoint alone (no resume state): \
+         the optimiser and the shuffles start afresh",
+        args.name
+    );
     if first_epoch >= args.epochs {
         println!("nothing to do: {first_epoch} of {} epochs already done", args.epochs);
     }
@@ -316,6 +338,10 @@ fn resume(args: &PretrainVaeArgs, cfg: &VaeConfig, varmap: &VarMap) -> Result<(u
 /// The training CSV's text so far: the resumed run's rows, or the header.
 fn open_log(args: &PretrainVaeArgs, csv_path: &Path, first_epoch: usize) -> Result<String> {
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
+    if first_epoch > 0 {
+        // Rows a killed run wrote after its last resume state go.
+        crate::plot::truncate_csv(csv_path, first_epoch as f64)?;
+    }
     Ok(if first_epoch > 0 && csv_path.is_file() {
         std::fs::read_to_string(csv_path).with_context(|| format!("reading {}", csv_path.display()))?
     } else {
@@ -356,7 +382,7 @@ impl Epoch<'_> {
         for (b, chunk) in order.chunks(args.batch).enumerate() {
             let step = (epoch * batches_per_epoch + b) as f64;
             lr = args.lr * (1.0 - step / total_steps);
-            self.opt.set_learning_rate(lr);
+            self.opt.cfg.lr = lr;
             let (h, m) = batch_tensors(self.train, chunk, &mut buf)?;
             let eps: Vec<f32> = (0..chunk.len() * self.cfg.latent_dim)
                 .map(|_| self.rng.normal() as f32)
