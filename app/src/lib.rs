@@ -21,6 +21,8 @@
 
 pub mod app;
 pub mod checkpoints;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod cli;
 pub mod command;
 pub mod controls;
 pub mod driver_panel;

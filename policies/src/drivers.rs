@@ -94,6 +94,11 @@ pub fn use_social_set(
     episode_prob: f64,
     what: &str,
 ) -> Result<Option<Box<dyn Policy>>> {
+    // Checked for IDM traffic too, where it is unused: a typo should not pass.
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&episode_prob),
+        "social_episode_prob {episode_prob} of {what} must be in [0, 1]"
+    );
     if name == "idm" {
         return Ok(None);
     }

@@ -105,6 +105,33 @@ pub enum Ran {
     Info(String),
 }
 
+/// The command line of [`Cli`], where every option that takes a value also
+/// takes a negative number: `--con-prob -0.5` reaches the option's own
+/// check, which names it, instead of passing for an unknown flag `-0`.
+pub fn command() -> clap::Command {
+    fn negatives(cmd: clap::Command) -> clap::Command {
+        cmd.mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+        .mut_subcommands(negatives)
+    }
+    negatives(<Cli as clap::CommandFactory>::command())
+}
+
+/// Parses `args` (the program name first) with [`command`].
+pub fn parse_from<I, T>(args: I) -> Result<Cli, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let mut matches = command().try_get_matches_from(args)?;
+    <Cli as clap::FromArgMatches>::from_arg_matches_mut(&mut matches)
+}
+
 /// Parses `argv` (without the program name) as `tjunction-policies` does
 /// and runs it; a bad argument is an error with clap's message.
 pub fn run_args<I, T>(argv: I) -> Result<Ran>
@@ -120,7 +147,7 @@ where
         .map(|a| a.to_string_lossy().into_owned())
         .collect::<Vec<_>>()
         .join(" ");
-    match Cli::try_parse_from(&args) {
+    match parse_from(&args) {
         Ok(cli) => crate::checkpoint::with_command_line(command, || run(cli)).map(|()| Ran::Done),
         Err(e) => match e.kind() {
             clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
