@@ -13,7 +13,7 @@ use crate::config;
 use crate::drivers::{Traits, social_set};
 use crate::errors::{agent_err, bad, value_err};
 use crate::store::Store;
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayMethods};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
@@ -375,6 +375,30 @@ impl VecEnv {
             return Err(bad(format!("{} actions for {} environments", acts.len(), self.n)));
         }
         self.with_out(py, move |inner, out| inner.step(acts, out))
+    }
+
+    /// Steps every world once per row of `actions` (`[T, N]`), all inside
+    /// one call, and returns the seconds the steps took, timed in Rust: the
+    /// Rust step alone, which `python -m tjunction.bench` sets against the
+    /// same steps taken one call at a time from Python.
+    fn step_block(&self, py: Python<'_>, actions: PyReadonlyArray2<'_, i64>) -> PyResult<f64> {
+        let shape = actions.shape().to_vec();
+        if shape.len() != 2 || shape[1] != self.n {
+            return Err(bad(format!(
+                "actions of shape {shape:?} for {} environments: expected [T, {}]",
+                self.n, self.n
+            )));
+        }
+        let acts = actions
+            .as_slice()
+            .map_err(|e| bad(format!("actions must be a contiguous array: {e}")))?;
+        self.with_out(py, move |inner, out| {
+            let t0 = std::time::Instant::now();
+            for row in acts.chunks_exact(shape[1]) {
+                inner.step(row, out)?;
+            }
+            Ok(t0.elapsed().as_secs_f64())
+        })
     }
 
     /// World `e` drawn as an `height × width × 3` RGB frame in the viewer's

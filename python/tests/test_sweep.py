@@ -1,7 +1,8 @@
 """Sweeps on a real local Ray cluster: a tiny sweep (2 seeds x 2 tiny
 train-ego runs and a tiny cross-evaluation) submitted through --address, and
 a second sweep whose worker is killed mid-run and which still finishes with
-every run present."""
+every run present, the killed run's weights the bytes of the same run never
+stopped."""
 
 import glob
 import json
@@ -144,5 +145,25 @@ def test_a_killed_worker_is_retried_and_resumes(cluster, tmp_path):
     for resume in glob.glob(str(out / "runs" / "*" / "seed*" / "*.resume.json")):
         history = json.loads(Path(resume).read_text())["history"]
         if len(history) > 1:
-            resumed.append(history)
-    assert len(resumed) == 1 and resumed[0][1][0] > 0, resumed
+            resumed.append((Path(resume), history))
+    assert len(resumed) == 1 and resumed[0][1][1][0] > 0, resumed
+    # And it ended with the weights of the same run never stopped, byte for
+    # byte: trained again, uninterrupted, in a directory of its own with the
+    # same dependencies.
+    state, _ = resumed[0]
+    d, name = state.parent, state.name.removesuffix(".resume.json")
+    argv = json.loads((d / "sweep_done.json").read_text())["argv"]
+    fresh = tmp_path / "uninterrupted"
+    fresh.mkdir()
+    for f in d.glob("*"):
+        if f.is_file() and not f.name.startswith(f"{name}.") and f.suffix in (".safetensors", ".json"):
+            shutil.copyfile(f, fresh / f.name)
+    i = argv.index("--checkpoints")
+    argv[i + 1] = str(fresh)
+    argv[argv.index("--reports") + 1] = str(fresh / "reports")
+    from tjunction.sweep import trainer_env
+
+    subprocess.run([sys.executable, "-m", "tjunction", *argv], env={**ENV, **trainer_env()}, check=True,
+                   capture_output=True)
+    assert (fresh / f"{name}.safetensors").read_bytes() == (d / f"{name}.safetensors").read_bytes(), \
+        f"the resumed run {d} ended with other weights than the same run never stopped"

@@ -76,3 +76,21 @@ def test_vector_info_outcome_and_betas():
         assert np.all(np.isnan(b) | ((b >= -1.0) & (b <= 3.0))), "meta's β ~ U[-1, 3]"
     assert seen and -1 not in seen
     assert 1 in seen, "a full-speed ego collides sometimes"
+
+
+def test_step_block_takes_the_same_steps_as_one_call_each():
+    """The bench's Rust-side timing steps the worlds exactly as ``step`` does."""
+    block = np.random.default_rng(4).integers(0, 3, size=(40, 3), dtype=np.int64)
+    a = tjunction.TJunctionVectorEnv(num_envs=3, social="meta")
+    b = tjunction.TJunctionVectorEnv(num_envs=3, social="meta")
+    a.reset(seed=11)
+    b.reset(seed=11)
+    for row in block:
+        a.step(row)
+    seconds = b._core.step_block(block)
+    assert seconds > 0
+    assert [a._core.state_hash(e) for e in range(3)] == [b._core.state_hash(e) for e in range(3)]
+    for k, v in a._core.buffers().items():
+        np.testing.assert_array_equal(v, b._core.buffers()[k], err_msg=k)
+    with pytest.raises(ValueError, match=r"expected \[T, 3\]"):
+        b._core.step_block(np.zeros((4, 2), dtype=np.int64))

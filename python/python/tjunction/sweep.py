@@ -225,7 +225,7 @@ def train_task(run: TrainRun, out: str, source: str | None, threads: int) -> dic
             argv.append("--quiet")
     _run(argv)
     rec = {"run": run.label, "status": "trained", "dir": str(d), "argv": argv, "wall_s": time.time() - t0}
-    (d / "sweep_done.json").write_text(json.dumps(rec, indent=2))
+    _write_atomic(d / "sweep_done.json", json.dumps(rec, indent=2))
     return rec
 
 
@@ -256,7 +256,7 @@ def cross_eval_task(seed: int, out: str, source: str | None, runs: list[TrainRun
     if ce.get("episodes"):
         argv += ["--episodes", str(int(ce["episodes"]))]
     _run(argv)
-    marker.write_text(json.dumps({"key": key, "argv": argv, "wall_s": time.time() - t0}, indent=2))
+    _write_atomic(marker, json.dumps({"key": key, "argv": argv, "wall_s": time.time() - t0}, indent=2))
     return {"run": f"cross_eval/seed{seed}", "status": "evaluated", "table": str(table), "wall_s": time.time() - t0}
 
 
@@ -265,6 +265,14 @@ def trainer_env() -> dict[str, str]:
     allocator's thresholds), which an in-process run cannot set for itself:
     a process that runs one must start with them in its environment."""
     return {"RAYON_NUM_THREADS": "1", "GLIBC_TUNABLES": _core.MALLOC_TUNABLES}
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Writes ``text`` to ``path`` through a temporary file renamed over it,
+    so a killed worker leaves the old file or the new one whole."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def _run(argv: list[str]) -> None:
