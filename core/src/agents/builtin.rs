@@ -2,7 +2,8 @@
 //! one (seeded). IDM social driving is not a policy here: cars whose driver
 //! is [`Driver::Idm`] drive themselves.
 
-use super::{AgentError, Policy, PolicyState, Role, check_out, wrong_state};
+use super::policy_state::PolicyState;
+use super::{AgentError, Policy, Role, check_out};
 use crate::rng::Rng;
 use crate::sim::{Driver, MAX_SOCIAL, N_ACTIONS, World};
 
@@ -80,7 +81,10 @@ impl Policy for ConstantPolicy {
     fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
         match state {
             PolicyState::Stateless => Ok(()),
-            other => Err(wrong_state(&self.name, &other)),
+            other => Err(AgentError::State {
+                name: self.name.clone(),
+                reason: other.wrong_kind(),
+            }),
         }
     }
 }
@@ -132,7 +136,10 @@ impl Policy for RandomPolicy {
                 self.rng = rng;
                 Ok(())
             }
-            other => Err(wrong_state(self.name(), &other)),
+            other => Err(AgentError::State {
+                name: self.name().to_string(),
+                reason: other.wrong_kind(),
+            }),
         }
     }
 }

@@ -7,8 +7,9 @@
 //! under `vae.`, the classifier's under `infer.`.
 
 use super::label_tracker::LabelTracker;
+use super::policy_state::{EgoState, PolicyState};
 use super::trait_tracker::TraitTracker;
-use super::{AgentError, Policy, PolicyState, Role, check_out, wrong_state};
+use super::{AgentError, Policy, Role, check_out};
 use crate::nets::checkpoint;
 use crate::nets::inputs::{LATENT_DIM, ego_inputs};
 use crate::nets::policy_net::{PolicyNet, PolicyNetConfig};
@@ -84,7 +85,7 @@ impl EgoModel {
 }
 
 /// How a learned policy turns probabilities into actions.
-#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
+#[derive(Clone, Debug)]
 pub enum Sampling {
     /// The most likely action (evaluation, the app).
     Greedy,
@@ -93,6 +94,19 @@ pub enum Sampling {
 }
 
 impl Sampling {
+    /// Its generator (none when greedy): what a saved state keeps of it.
+    pub fn generator(&self) -> Option<Rng> {
+        match self {
+            Sampling::Greedy => None,
+            Sampling::Sample(r) => Some(r.clone()),
+        }
+    }
+
+    /// A sampling from a saved generator ([`Sampling::generator`]).
+    pub fn from_generator(g: Option<Rng>) -> Self {
+        g.map_or(Sampling::Greedy, Sampling::Sample)
+    }
+
     /// Picks an action from probabilities.
     pub fn pick(&mut self, p: &[f32]) -> u8 {
         match self {
@@ -136,18 +150,6 @@ pub struct LearnedEgo {
     hidden: Vec<f32>,
     probs: Vec<[f32; N_ACTIONS]>,
     /// The critic's value of each world's last acted state.
-    values: Vec<f32>,
-    obs: Vec<f32>,
-}
-
-/// A [`LearnedEgo`]'s state besides its weights ([`Policy::state`]).
-#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
-pub struct EgoState {
-    sampling: Sampling,
-    tracker: TraitTracker,
-    labels: LabelTracker,
-    hidden: Vec<f32>,
-    probs: Vec<[f32; N_ACTIONS]>,
     values: Vec<f32>,
     obs: Vec<f32>,
 }
@@ -239,7 +241,7 @@ impl Policy for LearnedEgo {
 
     fn state(&self) -> Option<PolicyState> {
         Some(PolicyState::LearnedEgo(EgoState {
-            sampling: self.sampling.clone(),
+            sampler: self.sampling.generator(),
             tracker: self.tracker.clone(),
             labels: self.labels.clone(),
             hidden: self.hidden.clone(),
@@ -251,7 +253,10 @@ impl Policy for LearnedEgo {
 
     fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
         let PolicyState::LearnedEgo(s) = state else {
-            return Err(wrong_state(&self.name, &state));
+            return Err(AgentError::State {
+                name: self.name.clone(),
+                reason: state.wrong_kind(),
+            });
         };
         let n = s.probs.len();
         let h = self.model.policy.hidden();
@@ -266,7 +271,7 @@ impl Policy for LearnedEgo {
                 ),
             });
         }
-        self.sampling = s.sampling;
+        self.sampling = Sampling::from_generator(s.sampler);
         self.tracker = s.tracker;
         self.labels = s.labels;
         self.hidden = s.hidden;

@@ -16,7 +16,8 @@
 //! Weights live under `policy.` in the checkpoint.
 
 use super::learned_ego::Sampling;
-use super::{AgentError, Policy, PolicyState, Role, check_out, wrong_state};
+use super::policy_state::{PolicyState, SocialState};
+use super::{AgentError, Policy, Role, check_out};
 use crate::nets::checkpoint;
 use crate::nets::inputs::social_inputs;
 use crate::nets::policy_net::{HeadKind, PolicyNet, PolicyNetConfig};
@@ -201,19 +202,6 @@ pub struct LearnedSocial {
     probs: Vec<[f32; N_ACTIONS]>,
     /// Every slot's observation and β at the last call, reused between
     /// calls (only the rows driven are written and read).
-    obs: Vec<f32>,
-    betas: Vec<f32>,
-    n: usize,
-}
-
-/// A [`LearnedSocial`]'s state besides its networks ([`Policy::state`]).
-#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
-pub struct SocialState {
-    sampling: Sampling,
-    per_world: Vec<Rng>,
-    hidden: Vec<f32>,
-    live: Vec<bool>,
-    probs: Vec<[f32; N_ACTIONS]>,
     obs: Vec<f32>,
     betas: Vec<f32>,
     n: usize,
@@ -455,7 +443,7 @@ impl Policy for LearnedSocial {
 
     fn state(&self) -> Option<PolicyState> {
         Some(PolicyState::LearnedSocial(SocialState {
-            sampling: self.sampling.clone(),
+            sampler: self.sampling.generator(),
             per_world: self.per_world.clone(),
             hidden: self.hidden.clone(),
             live: self.live.clone(),
@@ -468,7 +456,10 @@ impl Policy for LearnedSocial {
 
     fn set_state(&mut self, state: PolicyState) -> Result<(), AgentError> {
         let PolicyState::LearnedSocial(s) = state else {
-            return Err(wrong_state(&self.name, &state));
+            return Err(AgentError::State {
+                name: self.name.clone(),
+                reason: state.wrong_kind(),
+            });
         };
         let h = self.nets.first().map_or(0, |s| s.net.hidden());
         let cars = s.n * MAX_SOCIAL;
@@ -487,7 +478,7 @@ impl Policy for LearnedSocial {
                 ),
             });
         }
-        self.sampling = s.sampling;
+        self.sampling = Sampling::from_generator(s.sampler);
         self.per_world = s.per_world;
         self.hidden = s.hidden;
         self.live = s.live;

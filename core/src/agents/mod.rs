@@ -17,6 +17,7 @@ pub mod learned_social;
 pub mod loader;
 pub mod plan;
 pub mod planner;
+pub mod policy_state;
 pub mod shield;
 pub mod trait_tracker;
 
@@ -27,10 +28,11 @@ pub use beta_filter::{BetaFilter, BetaFilterConfig};
 pub use builtin::{ConstantPolicy, RandomPolicy};
 pub use ego_plan::ego_plan;
 pub use label_tracker::LabelTracker;
-pub use learned_ego::{EgoModel, EgoModelConfig, EgoState, LearnedEgo, Sampling};
-pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet, SocialState};
+pub use learned_ego::{EgoModel, EgoModelConfig, LearnedEgo, Sampling};
+pub use learned_social::{LearnedSocial, SocialModelConfig, SocialNet};
 pub use loader::{load_policy, load_social_set};
 pub use planner::{CausalPlanner, PlanLibrary, PlannerConfig};
+pub use policy_state::{EgoState, PolicyState, SocialState};
 pub use shield::{Shield, Shielded};
 pub use trait_tracker::TraitTracker;
 
@@ -89,23 +91,6 @@ pub enum AgentError {
     },
 }
 
-/// What decides how a policy acts from here on besides its weights: its
-/// recurrent states, trait trackers and action samplers. A training run
-/// keeps it in its resume state, so that a run killed and resumed acts
-/// exactly as one that was never stopped.
-#[derive(serde::Serialize, serde::Deserialize, Clone, Debug)]
-#[non_exhaustive]
-pub enum PolicyState {
-    /// A policy whose actions depend on the worlds alone.
-    Stateless,
-    /// A [`RandomPolicy`]'s generator.
-    Random(crate::rng::Rng),
-    /// A [`LearnedEgo`]'s state.
-    LearnedEgo(learned_ego::EgoState),
-    /// A [`LearnedSocial`]'s state.
-    LearnedSocial(learned_social::SocialState),
-}
-
 /// Something that chooses actions.
 pub trait Policy: Send {
     /// A short human-readable name.
@@ -162,17 +147,6 @@ pub trait Policy: Send {
             name: self.name().to_string(),
             reason: "this policy keeps no state that can be saved".into(),
         })
-    }
-}
-
-/// The error for a state of another kind of policy.
-pub(crate) fn wrong_state(name: &str, state: &PolicyState) -> AgentError {
-    AgentError::State {
-        name: name.to_string(),
-        reason: format!("it is a state of another kind of policy ({state:?})")
-            .chars()
-            .take(120)
-            .collect(),
     }
 }
 

@@ -188,30 +188,9 @@ pub fn pretrain_vae(args: &PretrainVaeArgs) -> Result<()> {
     let varmap = VarMap::new();
     let vae = Vae::new(cfg.clone(), VarBuilder::from_varmap(&varmap, DType::F32, &device))?;
     seeded_init(&varmap, args.seed)?;
-    let named: Vec<(String, candle_core::Var)> = match varmap.data().lock() {
-        Ok(d) => d.iter().map(|(n, v)| (n.clone(), v.clone())).collect(),
-        Err(_) => bail!("the VAE's variables are poisoned"),
-    };
-    let mut opt = AdamW::new(
-        named,
-        AdamWConfig {
-            lr: args.lr,
-            weight_decay: args.weight_decay,
-            ..AdamWConfig::default()
-        },
-    )?;
     let mut rng = Rng::new(args.seed ^ 0x7ae1);
     let mut order: Vec<usize> = (0..train.len()).collect();
-    let (first_epoch, prior_wall) = match args.resume {
-        true => match super::resume::restore(&args.out_dir, &args.name, &cfg, &mut opt, &mut rng, &mut order)? {
-            Some((done, wall)) => {
-                println!("resuming {} after epoch {done}", args.name);
-                (done, wall)
-            }
-            None => resume(args, &cfg, &varmap)?,
-        },
-        false => (0, 0.0),
-    };
+    let (mut opt, first_epoch, prior_wall) = start_or_resume(args, &cfg, &varmap, &mut rng, &mut order)?;
     let csv_path = args.reports.join(format!("{}_train.csv", args.name));
     let mut csv = open_log(args, &csv_path, first_epoch)?;
 
@@ -302,6 +281,41 @@ fn load_windows(args: &PretrainVaeArgs) -> Result<(WindowSet, WindowSet)> {
         heldout.len()
     );
     Ok((train, heldout))
+}
+
+/// The optimiser, and the epochs done and the wall time so far: with
+/// `--resume`, from the resume state (the weights, the moments, `rng` and
+/// `order` too), else from the checkpoint alone ([`resume`]); fresh otherwise.
+fn start_or_resume(
+    args: &PretrainVaeArgs,
+    cfg: &VaeConfig,
+    varmap: &VarMap,
+    rng: &mut Rng,
+    order: &mut Vec<usize>,
+) -> Result<(AdamW, usize, f64)> {
+    let named: Vec<(String, candle_core::Var)> = match varmap.data().lock() {
+        Ok(d) => d.iter().map(|(n, v)| (n.clone(), v.clone())).collect(),
+        Err(_) => bail!("the VAE's variables are poisoned"),
+    };
+    let mut opt = AdamW::new(
+        named,
+        AdamWConfig {
+            lr: args.lr,
+            weight_decay: args.weight_decay,
+            ..AdamWConfig::default()
+        },
+    )?;
+    if !args.resume {
+        return Ok((opt, 0, 0.0));
+    }
+    let (done, wall) = match super::resume::restore(&args.out_dir, &args.name, cfg, &mut opt, rng, order)? {
+        Some((done, wall)) => {
+            println!("resuming {} after epoch {done}", args.name);
+            (done, wall)
+        }
+        None => resume(args, cfg, varmap)?,
+    };
+    Ok((opt, done, wall))
 }
 
 /// With `--resume` and a checkpoint of the same config but no resume state
