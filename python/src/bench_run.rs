@@ -48,7 +48,8 @@ impl BenchRun {
     /// them, with the ego's latents from the trait inference of checkpoint
     /// `latents` (default: none).
     #[new]
-    #[pyo3(signature = (social, episodes, seed, con_prob=0.75, latents=None, checkpoints=None))]
+    #[pyo3(signature = (social, episodes, seed, con_prob=0.75, latents=None, checkpoints=None, beta=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         social: &str,
@@ -57,6 +58,7 @@ impl BenchRun {
         con_prob: f64,
         latents: Option<&str>,
         checkpoints: Option<PathBuf>,
+        beta: Option<f64>,
     ) -> PyResult<Self> {
         if episodes == 0 {
             return Err(bad("episodes must be at least 1"));
@@ -67,7 +69,10 @@ impl BenchRun {
             seed,
             con_prob,
         };
-        let (cfg, social_policy) = crate::eval::evaluation_scenario(&set, social, &store)?;
+        let (cfg, social_policy) = match beta {
+            None => crate::eval::evaluation_scenario(&set, social, &store)?,
+            Some(b) => dial_scenario(&set, social, b, &store)?,
+        };
         let run = EpisodeRun::new(&cfg, episodes, seed, PARALLEL).map_err(value_err)?;
         let n = run.worlds().len();
         let traits = latents.map(|name| Traits::load(name, &store, n)).transpose()?;
@@ -232,17 +237,38 @@ pub fn plot_cross_eval(
     plot_bars(&bars, &ceilings, &causal, title, &path).map_err(value_err)
 }
 
-/// The shipped report `name` (`cross_eval.csv`, `cross_eval_seeds_summary.csv`
-/// or `oracle.csv`) as it was when the extension was built: the shipped
-/// egos' rows and the ceilings a benchmark shows beside a new driver.
+/// A cell of the dial (`tjunction-policies dial`): every social car driven
+/// by the learned driver `policy` (meta, meta_wo_guides, a2c, guides) at the
+/// fixed β `beta`, sampling as `dial` does.
+fn dial_scenario(
+    set: &EpisodeSet,
+    policy: &str,
+    beta: f64,
+    store: &Store,
+) -> PyResult<(tjunction_core::sim::ScenarioConfig, Option<Box<dyn Policy>>)> {
+    let mut cfg = set.scenario();
+    let read = |n: &str| store.read(n);
+    let sampling = tjunction_policies::eval::dial::dial_sampling(set.seed, false);
+    let (mix, p) = tjunction_policies::eval::dial::fixed_beta_driver_from(policy, beta, &read, sampling)
+        .map_err(value_err)?
+        .ok_or_else(|| bad(format!("the dial's `{policy}` has no driver at β = {beta}")))?;
+    cfg.social = mix;
+    cfg.validate().map_err(value_err)?;
+    Ok((cfg, Some(p)))
+}
+
+/// The shipped report `name` (`cross_eval.csv`, `cross_eval_seeds_summary.csv`,
+/// `oracle.csv` or `dial.csv`) as it was when the extension was built: the
+/// shipped egos' rows and the ceilings a benchmark shows beside a new driver.
 #[pyfunction]
 pub fn shipped_report(name: &str) -> PyResult<&'static str> {
     match name {
         "cross_eval.csv" => Ok(include_str!("../../policies/reports/cross_eval.csv")),
         "cross_eval_seeds_summary.csv" => Ok(include_str!("../../policies/reports/cross_eval_seeds_summary.csv")),
         "oracle.csv" => Ok(include_str!("../../policies/reports/oracle.csv")),
+        "dial.csv" => Ok(include_str!("../../policies/reports/dial.csv")),
         other => Err(bad(format!(
-            "no shipped report `{other}` (shipped: cross_eval.csv, cross_eval_seeds_summary.csv, oracle.csv)"
+            "no shipped report `{other}` (shipped: cross_eval.csv, cross_eval_seeds_summary.csv, oracle.csv, dial.csv)"
         ))),
     }
 }

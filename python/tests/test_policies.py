@@ -99,16 +99,21 @@ def test_the_ego_plan_is_an_ego_by_name(tmp_path):
 
 def test_benchmark_gives_a_shipped_ego_its_row_and_any_callable_the_evaluators_episodes(repo_root, tmp_path):
     # A shipped ego through the benchmark: its cell of cross_eval.csv, digit for digit.
-    r = tjunction.benchmark("ego_liu2022", sets=["idm"], progress=False)
+    r = tjunction.benchmark("ego_liu2022", sets=["idm"], dial=[-1.0, 2.0], progress=False)
     row = _cross_eval_row(repo_root, "liu2022", "idm")
     assert r.to_csv().splitlines()[1] == ",".join(row[k] for k in ("ego", "social", "success", "collision", "timeout", "ood"))
     assert r.rows[0]["success_lo"] < r.rows[0]["success"] < r.rows[0]["success_hi"]
+    # Its dial: the meta-policy's cars all at one β, the rows of dial.csv digit for digit.
+    shipped = (repo_root / "policies" / "reports" / "dial.csv").read_text().splitlines()
+    want = [l for l in shipped if l.startswith("meta,liu2022,-1,") or l.startswith("meta,liu2022,2,")]
+    assert r.dial_to_csv().splitlines()[1:] == want, (r.dial_to_csv(), want)
+    assert "| liu2022 | " in r.to_markdown().split("The dial")[1]
     # An ego that reads latent traits, among learned cars, through its Python Policy: its cell too.
-    ours = tjunction.benchmark("ego_ours", sets=["meta"], progress=False)
+    ours = tjunction.benchmark("ego_ours", sets=["meta"], dial=False, progress=False)
     row = _cross_eval_row(repo_root, "ours", "meta")
     assert ours.to_csv().splitlines()[1] == ",".join(row[k] for k in ("ego", "social", "success", "collision", "timeout", "ood"))
     # A numpy driver that always goes gets the built-in `fast` ego's numbers.
-    fast = tjunction.benchmark(lambda obs: np.full(len(obs["self"]), 2), sets=["idm", "meta"], episodes=30, name="numpy_fast", progress=False)
+    fast = tjunction.benchmark(lambda obs: np.full(len(obs["self"]), 2), sets=["idm", "meta"], episodes=30, name="numpy_fast", dial=False, progress=False)
     for row in fast.rows:
         ref = tjunction.evaluate("fast", row["social"], episodes=30)
         assert [row[k] for k in ("success", "collision", "timeout")] == [ref[k]["p"] for k in ("success", "collision", "timeout")]
@@ -135,3 +140,5 @@ def test_benchmark_refuses_tuned_seeds_and_bad_actions():
         tjunction.benchmark(lambda obs: np.full(len(obs["self"]), 7), sets=["idm"], episodes=1, progress=False)
     with pytest.raises(ValueError, match="unknown social sets"):
         tjunction.benchmark("ego_liu2022", sets=["nope"])
+    with pytest.raises(ValueError, match="dial β"):
+        tjunction.benchmark("ego_liu2022", sets=["idm"], dial=[float("nan")])

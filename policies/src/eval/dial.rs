@@ -13,7 +13,7 @@
 //! per ego) into the report directory.
 
 use crate::checkpoint;
-use crate::drivers::{GUIDE_BETAS, a2c_name, load_social_net};
+use crate::drivers::{GUIDE_BETAS, ReadCheckpoint, a2c_name, social_net_from};
 use crate::eval::cross_eval::ego_checkpoint;
 use crate::eval::ego::ego_policy;
 use crate::eval::episodes::{EpisodeSet, EvalResult, Rate};
@@ -218,21 +218,43 @@ pub fn fixed_beta_driver_with(
     dir: &Path,
     sampling: Sampling,
 ) -> Result<Option<(SocialMix, Box<dyn Policy>)>> {
+    fixed_beta_driver_from(policy, beta, &|n| checkpoint::read(dir, n), sampling)
+}
+
+/// How the dial's cars pick their actions for the episodes of base `seed`:
+/// their most likely action (`greedy`), or a draw from a generator of that
+/// base (what `dial` and the benchmark's dial use).
+pub fn dial_sampling(seed: u64, greedy: bool) -> Sampling {
+    if greedy {
+        Sampling::Greedy
+    } else {
+        Sampling::Sample(Rng::new(derive_seed(seed, 0xD1A1) ^ 0xD1A1_5EED))
+    }
+}
+
+/// [`fixed_beta_driver_with`] with its checkpoints from any source (the
+/// Python package's are held in memory).
+pub fn fixed_beta_driver_from(
+    policy: &str,
+    beta: f64,
+    read: &ReadCheckpoint,
+    sampling: Sampling,
+) -> Result<Option<(SocialMix, Box<dyn Policy>)>> {
     validate_beta(beta).with_context(|| format!("β {beta} of the dial"))?;
     let net = match policy {
-        "meta" => load_social_net(dir, "social_meta", "social_meta")?,
-        "meta_wo_guides" => load_social_net(dir, "social_meta_wo_guides", "social_meta")?,
+        "meta" => social_net_from(read, "social_meta", "social_meta")?,
+        "meta_wo_guides" => social_net_from(read, "social_meta_wo_guides", "social_meta")?,
         "a2c" => {
             if beta.fract() != 0.0 {
                 return Ok(None);
             }
-            load_social_net(dir, &a2c_name(beta as i32), "social_a2c")?
+            social_net_from(read, &a2c_name(beta as i32), "social_a2c")?
         }
         "guides" => {
             if !GUIDE_BETAS.contains(&beta) {
                 return Ok(None);
             }
-            load_social_net(dir, "social_guides", "social_guides")?
+            social_net_from(read, "social_guides", "social_guides")?
         }
         _ => anyhow::bail!(
             "unknown dial driver `{policy}` (available: {})",
@@ -258,11 +280,7 @@ fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
     let mut cfg = args.set.scenario();
     let mut social: Option<Box<dyn Policy>> = None;
     if let Some(b) = t.beta {
-        let sampling = if args.greedy {
-            Sampling::Greedy
-        } else {
-            Sampling::Sample(Rng::new(derive_seed(args.set.seed, 0xD1A1) ^ 0xD1A1_5EED))
-        };
+        let sampling = dial_sampling(args.set.seed, args.greedy);
         let (mix, p) = fixed_beta_driver_with(&t.policy, b, &args.checkpoints, sampling)?
             .ok_or_else(|| anyhow::anyhow!("`{}` has no driver at β = {b}", t.policy))?;
         cfg.social = mix;

@@ -41,6 +41,12 @@ PAPER_SETS = ("idm", "meta", "meta_wo_guides", "a2c_u-1_3", "meta_u-3_3", "a2c_u
 COLUMNS = ("ego", "social", "success", "collision", "timeout", "ood")
 """The columns of ``cross_eval.csv``."""
 
+DIAL_COLUMNS = ("policy", "ego", "beta", "success", "collision", "timeout")
+"""The columns of ``dial.csv``."""
+
+DIAL_BETAS = (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0)
+"""The β the dial turns through by default (``tjunction-policies dial``'s)."""
+
 
 def _reference(name: str, reports: str | None) -> str:
     if reports is None:
@@ -133,6 +139,25 @@ class BenchmarkResult:
     ceilings: dict[str, dict[str, float]] = field(default_factory=dict)
     seed: int = 0
     episodes: int = 0
+    #: The dial: one dict per β (``ego``, ``policy``, ``beta``, the rates
+    #: with their intervals, ``episodes``), every car at that β.
+    dial: list[dict] = field(default_factory=list)
+    #: The shipped egos' dial rows (``dial.csv``) of the same driver.
+    dial_reference: list[dict] = field(default_factory=list)
+
+    def dial_to_csv(self, path: str | None = None) -> str:
+        """The dial's rows in the schema of ``dial.csv``; written to ``path``
+        if given."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(DIAL_COLUMNS)
+        for r in self.dial:
+            w.writerow([r["policy"], r["ego"], f"{r['beta']:g}", f"{r['success']:.3f}", f"{r['collision']:.3f}", f"{r['timeout']:.3f}"])
+        text = buf.getvalue()
+        if path is not None:
+            with open(path, "w") as f:
+                f.write(text)
+        return text
 
     def to_csv(self, path: str | None = None) -> str:
         """The rows in the schema of ``cross_eval.csv`` (rates with three
@@ -167,6 +192,18 @@ class BenchmarkResult:
             c = self.ceilings.get(kind, {})
             if c:
                 lines.append(f"| {kind} (success) | " + " | ".join(f"{c[s]:.3f}" if s in c else "" for s in sets) + " |")
+        if self.dial:
+            policy = self.dial[0]["policy"]
+            betas = [r["beta"] for r in self.dial]
+            lines += ["", f"The dial: success / collision / timeout with every car driven by `{policy}` at one β.", ""]
+            lines += ["| ego \\ β | " + " | ".join(f"{b:g}" for b in betas) + " |", "|---|" + "---|" * len(betas)]
+            rows = {self.dial[0]["ego"]: {r["beta"]: r for r in self.dial}}
+            for r in self.dial_reference:
+                if r["policy"] == policy:
+                    rows.setdefault(r["ego"], {})[r["beta"]] = r
+            for ego, by_beta in rows.items():
+                cells = [f"{by_beta[b]['success']:.3f} / {by_beta[b]['collision']:.3f} / {by_beta[b]['timeout']:.3f}" if b in by_beta else "" for b in betas]
+                lines.append(f"| {ego} | " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
     def plot(self, path: str) -> None:
@@ -192,6 +229,8 @@ def benchmark(
     checkpoints: str | None = None,
     reports: str | None = None,
     progress: bool = True,
+    dial: bool | list[float] = True,
+    dial_policy: str = "meta",
 ) -> BenchmarkResult:
     """Runs ``driver`` (see the module's documentation) over ``episodes``
     evaluation episodes of each social set of ``sets`` (``"paper"``: the
@@ -206,7 +245,12 @@ def benchmark(
     needs them gets its own). ``checkpoints`` is where social drivers and
     the driver's checkpoint are read (default: the shipped ones),
     ``reports`` where the reference rows are (default: the shipped
-    reports). A progress line goes to stderr unless ``progress=False``."""
+    reports). A progress line goes to stderr unless ``progress=False``.
+
+    ``dial`` turns the β dial as ``tjunction-policies dial`` does: the
+    driver among cars all driven by ``dial_policy`` (``meta``,
+    ``meta_wo_guides``, ``a2c``) at one fixed β, ``episodes`` episodes per
+    β (``True``: β = −3, −2, …, 3; a list: those; ``False``: no dial)."""
     if seed is None:
         seed = _core.LAYOUT["EVAL_SEED_BASE"]
     seed = int(seed)
@@ -224,38 +268,27 @@ def benchmark(
     unknown = [s for s in set_list if s not in PAPER_SETS]
     if unknown or not set_list:
         raise ValueError(f"unknown social sets {unknown} (available: {', '.join(PAPER_SETS)})")
+    betas = DIAL_BETAS if dial is True else ([] if dial is False else [float(b) for b in dial])
+    if any(not -10.0 <= b <= 10.0 for b in betas):
+        raise ValueError(f"dial β {betas} out of range: each must be within [-10, 10]")
     d = _resolve(driver, name, trained_on, latents, checkpoints)
     rows = []
     for social in set_list:
-        t0 = time.perf_counter()
-        run = _core.BenchRun(social, episodes, seed, 0.75, d.latents, checkpoints)
-        b = run.buffers()
-        n = run.num_worlds
-        obs = ego_views(b["obs"], b["latents"] if d.latents else None, n)
-        first = b["first"]
-        shown = -1
-        while not run.done():
-            run.observe()
-            actions = _actions(d.act(obs, first.copy()), n)
-            run.step(actions)
-            if progress:
-                k = run.finished()
-                if k != shown and (k - shown >= max(1, episodes // 50) or k == episodes):
-                    shown = k
-                    print(f"\rbenchmark {d.name} vs {social}: {k}/{episodes} episodes", end="", file=sys.stderr, flush=True)
-        if progress:
-            print(file=sys.stderr)
-        r = run.result()
+        r, wall = _run_cell(d, _core.BenchRun(social, episodes, seed, 0.75, d.latents, checkpoints), f"vs {social}", episodes, progress)
         row = {"ego": d.name, "social": social}
         for k in ("success", "collision", "timeout"):
             row.update(_rate_cols(k, r[k]))
-        row.update(
-            ood=social not in d.trained_on,
-            mean_time_to_goal_s=r["mean_time_to_goal_s"],
-            episodes=r["episodes"],
-            wall_s=time.perf_counter() - t0,
-        )
+        row.update(ood=social not in d.trained_on, mean_time_to_goal_s=r["mean_time_to_goal_s"], episodes=r["episodes"], wall_s=wall)
         rows.append(row)
+    dial_rows = []
+    for beta in betas:
+        run = _core.BenchRun(dial_policy, episodes, seed, 0.75, d.latents, checkpoints, beta)
+        r, wall = _run_cell(d, run, f"dial {dial_policy} at β={beta:g}", episodes, progress)
+        row = {"ego": d.name, "policy": dial_policy, "beta": beta}
+        for k in ("success", "collision", "timeout"):
+            row.update(_rate_cols(k, r[k]))
+        row.update(episodes=r["episodes"], wall_s=wall)
+        dial_rows.append(row)
     reference = [
         {"ego": r["ego"], "social": r["social"], "success": float(r["success"]), "collision": float(r["collision"]), "timeout": float(r["timeout"]), "ood": r["ood"] == "1"}
         for r in csv.DictReader(io.StringIO(_reference("cross_eval.csv", reports)))
@@ -263,4 +296,29 @@ def benchmark(
     ceilings: dict[str, dict[str, float]] = {}
     for r in csv.DictReader(io.StringIO(_reference("oracle.csv", reports))):
         ceilings.setdefault(r["kind"], {})[r["social"]] = float(r["success"])
-    return BenchmarkResult(rows=rows, reference=reference, ceilings=ceilings, seed=seed, episodes=episodes)
+    dial_reference = [
+        {"ego": r["ego"], "policy": r["policy"], "beta": float(r["beta"]), "success": float(r["success"]), "collision": float(r["collision"]), "timeout": float(r["timeout"])}
+        for r in csv.DictReader(io.StringIO(_reference("dial.csv", reports)))
+    ] if betas else []
+    return BenchmarkResult(rows=rows, reference=reference, ceilings=ceilings, seed=seed, episodes=episodes, dial=dial_rows, dial_reference=dial_reference)
+
+
+def _run_cell(d: _Driver, run, what: str, episodes: int, progress: bool) -> tuple[dict, float]:
+    """Drives ``run``'s episodes with ``d``; its result and wall time."""
+    t0 = time.perf_counter()
+    b = run.buffers()
+    n = run.num_worlds
+    obs = ego_views(b["obs"], b["latents"] if d.latents else None, n)
+    first = b["first"]
+    shown = -1
+    while not run.done():
+        run.observe()
+        run.step(_actions(d.act(obs, first.copy()), n))
+        if progress:
+            k = run.finished()
+            if k != shown and (k - shown >= max(1, episodes // 50) or k == episodes):
+                shown = k
+                print(f"\rbenchmark {d.name} {what}: {k}/{episodes} episodes", end="", file=sys.stderr, flush=True)
+    if progress:
+        print(file=sys.stderr)
+    return run.result(), time.perf_counter() - t0
