@@ -52,7 +52,10 @@ class BenchRun:
         con_prob: float = 0.75,
         latents: str | None = None,
         checkpoints: _Path | None = None,
-    ) -> None: ...
+        beta: float | None = None,
+    ) -> None:
+        """With ``beta``: a cell of the dial, every car driven by the learned driver ``social`` (meta,
+        meta_wo_guides, a2c, guides) at that β."""
     @property
     def num_worlds(self) -> int: ...
     def buffers(self) -> dict[str, np.ndarray]:
