@@ -130,6 +130,29 @@ pub fn load<M: serde::de::DeserializeOwned>(dir: &Path, name: &str) -> Result<Op
     Ok(Some(Loaded { tensors, meta, run }))
 }
 
+/// The run's state as bytes, or `None` (with a warning, once per run, in
+/// `warned`) when a driver of the run keeps a state it cannot save (`Err`
+/// with its name): the run then resumes with fresh worlds, as before run
+/// states were kept.
+pub fn encode_or_warn<T: serde::Serialize>(
+    state: std::result::Result<T, String>,
+    name: &str,
+    warned: &mut bool,
+) -> Result<Option<Vec<u8>>> {
+    match state {
+        Ok(s) => encode(&s).map(Some),
+        Err(driver) => {
+            if !std::mem::replace(warned, true) {
+                eprintln!(
+                    "warning: `{driver}` keeps no state that can be saved: if `{name}` is killed, it resumes with fresh \
+                     worlds and ends with other weights than a run never stopped"
+                );
+            }
+            Ok(None)
+        }
+    }
+}
+
 /// The run's state as bytes (see [`decode`]).
 pub fn encode<T: serde::Serialize>(state: &T) -> Result<Vec<u8>> {
     bincode::serialize(state).context("encoding the run's state")
@@ -178,6 +201,15 @@ mod tests {
         std::fs::write(&w, &bytes[..bytes.len() / 2]).unwrap();
         let err = format!("{:#}", load::<Meta>(dir.path(), "x").err().unwrap());
         assert!(err.contains("x.resume.safetensors"), "{err}");
+    }
+
+    #[test]
+    fn a_run_whose_driver_cannot_save_its_state_saves_none_and_warns_once() {
+        let mut warned = false;
+        let none = encode_or_warn::<u8>(Err("ego_plan".into()), "s", &mut warned).unwrap();
+        assert!(none.is_none() && warned);
+        let some = encode_or_warn(Ok(7u8), "s", &mut warned).unwrap();
+        assert_eq!(decode::<u8>(&some.unwrap(), "s").unwrap(), 7);
     }
 
     #[test]

@@ -146,28 +146,24 @@ struct ShardState {
 }
 
 impl EgoCollector {
-    /// Its state now, between two rollouts.
-    pub fn state(&self) -> Result<CollectorState> {
-        let shards =
-            self.shards
-                .iter()
-                .map(|s| {
-                    let social_policy = match &s.social_policy {
-                        Some(p) => Some(p.state().ok_or_else(|| {
-                            anyhow::anyhow!("the social drivers `{}` cannot save their state", p.name())
-                        })?),
-                        None => None,
-                    };
-                    Ok(ShardState {
-                        env: s.env.clone(),
-                        tracker: s.tracker.clone(),
-                        hidden: s.hidden.clone(),
-                        rng: s.rng.clone(),
-                        social_policy,
-                        labels: s.labels.clone(),
-                    })
-                })
-                .collect::<Result<Vec<_>>>()?;
+    /// Its state now, between two rollouts; `Err` with the social drivers'
+    /// name if they keep a state they cannot save.
+    pub fn state(&self) -> Result<CollectorState, String> {
+        let mut shards = Vec::with_capacity(self.shards.len());
+        for s in &self.shards {
+            let social_policy = match &s.social_policy {
+                Some(p) => Some(p.state().ok_or_else(|| p.name().to_string())?),
+                None => None,
+            };
+            shards.push(ShardState {
+                env: s.env.clone(),
+                tracker: s.tracker.clone(),
+                hidden: s.hidden.clone(),
+                rng: s.rng.clone(),
+                social_policy,
+                labels: s.labels.clone(),
+            });
+        }
         Ok(CollectorState {
             shards,
             labels: self.labels.clone(),

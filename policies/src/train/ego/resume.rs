@@ -44,12 +44,18 @@ pub fn cut_off(dir: &Path, name: &str, target: u64, seed: u64) -> bool {
 
 /// Writes the resume state: the weights, the optimisers' moments, `meta`
 /// and the run's state `run` (its collector and samplers, encoded).
-pub(crate) fn save_resume(dir: &Path, name: &str, tr: &EgoTrainer, meta: &ResumeMeta, run: &[u8]) -> Result<()> {
+pub(crate) fn save_resume(
+    dir: &Path,
+    name: &str,
+    tr: &EgoTrainer,
+    meta: &ResumeMeta,
+    run: Option<&[u8]>,
+) -> Result<()> {
     let mut tensors = tr.opt.state();
     if let Some(l) = &tr.labels {
         l.save_state(&mut tensors);
     }
-    crate::train::resume::save(dir, name, &tr.vars, tensors, meta, Some(run))
+    crate::train::resume::save(dir, name, &tr.vars, tensors, meta, run)
 }
 
 /// Restores the weights and the optimisers' moments from the resume state,

@@ -92,6 +92,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     let start = Instant::now();
     let wall0 = meta.wall_time_s;
     let mut times = UpdateTimes::default();
+    let mut warned = false;
     while meta.updates < total_updates {
         let frac = meta.updates as f64 / total_updates as f64;
         let (stats, sup) = update(
@@ -116,21 +117,22 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
         if !(checkpoint_due || validation_due) {
             continue;
         }
-        let run = resume::encode(&RunState {
-            collector: col.state()?,
+        let state = col.state().map(|collector| RunState {
+            collector,
             ppo_rng: rng.clone(),
             recent: recent.0.clone(),
-        })?;
+        });
+        let run = resume::encode_or_warn(state, &args.name, &mut warned)?;
         if checkpoint_due {
             // With selection, the last weights are not what the run ships:
             // a checkpoint of them at the full budget would pass for finished.
             if !(args.select.active() && meta.updates == total_updates) {
                 write_checkpoint(args, &tr, &meta, serde_json::Value::Null)?;
             }
-            save_resume(&args.checkpoints, &args.name, &tr, &meta, &run)?;
+            save_resume(&args.checkpoints, &args.name, &tr, &meta, run.as_deref())?;
         }
         if validation_due {
-            validate(args, &cfg, &tr, &mut meta, &bar, &run)?;
+            validate(args, &cfg, &tr, &mut meta, &bar, run.as_deref())?;
         }
     }
     bar.finish();
@@ -433,7 +435,7 @@ fn validate(
     tr: &EgoTrainer,
     meta: &mut ResumeMeta,
     bar: &ProgressBar,
-    run: &[u8],
+    run: Option<&[u8]>,
 ) -> Result<()> {
     let (vcfg, mut vsocial) = validation_set(args, cfg)?;
     let (r, _) = greedy_eval_with(

@@ -300,18 +300,16 @@ struct SocialShardState {
 }
 
 impl SocialCollector {
-    /// Its state now, between two batches.
-    pub fn state(&self) -> Result<SocialCollectorState> {
+    /// Its state now, between two batches; `Err` with the ego's name if the
+    /// ego keeps a state it cannot save (a planner).
+    pub fn state(&self) -> Result<SocialCollectorState, String> {
         let shards = self
             .shards
             .iter()
             .map(|s| {
                 Ok(SocialShardState {
                     env: s.env.clone(),
-                    ego: s
-                        .ego
-                        .state()
-                        .ok_or_else(|| anyhow::anyhow!("the ego `{}` cannot save its state", s.ego.name()))?,
+                    ego: s.ego.state().ok_or_else(|| s.ego.name().to_string())?,
                     hidden: s.hidden.clone(),
                     teacher_hidden: s.teacher.as_ref().map(|t| t.hidden.clone()),
                     rng: s.rng.clone(),
@@ -319,7 +317,7 @@ impl SocialCollector {
                     asm: s.asm.clone(),
                 })
             })
-            .collect::<Result<Vec<_>>>()?;
+            .collect::<Result<Vec<_>, String>>()?;
         Ok(SocialCollectorState { shards })
     }
 

@@ -176,6 +176,7 @@ pub(crate) fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
         meta::regulariser(logits, &weight, &guide, valid, count, w_reg)
     };
     let mut ppo_cfg = job.ppo.clone();
+    let mut warned = false;
     let start = Instant::now();
     let wall_before = state.wall_time_s;
     while state.samples < job.samples {
@@ -212,14 +213,14 @@ pub(crate) fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             job.samples,
         )?;
         if state.updates.is_multiple_of(c.checkpoint_every as u64) {
-            let run = run_state(&col, &rng)?;
-            save(c, &job, &m, &mut state, serde_json::Value::Null, &run)?;
+            let run = run_state(&col, &rng, &job.name, &mut warned)?;
+            save(c, &job, &m, &mut state, serde_json::Value::Null, run.as_deref())?;
         }
     }
     bar.finish_and_clear();
     state.wall_time_s = wall_before + start.elapsed().as_secs_f64();
-    let run = run_state(&col, &rng)?;
-    finish(c, &job, &m, &mut state, &csv_path, &run)
+    let run = run_state(&col, &rng, &job.name, &mut warned)?;
+    finish(c, &job, &m, &mut state, &csv_path, run.as_deref())
 }
 
 /// What decides a stage from an update boundary on besides the weights and
@@ -230,12 +231,14 @@ struct RunState {
     ppo_rng: Rng,
 }
 
-/// The run's state now, encoded for the resume state.
-fn run_state(col: &SocialCollector, rng: &Rng) -> Result<Vec<u8>> {
-    crate::train::resume::encode(&RunState {
-        collector: col.state()?,
+/// The run's state now, encoded for the resume state (`None` if the ego
+/// cannot save its state).
+fn run_state(col: &SocialCollector, rng: &Rng, name: &str, warned: &mut bool) -> Result<Option<Vec<u8>>> {
+    let state = col.state().map(|collector| RunState {
+        collector,
         ppo_rng: rng.clone(),
-    })
+    });
+    crate::train::resume::encode_or_warn(state, name, warned)
 }
 
 /// Refuses options no stage can train with.
@@ -370,12 +373,12 @@ fn save(
     m: &Model,
     state: &mut SocialResume,
     evaluation: serde_json::Value,
-    run: &[u8],
+    run: Option<&[u8]>,
 ) -> Result<()> {
     state.adam_t = m.opt.t;
     let manifest = manifest(job, &m.config, state, evaluation, c)?;
     checkpoint::save(&c.checkpoints, &m.varmap, &manifest)?;
-    crate::train::resume::save(&c.checkpoints, &job.name, &m.vars, m.opt.state(), &*state, Some(run))
+    crate::train::resume::save(&c.checkpoints, &job.name, &m.vars, m.opt.state(), &*state, run)
 }
 
 /// The last checkpoint, with the training window's evaluation, its curve and
@@ -386,7 +389,7 @@ fn finish(
     m: &Model,
     state: &mut SocialResume,
     csv_path: &std::path::Path,
-    run: &[u8],
+    run: Option<&[u8]>,
 ) -> Result<StageSummary> {
     let evaluation = window_evaluation(job, &state.lives, &state.outcomes);
     save(c, job, m, state, evaluation.clone(), run)?;
