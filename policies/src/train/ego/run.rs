@@ -78,7 +78,7 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
             recent.0 = run.recent;
         }
         None if meta.updates > 0 => eprintln!(
-            "warning: the resume state of `{}` predates saved run states: its worlds and samplers start afresh, \
+            "warning: the resume state of `{}` holds no run state (it predates them, or a driver could not save its state): its worlds and samplers start afresh, \
              so this run will not end with the weights of one never stopped",
             args.name
         ),

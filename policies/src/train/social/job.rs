@@ -142,7 +142,7 @@ pub(crate) fn run_job(c: &SocialCommon, job: Job) -> Result<StageSummary> {
             rng = run.ppo_rng;
         }
         None if state.updates > 0 => eprintln!(
-            "warning: the resume state of `{}` predates saved run states: its worlds and samplers start afresh, \
+            "warning: the resume state of `{}` holds no run state (it predates them, or a driver could not save its state): its worlds and samplers start afresh, \
              so this run will not end with the weights of one never stopped",
             job.name
         ),
