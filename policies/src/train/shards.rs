@@ -26,6 +26,16 @@ pub(crate) fn shard_layout(envs: usize, seed: u64, shards: usize, threads: usize
         .collect())
 }
 
+/// Checks that a saved collector state of `saved` shards fits a collector
+/// of `ours` (a resume with another `--rollout-shards` cannot restore it).
+pub(crate) fn check_saved_shards(saved: usize, ours: usize) -> Result<()> {
+    anyhow::ensure!(
+        saved == ours,
+        "the saved run had {saved} rollout shards, this one has {ours} (resume with the same --rollout-shards)"
+    );
+    Ok(())
+}
+
 /// The seed of shard `s` of `shards`: a single shard keeps the collector's
 /// own seed, so it replays the unsharded collector.
 fn shard_seed(seed: u64, s: usize, shards: usize) -> u64 {

@@ -173,12 +173,7 @@ impl EgoCollector {
     /// Puts back a state [`EgoCollector::state`] returned, into a collector
     /// built with the same options (shards, worlds, drivers).
     pub fn set_state(&mut self, state: CollectorState) -> Result<()> {
-        anyhow::ensure!(
-            state.shards.len() == self.shards.len(),
-            "the saved run had {} rollout shards, this one has {} (resume with the same --rollout-shards)",
-            state.shards.len(),
-            self.shards.len()
-        );
+        crate::train::shards::check_saved_shards(state.shards.len(), self.shards.len())?;
         for (s, (i, saved)) in self.shards.iter_mut().zip(state.shards.into_iter().enumerate()) {
             anyhow::ensure!(
                 saved.env.len() == s.env.len()

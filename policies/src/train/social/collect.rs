@@ -324,12 +324,7 @@ impl SocialCollector {
     /// Puts back a state [`SocialCollector::state`] returned, into a
     /// collector built with the same options.
     pub fn set_state(&mut self, state: SocialCollectorState) -> Result<()> {
-        anyhow::ensure!(
-            state.shards.len() == self.shards.len(),
-            "the saved run had {} rollout shards, this one has {} (resume with the same --rollout-shards)",
-            state.shards.len(),
-            self.shards.len()
-        );
+        crate::train::shards::check_saved_shards(state.shards.len(), self.shards.len())?;
         for (i, (s, saved)) in self.shards.iter_mut().zip(state.shards).enumerate() {
             let teacher_fits = match (&s.teacher, &saved.teacher_hidden) {
                 (Some(t), Some(h)) => t.hidden.len() == h.len(),
