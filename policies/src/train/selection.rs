@@ -35,6 +35,11 @@ pub struct SelectArgs {
     /// With `--select-from` below 1: validation episodes per candidate.
     #[arg(long, default_value_t = 1000)]
     pub select_episodes: usize,
+    /// With `--select-from` below 1: a candidate's score is its validation
+    /// success minus this weight times its collision rate (0: success alone,
+    /// the paper's protocol; 10 prices a collision as the causal planner does).
+    #[arg(long, default_value_t = 0.0)]
+    pub select_collision_weight: f64,
 }
 
 impl Default for SelectArgs {
@@ -44,6 +49,7 @@ impl Default for SelectArgs {
             select_from: 1.0,
             select_every: 100,
             select_episodes: 1000,
+            select_collision_weight: 0.0,
         }
     }
 }
@@ -55,6 +61,11 @@ impl SelectArgs {
             self.select_from > 0.0 && self.select_from <= 1.0,
             "--select-from must be in (0, 1], got {}",
             self.select_from
+        );
+        anyhow::ensure!(
+            self.select_collision_weight.is_finite() && self.select_collision_weight >= 0.0,
+            "--select-collision-weight must be finite and at least 0, got {}",
+            self.select_collision_weight
         );
         if self.active() {
             anyhow::ensure!(self.select_every > 0, "--select-every must be at least 1");
@@ -103,9 +114,16 @@ impl Candidate {
         }
     }
 
-    /// Higher success wins, then fewer collisions; a tie keeps the earlier.
-    fn beats(&self, other: &Candidate) -> bool {
-        self.success > other.success || (self.success == other.success && self.collision < other.collision)
+    /// The candidate's score: success less `collision_weight` times its
+    /// collision rate.
+    pub fn score(&self, collision_weight: f64) -> f64 {
+        self.success - collision_weight * self.collision
+    }
+
+    /// A higher score wins, then fewer collisions; a tie keeps the earlier.
+    fn beats(&self, other: &Candidate, collision_weight: f64) -> bool {
+        let (a, b) = (self.score(collision_weight), other.score(collision_weight));
+        a > b || (a == b && self.collision < other.collision)
     }
 }
 
@@ -117,17 +135,17 @@ pub struct Selection {
 }
 
 impl Selection {
-    /// Records `c`; returns whether it is the new best.
-    pub fn record(&mut self, c: Candidate) -> bool {
-        let better = self.best().is_none_or(|b| c.beats(b));
+    /// Records `c`; returns whether it is the new best under `collision_weight`.
+    pub fn record(&mut self, c: Candidate, collision_weight: f64) -> bool {
+        let better = self.best(collision_weight).is_none_or(|b| c.beats(b, collision_weight));
         self.candidates.push(c);
         better
     }
 
-    /// The best candidate so far (the earliest of equals).
-    pub fn best(&self) -> Option<&Candidate> {
+    /// The best candidate so far under `collision_weight` (the earliest of equals).
+    pub fn best(&self, collision_weight: f64) -> Option<&Candidate> {
         self.candidates.iter().fold(None, |best, c| match best {
-            Some(b) if !c.beats(b) => Some(b),
+            Some(b) if !c.beats(b, collision_weight) => Some(b),
             _ => Some(c),
         })
     }
@@ -246,13 +264,30 @@ mod tests {
     #[test]
     fn best_is_highest_success_then_fewest_collisions_earliest_on_ties() {
         let mut s = Selection::default();
-        assert!(s.record(cand(1, 0.80, 0.10)));
-        assert!(s.record(cand(2, 0.85, 0.10)));
-        assert!(!s.record(cand(3, 0.84, 0.00)));
-        assert!(s.record(cand(4, 0.85, 0.05)));
-        assert!(!s.record(cand(5, 0.85, 0.05)));
-        assert_eq!(s.best().map(|c| c.updates), Some(4));
+        assert!(s.record(cand(1, 0.80, 0.10), 0.0));
+        assert!(s.record(cand(2, 0.85, 0.10), 0.0));
+        assert!(!s.record(cand(3, 0.84, 0.00), 0.0));
+        assert!(s.record(cand(4, 0.85, 0.05), 0.0));
+        assert!(!s.record(cand(5, 0.85, 0.05), 0.0));
+        assert_eq!(s.best(0.0).map(|c| c.updates), Some(4));
         assert_eq!(s.candidates.len(), 5);
+    }
+
+    #[test]
+    fn a_collision_weight_prices_collisions_against_success() {
+        let mut s = Selection::default();
+        s.record(cand(1, 0.85, 0.10), 10.0);
+        // 0.70 − 10 · 0.02 = 0.50 beats 0.85 − 10 · 0.10 = −0.15.
+        assert!(s.record(cand(2, 0.70, 0.02), 10.0));
+        assert!(!s.record(cand(3, 0.90, 0.08), 10.0));
+        assert_eq!(s.best(10.0).map(|c| c.updates), Some(2));
+        // The same candidates under the paper's protocol.
+        assert_eq!(s.best(0.0).map(|c| c.updates), Some(3));
+        let bad = SelectArgs {
+            select_collision_weight: -1.0,
+            ..SelectArgs::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]

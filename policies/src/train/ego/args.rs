@@ -97,6 +97,14 @@ pub struct TrainEgoArgs {
     /// outcomes, so they do not depend on it.
     #[arg(long, value_enum, default_value_t = EgoReward::Paper)]
     pub reward: EgoReward,
+    /// The ego's training reward for a failure (a collision or leaving the
+    /// road), in place of `--reward`'s own (−3 for `paper`, −2 for
+    /// `liu2022`). Beyond the paper: with −3 against a goal's +3 and nothing
+    /// for a timeout, going pays whenever success is likelier than a
+    /// collision; a larger penalty makes waiting pay unless a collision is
+    /// rare. Must be finite and at most 0.
+    #[arg(long)]
+    pub fail_reward: Option<f64>,
     /// Social cars of the training episodes: `idm`, or a learned set
     /// (`meta`, `meta_wo_guides`, ...; see `social::social_set`) used in a
     /// share `--social-episode-prob` of the episodes, the rest IDM

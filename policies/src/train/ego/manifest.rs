@@ -48,13 +48,14 @@ pub(crate) fn write_checkpoint(
             "history": meta.history,
             "selection": if args.select.active() {
                 serde_json::json!({
-                    "what": "the shipped weights are the candidate with the highest validation success (then fewest collisions), scored on seeded episodes of the ego's own training distribution from a base that training and the held-out evaluation never use; `evaluation` is of these weights",
+                    "what": "the shipped weights are the candidate with the highest validation score (success less `collision_weight` times the collision rate; then fewest collisions), scored on seeded episodes of the ego's own training distribution from a base that training and the held-out evaluation never use; `evaluation` is of these weights",
                     "distribution": validation_note(args),
                     "from_fraction": args.select.select_from,
                     "every_updates": args.select.select_every,
                     "episodes": args.select.select_episodes,
                     "seed_base": VALIDATION_SEED_BASE,
-                    "chosen": meta.selection.best(),
+                    "chosen": meta.selection.best(args.select.select_collision_weight),
+                    "collision_weight": args.select.select_collision_weight,
                     "candidates": meta.selection.candidates,
                 })
             } else {

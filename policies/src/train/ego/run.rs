@@ -184,6 +184,13 @@ fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, Option<Box<
         },
         ..ScenarioConfig::default()
     };
+    if let Some(fail) = args.fail_reward {
+        anyhow::ensure!(
+            fail.is_finite() && fail <= 0.0,
+            "--fail-reward must be finite and at most 0, got {fail}"
+        );
+        cfg.reward.fail = fail;
+    }
     let social_policy = crate::drivers::use_social_set(
         &mut cfg,
         &args.social,
@@ -450,8 +457,11 @@ fn validate(
         VALIDATION_SEED_BASE,
     )?;
     let c = Candidate::from_result(meta.updates, meta.samples, &r);
-    let previous = meta.selection.best().map(|b| b.updates);
-    let best = meta.selection.record(c.clone());
+    let previous = meta
+        .selection
+        .best(args.select.select_collision_weight)
+        .map(|b| b.updates);
+    let best = meta.selection.record(c.clone(), args.select.select_collision_weight);
     // The new weights first, then the state that names them, then the old
     // weights: a kill at any point leaves a state whose best candidate's
     // file exists.
@@ -487,7 +497,7 @@ fn validate(
 fn restore_selected(args: &TrainEgoArgs, tr: &EgoTrainer, meta: &ResumeMeta) -> Result<()> {
     let best = meta
         .selection
-        .best()
+        .best(args.select.select_collision_weight)
         .ok_or_else(|| anyhow::anyhow!("checkpoint selection scored no candidate (is --samples too small?)"))?;
     selection::load_weights(
         &selection::weights_path(&args.checkpoints, &args.name, best.updates),
