@@ -115,6 +115,13 @@ pub struct TrainEgoArgs {
     /// are learned (otherwise all IDM).
     #[arg(long, default_value_t = 0.5)]
     pub social_episode_prob: f64,
+    /// With a learned `--social` set: the probability that a car of a learned
+    /// episode is learned; the others are IDM trait drivers (default 1: every
+    /// car, `method.md` §6 step 6). Beyond the paper: below 1 the ego cannot
+    /// tell from one car that acts as a learned driver that every car of the
+    /// episode will.
+    #[arg(long)]
+    pub learned_car_prob: Option<f64>,
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
@@ -170,8 +177,12 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
     if args.social == "idm" {
         format!("IDM traffic (con_prob {}), the training distribution", args.con_prob)
     } else {
+        let per_car = match args.learned_car_prob {
+            Some(p) if p < 1.0 => format!(" (each car of those learned with probability {p}, else IDM)"),
+            _ => String::new(),
+        };
         format!(
-            "the training distribution: learned `{}` cars in a share {} of the episodes, IDM cars (con_prob {}) in the rest",
+            "the training distribution: learned `{}` cars in a share {} of the episodes{per_car}, IDM cars (con_prob {}) in the rest",
             args.social, args.social_episode_prob, args.con_prob
         )
     }

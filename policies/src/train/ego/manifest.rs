@@ -35,6 +35,8 @@ pub(crate) fn write_checkpoint(
             "con_prob": args.con_prob,
             "deadlock_steps": args.deadlock_steps,
             "reward": format!("{:?}", args.reward).to_lowercase(),
+            "fail_reward": args.fail_reward,
+            "learned_car_prob": args.learned_car_prob,
             "vae": vae_note,
             "inputs": args.inputs_dir().display().to_string(),
             "traits": trait_notes(args, tr, heldout_accuracy),

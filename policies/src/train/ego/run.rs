@@ -199,6 +199,7 @@ fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, Option<Box<
         args.social_episode_prob,
         "the training episodes",
     )?;
+    super::validation::apply_learned_car_prob(args, &mut cfg)?;
     cfg.validate().context("scenario")?;
     Ok((cfg, social_policy))
 }
