@@ -236,6 +236,7 @@ mod tests {
             select_from: 0.5,
             select_every: 10,
             select_episodes: 5,
+            select_collision_weight: 0.0,
         };
         let due: Vec<u64> = (1..=45).filter(|&u| s.due(u, 45)).collect();
         assert_eq!(due, vec![30, 40, 45]);
@@ -256,6 +257,7 @@ mod tests {
             select_from: 0.5,
             select_every: 0,
             select_episodes: 5,
+            select_collision_weight: 0.0,
         };
         assert!(s.validate().is_err());
         assert!(SelectArgs::default().validate().is_ok());

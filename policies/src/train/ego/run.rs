@@ -173,7 +173,7 @@ fn check(args: &TrainEgoArgs) -> Result<()> {
 
 /// The training scenario of `args`, and the driver of its learned cars if
 /// it has any.
-fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, Option<Box<dyn Policy>>)> {
+pub(crate) fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, Option<Box<dyn Policy>>)> {
     let mut cfg = ScenarioConfig {
         con_prob: args.con_prob,
         traffic: !args.clear_road,

@@ -124,20 +124,7 @@ mod tests {
 
     /// The training scenario of `args`, as `train_ego` builds it.
     fn training_config(args: &TrainEgoArgs) -> ScenarioConfig {
-        let mut cfg = ScenarioConfig {
-            deadlock_steps: args.deadlock_steps,
-            ..ScenarioConfig::default()
-        };
-        crate::drivers::use_social_set(
-            &mut cfg,
-            &args.social,
-            args.inputs_dir(),
-            args.seed,
-            args.social_episode_prob,
-            "test",
-        )
-        .unwrap();
-        cfg
+        super::super::run::training_scenario(args).unwrap().0
     }
 
     #[test]
@@ -169,5 +156,31 @@ mod tests {
         assert_eq!(v, idm_eval_config(&train));
         assert_eq!(v.social, ScenarioConfig::default().social);
         assert!(validation_note(&baseline).starts_with("IDM traffic"));
+    }
+
+    #[test]
+    fn learned_car_prob_mixes_idm_cars_into_training_and_validation_alike() {
+        let mixed = parse(&["--social", "meta", "--learned-car-prob", "0.7"]);
+        let (train, _) = super::super::run::training_scenario(&mixed).unwrap();
+        assert_eq!(train.social.learned_prob, 0.7);
+        let (v, _) = validation_set(&mixed, &train).unwrap();
+        assert_eq!(v.social, train.social);
+        assert!(validation_note(&mixed).contains("learned with probability 0.7"));
+        // Without it, every car of a learned episode is learned, as before.
+        let (plain, _) = super::super::run::training_scenario(&parse(&["--social", "meta"])).unwrap();
+        assert_eq!(plain.social.learned_prob, 1.0);
+        for bad in [
+            &["--social", "meta", "--learned-car-prob", "1.5"][..],
+            &["--learned-car-prob", "0.5"],
+        ] {
+            let err = super::super::run::training_scenario(&parse(bad))
+                .err()
+                .map(|e| format!("{e:#}"));
+            assert!(err.is_some_and(|e| e.contains("--learned-car-prob")), "{bad:?}");
+        }
+        let err = super::super::run::training_scenario(&parse(&["--fail-reward", "inf"]))
+            .err()
+            .map(|e| format!("{e:#}"));
+        assert!(err.is_some_and(|e| e.contains("--fail-reward")));
     }
 }
