@@ -1,8 +1,8 @@
 //! The trainer's and the evaluator's scenario options, fuzzed through the
 //! command line (in-process, `cli::run`): random values for every option
 //! that sets a field of the scenario (`--con-prob`, `--deadlock-steps`,
-//! `--reward`, `--social`, `--social-episode-prob`, `--clear-road`, the
-//! seed; `eval`'s shield and its top speed) are refused with a message naming the option or the field, or
+//! `--reward`, `--fail-reward`, `--social`, `--social-episode-prob`,
+//! `--learned-car-prob`, `--clear-road`, the seed; `eval`'s shield and its top speed) are refused with a message naming the option or the field, or
 //! accepted and run: never a panic.
 
 #![allow(clippy::unwrap_used)] // tests fail loudly by design
@@ -60,8 +60,10 @@ const TRAIN: &[(&str, Kind)] = &[
     ("--con-prob", Kind::Float),
     ("--deadlock-steps", Kind::Int),
     ("--reward", Kind::Name),
+    ("--fail-reward", Kind::Float),
     ("--social", Kind::Name),
     ("--social-episode-prob", Kind::Float),
+    ("--learned-car-prob", Kind::Float),
     ("--clear-road", Kind::Flag),
     ("--seed", Kind::Int),
 ];

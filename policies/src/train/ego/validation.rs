@@ -159,7 +159,7 @@ mod tests {
     }
 
     #[test]
-    fn learned_car_prob_mixes_idm_cars_into_training_and_validation_alike() {
+    fn learned_car_prob_and_fail_reward_reach_training_and_validation() {
         let mixed = parse(&["--social", "meta", "--learned-car-prob", "0.7"]);
         let (train, _) = super::super::run::training_scenario(&mixed).unwrap();
         assert_eq!(train.social.learned_prob, 0.7);
@@ -178,6 +178,9 @@ mod tests {
                 .map(|e| format!("{e:#}"));
             assert!(err.is_some_and(|e| e.contains("--learned-car-prob")), "{bad:?}");
         }
+        let (priced, _) = super::super::run::training_scenario(&parse(&["--fail-reward=-15"])).unwrap();
+        assert_eq!(priced.reward.fail, -15.0);
+        assert_eq!(plain.reward.fail, -3.0, "the paper's failure reward by default");
         let err = super::super::run::training_scenario(&parse(&["--fail-reward", "inf"]))
             .err()
             .map(|e| format!("{e:#}"));
