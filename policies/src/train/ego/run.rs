@@ -199,9 +199,26 @@ pub(crate) fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, 
         args.social_episode_prob,
         "the training episodes",
     )?;
-    super::validation::apply_learned_car_prob(args, &mut cfg)?;
+    apply_learned_car_prob(args, &mut cfg)?;
     cfg.validate().context("scenario")?;
     Ok((cfg, social_policy))
+}
+
+/// Sets `--learned-car-prob` on `cfg`, whose learned set is already chosen.
+fn apply_learned_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()> {
+    let Some(p) = args.learned_car_prob else {
+        return Ok(());
+    };
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&p),
+        "--learned-car-prob must be in [0, 1], got {p}"
+    );
+    anyhow::ensure!(
+        args.social != "idm",
+        "--learned-car-prob needs a learned --social set (got `idm`)"
+    );
+    cfg.social.learned_prob = p;
+    Ok(())
 }
 
 /// A fresh model and optimisers with the trait source of `args`.

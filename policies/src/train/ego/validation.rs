@@ -71,37 +71,21 @@ pub fn validation_set(args: &TrainEgoArgs, cfg: &ScenarioConfig) -> Result<(Scen
     if args.social == "idm" {
         return Ok((idm_eval_config(cfg), None));
     }
-    let mut vcfg = ScenarioConfig {
+    let vcfg = ScenarioConfig {
         deadlock_steps: 0,
         ..cfg.clone()
     };
+    // The training scenario keeps its mix (`--learned-car-prob` included);
+    // only the driver, with a sampler seeded for validation, is new.
     let policy = crate::drivers::use_social_set(
-        &mut vcfg,
+        &mut vcfg.clone(),
         &args.social,
         args.inputs_dir(),
         VALIDATION_SEED_BASE,
         args.social_episode_prob,
         "the validation episodes",
     )?;
-    apply_learned_car_prob(args, &mut vcfg)?;
     Ok((vcfg, policy))
-}
-
-/// Sets `--learned-car-prob` on `cfg`, whose learned set is already chosen.
-pub(crate) fn apply_learned_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()> {
-    let Some(p) = args.learned_car_prob else {
-        return Ok(());
-    };
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&p),
-        "--learned-car-prob must be in [0, 1], got {p}"
-    );
-    anyhow::ensure!(
-        args.social != "idm",
-        "--learned-car-prob needs a learned --social set (got `idm`)"
-    );
-    cfg.social.learned_prob = p;
-    Ok(())
 }
 
 #[cfg(test)]
