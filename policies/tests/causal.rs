@@ -104,3 +104,53 @@ fn bad_settings_are_refused() {
         assert!(e.contains("planner settings"), "{e}");
     }
 }
+
+#[test]
+fn oracle_writes_every_episodes_ending_where_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let episodes = dir.path().join("episodes");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tjunction-policies"))
+        .args([
+            "oracle",
+            "--causal",
+            "--socials",
+            "idm",
+            "--episodes",
+            "3",
+            "--jobs",
+            "1",
+        ])
+        .args(["--futures", "1", "--horizon", "10"])
+        .arg("--checkpoints")
+        .arg(checkpoints())
+        .arg("--reports")
+        .arg(dir.path().join("reports"))
+        .arg("--episodes-dir")
+        .arg(&episodes)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(episodes.join("causal_idm_episodes.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("episode,seed,outcome,"), "{}", lines[0]);
+    assert_eq!(lines.len(), 4, "{csv}");
+    // Episode k is the evaluation's episode k, in order.
+    for (k, line) in lines[1..].iter().enumerate() {
+        let mut f = line.split(',');
+        assert_eq!(f.next(), Some(k.to_string().as_str()), "{line}");
+        let seed: u64 = f.next().unwrap().parse().unwrap();
+        assert_eq!(
+            seed,
+            derive_seed(tjunction_policies::eval::episodes::EVAL_SEED_BASE, k as u64)
+        );
+    }
+    // And their outcomes are the rates of `oracle.csv`.
+    let successes = lines[1..].iter().filter(|l| l.contains(",success,")).count();
+    let rates = std::fs::read_to_string(dir.path().join("reports/oracle.csv")).unwrap();
+    let row = rates.lines().find(|l| l.starts_with("causal,idm,")).unwrap();
+    let p: f64 = row.split(',').nth(3).unwrap().parse().unwrap();
+    assert!(
+        (p - successes as f64 / 3.0).abs() < 1e-3,
+        "{row} against {successes} of 3"
+    );
+}

@@ -54,6 +54,24 @@ pub struct OracleArgs {
     /// Report directory: `oracle.csv` and `oracle.json` go there.
     #[arg(long, default_value = crate::checkpoint::DEFAULT_REPORTS)]
     pub reports: PathBuf,
+    /// Also write every episode's ending (as `eval --episodes-csv` does) to
+    /// `DIR/<kind>_<set>_episodes.csv`, one file per set, to find and replay
+    /// the planner's failures.
+    #[arg(long, value_name = "DIR")]
+    pub episodes_dir: Option<PathBuf>,
+}
+
+/// Writes the episodes of `c` under `dir` (see [`OracleArgs::episodes_dir`]).
+fn write_episodes(dir: &std::path::Path, c: &Ceiling) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join(format!("{}_{}_episodes.csv", c.kind, c.social));
+    let mut text = String::from(crate::eval::episodes::EpisodeRecord::CSV_HEADER);
+    text.push('\n');
+    for rec in &c.result.records {
+        text += &rec.csv_row();
+        text.push('\n');
+    }
+    write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Runs `oracle`.
@@ -110,6 +128,9 @@ pub fn run(args: &OracleArgs) -> Result<()> {
                 c.mismatches,
                 c.social
             );
+            if let Some(dir) = &args.episodes_dir {
+                write_episodes(dir, &c)?;
+            }
             rows.push(c);
         }
     }
