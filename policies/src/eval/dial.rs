@@ -59,7 +59,8 @@ pub struct DialArgs {
     #[arg(long, value_delimiter = ',', default_value = "meta,meta_wo_guides,a2c")]
     pub policies: Vec<String>,
     /// Ego methods (short names, as `cross-eval`: ma2020, liu2022,
-    /// ours_wo_guides, ours).
+    /// ours_wo_guides, ours), or `ego_plan` (the ego that reads each car's β
+    /// and plans on it: slow, about 5 s an episode among learned cars).
     #[arg(long, value_delimiter = ',', default_value = "liu2022")]
     pub egos: Vec<String>,
     /// The fixed preferences (a driver that cannot take a β is skipped there).
@@ -268,6 +269,16 @@ pub fn fixed_beta_driver_from(
     Ok(Some((mix, Box::new(LearnedSocial::new(policy, net, sampling)))))
 }
 
+/// What `ego_policy` loads for the dial's ego `short`: an ego method's
+/// checkpoint (as `cross-eval` names them), or the `ego_plan`, which has
+/// none (it reads every car's β with `social_meta` and plans on it).
+fn dial_ego(short: &str) -> Result<&'static str> {
+    if short == tjunction_core::agents::ego_plan::NAME {
+        return Ok(tjunction_core::agents::ego_plan::NAME);
+    }
+    ego_checkpoint(short).map_err(|e| anyhow::anyhow!("{e}, or `{}`", tjunction_core::agents::ego_plan::NAME))
+}
+
 /// One cell to evaluate.
 #[derive(Clone, Debug)]
 struct Todo {
@@ -287,7 +298,7 @@ fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
         social = Some(p);
     }
     cfg.validate().context("scenario")?;
-    let mut ego = ego_policy(ego_checkpoint(&t.ego)?, &args.checkpoints, args.set.seed)?;
+    let mut ego = ego_policy(dial_ego(&t.ego)?, &args.checkpoints, args.set.seed)?;
     let r = args
         .set
         .evaluate(&cfg, ego.as_mut(), &mut social, |_| {})
@@ -317,7 +328,7 @@ pub fn run_cells(args: &DialArgs) -> Result<Vec<DialCell>> {
     }
     let mut todo = Vec::new();
     for ego in &args.egos {
-        ego_checkpoint(ego)?;
+        dial_ego(ego)?;
         todo.push(Todo {
             policy: "idm".into(),
             ego: ego.clone(),
@@ -646,5 +657,16 @@ mod tests {
         // A driver that exists for β but has no checkpoint says which.
         let e = fixed_beta_driver("meta", 1.0, dir, 1).err().unwrap();
         assert!(format!("{e:#}").contains("social_meta"), "{e:#}");
+    }
+
+    #[test]
+    fn the_dial_takes_the_ego_methods_and_the_ego_plan() {
+        assert_eq!(dial_ego("ours").unwrap(), "ego_ours");
+        assert_eq!(dial_ego("ego_plan").unwrap(), tjunction_core::agents::ego_plan::NAME);
+        let e = dial_ego("nope").err().unwrap().to_string();
+        assert!(
+            e.contains("unknown ego method `nope`") && e.contains("or `ego_plan`"),
+            "{e}"
+        );
     }
 }
