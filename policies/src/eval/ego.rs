@@ -108,13 +108,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .evaluate(&cfg, ego.as_mut(), &mut social, |d| bar.set_position(d as u64))?;
     bar.finish_and_clear();
     if let Some(path) = &args.episodes_csv {
-        let mut csv = String::from(episodes::EpisodeRecord::CSV_HEADER);
-        csv.push('\n');
-        for rec in &r.records {
-            csv += &rec.csv_row();
-            csv.push('\n');
-        }
-        checkpoint::write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+        episodes::write_episodes_csv(path, &r.records)?;
     }
     if args.json {
         println!(

@@ -4,7 +4,7 @@
 //! the mean time to goal.
 
 pub use super::episode_run::EpisodeRun;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde::Serialize;
 use tjunction_core::agents::Policy;
 use tjunction_core::sim::{Contact, Driver, Outcome, ScenarioConfig};
@@ -145,6 +145,19 @@ impl EpisodeRecord {
             self.episode, self.seed, self.steps, self.ego_s, self.ego_v, self.social_cars
         )
     }
+}
+
+/// Writes `records` to `path` as a CSV ([`EpisodeRecord::CSV_HEADER`], one
+/// [`EpisodeRecord::csv_row`] per episode), atomically: `eval
+/// --episodes-csv` and `oracle --episodes-dir`.
+pub fn write_episodes_csv(path: &std::path::Path, records: &[EpisodeRecord]) -> Result<()> {
+    let mut csv = String::from(EpisodeRecord::CSV_HEADER);
+    csv.push('\n');
+    for rec in records {
+        csv += &rec.csv_row();
+        csv.push('\n');
+    }
+    crate::checkpoint::write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }
 
 /// `idm` or `learned`.

@@ -65,13 +65,7 @@ pub struct OracleArgs {
 fn write_episodes(dir: &std::path::Path, c: &Ceiling) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join(format!("{}_{}_episodes.csv", c.kind, c.social));
-    let mut text = String::from(crate::eval::episodes::EpisodeRecord::CSV_HEADER);
-    text.push('\n');
-    for rec in &c.result.records {
-        text += &rec.csv_row();
-        text.push('\n');
-    }
-    write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    crate::eval::episodes::write_episodes_csv(&path, &c.result.records)
 }
 
 /// Runs `oracle`.
