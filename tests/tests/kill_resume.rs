@@ -13,8 +13,16 @@ use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use tjunction_core::rng::Rng;
+
+/// Held by each test for its whole length. The kill points are fractions of
+/// the uninterrupted run's wall time, so that run and the killed ones must
+/// see the same load: run beside the other test, the pipeline's reference
+/// ran at half speed and the killed runs, alone, ended before their kills
+/// (CI, stop 44).
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The shipped checkpoints some trainers start from.
 fn shipped() -> PathBuf {
@@ -241,6 +249,7 @@ const DIRS: &str = "--checkpoints checkpoints --reports reports";
 
 #[test]
 fn every_trainer_killed_and_resumed_ends_with_the_same_bytes() {
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let mut rng = Rng::new(0x04B1_11ED);
     let ego = format!(
         "train-ego --name e --envs 4 --steps 8 --hidden 8 --eval-episodes 0 --quiet --seed 7 --checkpoint-every 3 {DIRS}"
@@ -327,6 +336,7 @@ fn every_trainer_killed_and_resumed_ends_with_the_same_bytes() {
 
 #[test]
 fn the_pipeline_killed_and_resumed_ends_with_the_same_checkpoints() {
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let mut rng = Rng::new(0x919E_11AE);
     let args = argv("pipeline --scale 0.001 --seeds 2 --checkpoints checkpoints --reports reports --data data");
     let t = killed_equals_uninterrupted("pipeline --seeds 2", &args, &|_| {}, 3, &mut rng);
