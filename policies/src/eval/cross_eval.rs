@@ -66,6 +66,12 @@ pub struct CrossEvalArgs {
     /// table is never replaced.
     #[arg(long)]
     pub shield: bool,
+    /// Evaluate nothing: redraw the plot from the CSV already in
+    /// `--reports` (`cross_eval.csv`, or `cross_eval_shield.csv` with
+    /// `--shield`), with the ceilings of the `oracle.csv` there now (after
+    /// an `oracle` run, say).
+    #[arg(long)]
+    pub replot: bool,
 }
 
 impl CrossEvalArgs {
@@ -504,20 +510,88 @@ pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], causal: &[(String, f64)]
             sd: None,
         })
         .collect();
-    plot_bars(
-        &bars,
-        ceilings,
-        causal,
-        "cross-evaluation: success / collision / timeout (labels in red: out of distribution)",
-        path,
-    )
+    plot_bars(&bars, ceilings, causal, PLOT_TITLE, path)
+}
+
+/// The title of the cross-evaluation's plot.
+const PLOT_TITLE: &str = "cross-evaluation: success / collision / timeout (labels in red: out of distribution)";
+
+/// One row of `cross_eval.csv`: ego, set, success / collision / timeout
+/// and whether the set is out of the ego's distribution.
+type CsvRow = (String, String, [f64; 3], bool);
+
+/// The rows of a `cross_eval.csv` (`path` names it in errors).
+pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<CsvRow>> {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or_default();
+    anyhow::ensure!(
+        header == CSV_HEADER,
+        "{}: expected the header `{CSV_HEADER}`, found `{header}`",
+        path.display()
+    );
+    let mut rows = Vec::new();
+    for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let bad = || {
+            format!(
+                "{} line {}: `{line}` is not a row of {CSV_HEADER}",
+                path.display(),
+                n + 2
+            )
+        };
+        let f: Vec<&str> = line.split(',').collect();
+        anyhow::ensure!(f.len() == 6, "{}", bad());
+        let rate = |s: &str| -> Result<f64> {
+            let v: f64 = s.parse().with_context(bad)?;
+            anyhow::ensure!((0.0..=1.0).contains(&v), "{}", bad());
+            Ok(v)
+        };
+        let ood = match f[5] {
+            "0" => false,
+            "1" => true,
+            _ => anyhow::bail!("{}", bad()),
+        };
+        rows.push((f[0].into(), f[1].into(), [rate(f[2])?, rate(f[3])?, rate(f[4])?], ood));
+    }
+    anyhow::ensure!(!rows.is_empty(), "{}: no rows", path.display());
+    Ok(rows)
+}
+
+/// `cross-eval --replot`: the plot drawn again from the CSV in `reports`.
+fn replot(reports: &Path, stem: &str) -> Result<()> {
+    let csv_path = reports.join(format!("{stem}.csv"));
+    let text = std::fs::read_to_string(&csv_path).with_context(|| {
+        format!(
+            "reading {} (--replot draws what a cross-eval wrote)",
+            csv_path.display()
+        )
+    })?;
+    let rows = parse_csv(&text, &csv_path)?;
+    let bars: Vec<Bar> = rows
+        .iter()
+        .map(|(ego, social, rates, ood)| Bar {
+            ego,
+            social,
+            ood: *ood,
+            rates: *rates,
+            sd: None,
+        })
+        .collect();
+    let ceilings = crate::eval::ceiling::report::read_ceilings(reports)?.unwrap_or_default();
+    let causal = crate::eval::ceiling::report::read_ceilings_of(reports, "causal")?.unwrap_or_default();
+    let png = reports.join(format!("{stem}.png"));
+    plot_bars(&bars, &ceilings, &causal, PLOT_TITLE, &png)?;
+    println!("redrew {} from {}", png.display(), csv_path.display());
+    Ok(())
 }
 
 /// Runs `cross-eval`.
 pub fn run(args: &CrossEvalArgs) -> Result<()> {
+    let stem = if args.shield { "cross_eval_shield" } else { "cross_eval" };
+    if args.replot {
+        return replot(&args.reports, stem);
+    }
     let cells = run_cells(args)?;
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
-    let stem = if args.shield { "cross_eval_shield" } else { "cross_eval" };
     let csv_path = args.reports.join(format!("{stem}.csv"));
     checkpoint::write_atomic(&csv_path, csv(&cells).as_bytes())?;
     let json = serde_json::json!({
@@ -544,6 +618,39 @@ pub fn run(args: &CrossEvalArgs) -> Result<()> {
 mod tests {
     use super::*;
     use crate::eval::episodes::Rate;
+
+    #[test]
+    fn replot_redraws_from_the_csv_and_names_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = replot(dir.path(), "cross_eval").unwrap_err().to_string();
+        assert!(
+            missing.contains("cross_eval.csv") && missing.contains("--replot"),
+            "{missing}"
+        );
+        let csv_path = dir.path().join("cross_eval.csv");
+        let good = format!("{CSV_HEADER}\nours,idm,0.918,0.006,0.076,0\nours,a2c_u-1_3,0.188,0.800,0.012,1\n");
+        let rows = parse_csv(&good, &csv_path).unwrap();
+        assert_eq!(rows[1], ("ours".into(), "a2c_u-1_3".into(), [0.188, 0.8, 0.012], true));
+        std::fs::write(&csv_path, &good).unwrap();
+        std::fs::write(
+            dir.path().join("oracle.csv"),
+            "kind,social,episodes,success,collision,timeout,plans_tried_mean\ncausal,idm,500,0.890,0.004,0.106,704.4\n",
+        )
+        .unwrap();
+        replot(dir.path(), "cross_eval").unwrap();
+        let png = std::fs::read(dir.path().join("cross_eval.png")).unwrap();
+        assert!(png.starts_with(b"\x89PNG"));
+        for (bad, says) in [
+            ("ego,social\nours,idm\n", "expected the header"),
+            (&format!("{CSV_HEADER}\nours,idm,0.9,0.1\n"), "line 2"),
+            (&format!("{CSV_HEADER}\nours,idm,1.5,0.1,0.0,0\n"), "line 2"),
+            (&format!("{CSV_HEADER}\nours,idm,0.9,0.1,0.0,yes\n"), "line 2"),
+            (CSV_HEADER, "no rows"),
+        ] {
+            let err = parse_csv(bad, &csv_path).unwrap_err().to_string();
+            assert!(err.contains(says) && err.contains("cross_eval.csv"), "{bad:?}: {err}");
+        }
+    }
 
     #[test]
     fn an_ego_trained_over_a_wider_dial_has_met_the_narrower_set_of_its_drivers() {

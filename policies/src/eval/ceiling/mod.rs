@@ -80,31 +80,19 @@ pub fn run(args: &OracleArgs) -> Result<()> {
     }
     let jobs = args.jobs;
     let kind = if args.causal { "causal" } else { "clairvoyant" };
-    let mut rows: Vec<Ceiling> = Vec::new();
-    for chunk in args.socials.chunks(jobs) {
-        let results: Vec<Result<Ceiling>> = std::thread::scope(|s| {
-            let handles: Vec<_> = chunk
-                .iter()
-                .map(|set| {
-                    s.spawn(move || {
-                        if args.causal {
-                            causal::ceiling(&args.set, &args.planner, &args.checkpoints, set)
-                        } else {
-                            clairvoyant::ceiling(&args.set, &args.library, &args.checkpoints, set)
-                        }
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| {
-                    h.join()
-                        .unwrap_or_else(|_| Err(anyhow::anyhow!("a planning thread panicked")))
-                })
-                .collect()
-        });
-        for r in results {
-            let c = r?;
+    // A work queue: a set that plans quickly leaves its core to the next.
+    let results = crate::threads::par_map(
+        &args.socials,
+        jobs,
+        |set| {
+            if args.causal {
+                causal::ceiling(&args.set, &args.planner, &args.checkpoints, set)
+            } else {
+                clairvoyant::ceiling(&args.set, &args.library, &args.checkpoints, set)
+            }
+        },
+        // Each set's line as it finishes.
+        |_, c, _| {
             eprintln!(
                 "{kind} vs {:<15} success {:.3} collision {:.3} timeout {:.3}  ({} episodes, {:.0} plans each, {:.0} s, elapsed {:.0} s)",
                 c.social,
@@ -116,17 +104,20 @@ pub fn run(args: &OracleArgs) -> Result<()> {
                 c.wall_s,
                 start.elapsed().as_secs_f64()
             );
-            anyhow::ensure!(
-                c.mismatches == 0,
-                "{} of the oracle's episodes against {} did not end as their copies predicted: the copies are not exact",
-                c.mismatches,
-                c.social
-            );
-            if let Some(dir) = &args.episodes_dir {
-                write_episodes(dir, &c)?;
-            }
-            rows.push(c);
+        },
+    )?;
+    let mut rows: Vec<Ceiling> = Vec::new();
+    for c in results {
+        anyhow::ensure!(
+            c.mismatches == 0,
+            "{} of the oracle's episodes against {} did not end as their copies predicted: the copies are not exact",
+            c.mismatches,
+            c.social
+        );
+        if let Some(dir) = &args.episodes_dir {
+            write_episodes(dir, &c)?;
         }
+        rows.push(c);
     }
     std::fs::create_dir_all(&args.reports).with_context(|| format!("creating {}", args.reports.display()))?;
     // The other kind's rows stay, and so do this kind's rows of sets not rerun.
