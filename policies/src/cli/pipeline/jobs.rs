@@ -115,7 +115,7 @@ pub(super) fn run_job(args: &PipelineArgs, job: &Job) -> Result<()> {
         }
         Job::OracleCausal => {
             let mut o: OracleArgs = defaults(&with_dirs(args, strings(&["--causal"]), "--checkpoints"))?;
-            o.set.episodes = scaled(args, budget::ORACLE_EPISODES).max(2) as usize;
+            o.set.episodes = scaled(args, budget::CAUSAL_EPISODES).max(2) as usize;
             if tiny(args) {
                 // Untrained drivers' episodes run to the time limit: a few short plans.
                 o.planner.futures = 1;

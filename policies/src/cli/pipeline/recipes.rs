@@ -125,5 +125,9 @@ pub(super) mod budget {
     /// The oracle's episodes: the first 100 of the cross-evaluation's (a
     /// plan search among learned cars costs about 4 s an episode).
     pub const ORACLE_EPISODES: u64 = 100;
+    /// The causal planner's episodes: the first 500 of the
+    /// cross-evaluation's, as every ego's row (issue 34; about 7,500 s on
+    /// the two cores).
+    pub const CAUSAL_EPISODES: u64 = 500;
     pub const DIAL_EPISODES: u64 = 500;
 }
