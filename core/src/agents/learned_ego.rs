@@ -164,19 +164,17 @@ impl LearnedEgo {
         let device = Device::Cpu;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-        let mut model = EgoModel::new(&cfg, vb).map_err(|e| AgentError::Load {
+        let load = |e: String| AgentError::Load {
             name: name.into(),
-            reason: e.to_string(),
-        })?;
-        checkpoint::load_into(&varmap, bytes).map_err(|e| AgentError::Load {
-            name: name.into(),
-            reason: e.to_string(),
-        })?;
-        // The weights are loaded for good: pack them once.
-        model.freeze().map_err(|e| AgentError::Load {
-            name: name.into(),
-            reason: e.to_string(),
-        })?;
+            reason: e,
+        };
+        EgoModel::new(&cfg, vb).map_err(|e| load(e.to_string()))?;
+        checkpoint::load_into(&varmap, bytes).map_err(|e| load(e.to_string()))?;
+        // The weights are loaded for good: the model is built again on their
+        // values, detached (no graph to record), and packed once.
+        let frozen = checkpoint::frozen_builder(&varmap).map_err(|e| load(e.to_string()))?;
+        let mut model = EgoModel::new(&cfg, frozen).map_err(|e| load(e.to_string()))?;
+        model.freeze().map_err(|e| load(e.to_string()))?;
         Ok(Self::from_model(name, cfg, model, sampling))
     }
 

@@ -125,15 +125,11 @@ pub fn step_rows(
         let rows_t = Tensor::from_vec(x, (r, SOCIAL_OBS_DIM), dev).map_err(net_err)?;
         let inp = social_inputs(&rows_t, cond).map_err(net_err)?;
         let h0 = Tensor::from_vec(h0, (r, h), dev).map_err(net_err)?;
-        let o = net.step(&inp, &h0).map_err(net_err)?;
-        let p = candle_nn::ops::softmax_last_dim(&o.logits)
+        let (logits, hidden) = net.step_logits(&inp, &h0).map_err(net_err)?;
+        let p = candle_nn::ops::softmax_last_dim(&logits)
             .and_then(|p| p.to_vec2::<f32>())
             .map_err(net_err)?;
-        let hid = o
-            .hidden
-            .flatten_all()
-            .and_then(|t| t.to_vec1::<f32>())
-            .map_err(net_err)?;
+        let hid = hidden.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(net_err)?;
         for (k, &j) in mine.iter().enumerate() {
             let pk = &p[k];
             if pk.len() != N_ACTIONS || pk.iter().any(|v| !v.is_finite()) {
@@ -179,9 +175,12 @@ impl SocialNet {
         let device = Device::Cpu;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-        let mut net = PolicyNet::new(&cfg.policy, vb.pp("policy")).map_err(|e| load(e.to_string()))?;
+        PolicyNet::new(&cfg.policy, vb.pp("policy")).map_err(|e| load(e.to_string()))?;
         checkpoint::load_into(&varmap, bytes).map_err(|e| load(e.to_string()))?;
-        // The weights are loaded for good: pack them once.
+        // The weights are loaded for good: the network is built again on
+        // their values, detached (no graph to record), and packed once.
+        let frozen = checkpoint::frozen_builder(&varmap).map_err(|e| load(e.to_string()))?;
+        let mut net = PolicyNet::new(&cfg.policy, frozen.pp("policy")).map_err(|e| load(e.to_string()))?;
         net.freeze().map_err(|e| load(e.to_string()))?;
         Ok(Self { beta: cfg.beta, net })
     }

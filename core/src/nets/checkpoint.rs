@@ -5,7 +5,7 @@
 //! checkpoints embedded with `include_bytes!`.
 
 use candle_core::{DType, Device, Tensor};
-use candle_nn::VarMap;
+use candle_nn::{VarBuilder, VarMap};
 use std::collections::HashMap;
 use thiserror::Error;
 
@@ -76,6 +76,25 @@ pub fn read_tensors(bytes: &[u8], device: &Device) -> Result<HashMap<String, Ten
 /// Nothing is changed unless every check passes.
 pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
     load_prefixed(varmap, "", bytes)
+}
+
+/// A builder over the present values of `varmap`'s variables, detached
+/// from them. A model built from it after [`load_into`] computes what the
+/// model of `varmap` does, bit for bit, but records no graph for a backward
+/// pass: a loaded checkpoint only runs forward, and the graph cost its
+/// forward passes (and its fused ops, which keep what a backward pass would
+/// need) a tenth of the causal planner's time.
+pub fn frozen_builder(varmap: &VarMap) -> Result<VarBuilder<'static>, CheckpointError> {
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| CheckpointError::Corrupt("variable map lock poisoned".into()))?;
+    let device = data.values().next().map(|v| v.device().clone()).unwrap_or(Device::Cpu);
+    let tensors: HashMap<String, Tensor> = data
+        .iter()
+        .map(|(name, var)| (name.clone(), var.as_detached_tensor()))
+        .collect();
+    Ok(VarBuilder::from_tensors(tensors, DType::F32, &device))
 }
 
 /// Loads `bytes` into the variables of `varmap` whose names start with

@@ -86,14 +86,22 @@ impl NodePath {
             x[row * (f + 1)..row * (f + 1) + f].copy_from_slice(&nodes[k * f..(k + 1) * f]);
         }
         let (w1, w2) = self.split(w);
-        let z = gemm(&CpuStorage::F32(x.clone()), &CpuStorage::F32(w1.to_vec()), p, f + 1, nh)?;
+        // The gemm takes its operands as storages: x and a go in and come
+        // back out, never copied (a forward pass without a backward one
+        // would only drop them).
+        let xs = CpuStorage::F32(x);
+        let z = gemm(&xs, &CpuStorage::F32(w1.to_vec()), p, f + 1, nh)?;
         let mut a = vec![1f32; p * (nh + 1)];
         for (ar, zr) in a.chunks_exact_mut(nh + 1).zip(z.chunks_exact(nh)) {
             for (av, &zv) in ar.iter_mut().zip(zr) {
                 *av = zv.max(0.0);
             }
         }
-        let src = gemm(&CpuStorage::F32(a.clone()), &CpuStorage::F32(w2.to_vec()), p, nh + 1, h)?;
+        let a_s = CpuStorage::F32(a);
+        let src = gemm(&a_s, &CpuStorage::F32(w2.to_vec()), p, nh + 1, h)?;
+        let (CpuStorage::F32(x), CpuStorage::F32(a)) = (xs, a_s) else {
+            candle_core::bail!("fused node path: its own f32 storages changed type");
+        };
         Ok(Parts {
             present,
             starts,

@@ -48,17 +48,22 @@ impl CustomOp3 for GruGates {
             contiguous(s3, l3, "h")?,
         );
         let mut out = vec![0f32; b * h];
-        for i in 0..b {
-            let (x, g, hr) = (
-                &xi[i * 3 * h..(i + 1) * 3 * h],
-                &hh[i * 3 * h..(i + 1) * 3 * h],
-                &hp[i * h..(i + 1) * h],
-            );
-            for k in 0..h {
-                let r = sigmoid(x[k] + g[k]);
-                let z = sigmoid(x[h + k] + g[h + k]);
-                let n = tanh(x[2 * h + k] + r * g[2 * h + k]);
-                out[i * h + k] = n + z * (hr[k] - n);
+        let rows = out
+            .chunks_exact_mut(h.max(1))
+            .zip(xi.chunks_exact(3 * h.max(1)))
+            .zip(hh.chunks_exact(3 * h.max(1)))
+            .zip(hp.chunks_exact(h.max(1)));
+        for (((o, x), g), hr) in rows {
+            // The three gates as slices of their own, zipped: no index to
+            // check, so the loop vectorises (the same arithmetic per element).
+            let (xr, xz, xn) = (&x[..h], &x[h..2 * h], &x[2 * h..]);
+            let (gr, gz, gn) = (&g[..h], &g[h..2 * h], &g[2 * h..]);
+            let gates = xr.iter().zip(gr).zip(xz.iter().zip(gz)).zip(xn.iter().zip(gn)).zip(hr);
+            for (o, ((((xr, gr), (xz, gz)), (xn, gn)), hk)) in o.iter_mut().zip(gates) {
+                let r = sigmoid(xr + gr);
+                let z = sigmoid(xz + gz);
+                let n = tanh(xn + r * gn);
+                *o = n + z * (hk - n);
             }
         }
         Ok((CpuStorage::F32(out), Shape::from((b, h))))

@@ -66,9 +66,13 @@ impl HeadPair {
 
     fn forward(&self, x: &Tensor) -> Result<(Tensor, Tensor)> {
         let lin = super::fused_linear::forward;
-        let logits = lin(&self.pi2, &tanh_tensor(&lin(&self.pi1, x)?)?)?;
         let value = lin(&self.v2, &tanh_tensor(&lin(&self.v1, x)?)?)?.squeeze(D::Minus1)?;
-        Ok((logits, value))
+        Ok((self.logits(x)?, value))
+    }
+
+    fn logits(&self, x: &Tensor) -> Result<Tensor> {
+        let lin = super::fused_linear::forward;
+        lin(&self.pi2, &tanh_tensor(&lin(&self.pi1, x)?)?)
     }
 }
 
@@ -236,6 +240,20 @@ impl PolicyNet {
         })
     }
 
+    /// One recurrent step for acting: the action logits `[B, A]` and the
+    /// new state `[B, H]`, as [`step`](Self::step) gives them, without the
+    /// value head (a driver that only acts never reads it).
+    pub fn step_logits(&self, inp: &NetInputs, h: &Tensor) -> Result<(Tensor, Tensor)> {
+        let x = self.encoder.forward(&inp.self_feats, &inp.nodes, &inp.mask)?;
+        let h = self.gru.step(&x, h)?;
+        let logits = match (&self.cfg.heads, inp.cond.as_ref()) {
+            (HeadKind::Single, _) => self.heads[0].logits(&h)?,
+            (HeadKind::BetaConditioned, Some(beta)) => self.heads[0].logits(&Tensor::cat(&[&h, beta], D::Minus1)?)?,
+            _ => self.heads(&h, inp.cond.as_ref())?.0,
+        };
+        Ok((logits, h))
+    }
+
     /// A time-major sequence of `T` steps of `B` agents (`R = T·B` rows,
     /// row `t·B + b`); `keep [R, 1]` is 0 where an agent's episode starts at
     /// that step. Returns outputs for every row and the last state.
@@ -389,6 +407,74 @@ mod tests {
             bits(&net.unroll(&inp, &keep, &h0, t_len).unwrap().logits),
         );
         assert_eq!(before, after);
+    }
+
+    #[test]
+    fn a_loaded_network_acts_with_the_same_bits_and_records_no_graph() {
+        let dev = Device::Cpu;
+        let bits = |t: &Tensor| -> Vec<u32> {
+            let v = t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            v.iter().map(|x| x.to_bits()).collect()
+        };
+        let r = 5;
+        let guides = HeadKind::PerBeta {
+            betas: vec![-1.0, 0.0, 1.0],
+        };
+        let conds = [
+            (HeadKind::Single, None),
+            (
+                HeadKind::BetaConditioned,
+                Some(Tensor::new(&[[1f32], [-1.], [0.5], [3.], [-3.]], &dev).unwrap()),
+            ),
+            (
+                guides,
+                Some(
+                    Tensor::new(
+                        &[[1f32, 0., 0.], [0., 0., 1.], [0., 1., 0.], [1., 0., 0.], [0., 0., 1.]],
+                        &dev,
+                    )
+                    .unwrap(),
+                ),
+            ),
+        ];
+        for (heads, cond) in conds {
+            let vm = VarMap::new();
+            let mut trained =
+                PolicyNet::new(&cfg(heads.clone()), VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+            trained.freeze().unwrap();
+            let mut inp = inputs(r, cond);
+            // Neighbours absent here and there, as in traffic.
+            let mask: Vec<f32> = (0..r * 12).map(|i| f32::from(i % 3 != 1 && i % 7 != 0)).collect();
+            inp.mask = Tensor::from_vec(mask, (r, 12), &dev).unwrap();
+            let h0 = Tensor::randn(0f32, 1.0, (r, 16), &dev).unwrap();
+            let want = trained.step(&inp, &h0).unwrap();
+            assert!(
+                want.logits.track_op(),
+                "{heads:?}: a network of variables records its graph"
+            );
+
+            let loaded_vm = VarMap::new();
+            PolicyNet::new(
+                &cfg(heads.clone()),
+                VarBuilder::from_varmap(&loaded_vm, DType::F32, &dev),
+            )
+            .unwrap();
+            let bytes = crate::nets::checkpoint::to_bytes(&vm).unwrap();
+            crate::nets::checkpoint::load_into(&loaded_vm, &bytes).unwrap();
+            let frozen = crate::nets::checkpoint::frozen_builder(&loaded_vm).unwrap();
+            let mut loaded = PolicyNet::new(&cfg(heads.clone()), frozen).unwrap();
+            loaded.freeze().unwrap();
+            let (logits, hidden) = loaded.step_logits(&inp, &h0).unwrap();
+            assert!(!logits.track_op() && !hidden.track_op(), "{heads:?}");
+            assert_eq!(bits(&logits), bits(&want.logits), "{heads:?}");
+            assert_eq!(bits(&hidden), bits(&want.hidden), "{heads:?}");
+            let (l2, h2) = trained.step_logits(&inp, &h0).unwrap();
+            assert_eq!(
+                (bits(&l2), bits(&h2)),
+                (bits(&want.logits), bits(&want.hidden)),
+                "{heads:?}"
+            );
+        }
     }
 
     #[test]
