@@ -99,14 +99,25 @@ pub fn use_social_set(
         (0.0..=1.0).contains(&episode_prob),
         "social_episode_prob {episode_prob} of {what} must be in [0, 1]"
     );
-    if name == "idm" {
+    let Some((mix, policy)) = social_driver(name, dir, seed, what)? else {
         return Ok(None);
-    }
-    let (mix, policy) = social_set(name, dir, derive_seed(seed, 0x50C1))
-        .with_context(|| format!("the social set `{name}` of {what}"))?;
+    };
     cfg.social = mix;
     cfg.social_episode_prob = episode_prob;
     Ok(Some(policy))
+}
+
+/// The learned social set `name` (none for `idm`) of a run seeded `seed`:
+/// its mix of cars and the policy that drives them, with the action sampler
+/// [`use_social_set`] gives that run; `what` names the run in the error.
+/// For a run that keeps a scenario's mix and wants a driver of its own.
+pub fn social_driver(name: &str, dir: &Path, seed: u64, what: &str) -> Result<Option<(SocialMix, Box<dyn Policy>)>> {
+    if name == "idm" {
+        return Ok(None);
+    }
+    let set = social_set(name, dir, derive_seed(seed, 0x50C1))
+        .with_context(|| format!("the social set `{name}` of {what}"))?;
+    Ok(Some(set))
 }
 
 /// The policy of the learned social set `name` for rollout shard `s` ≥ 1

@@ -77,15 +77,13 @@ pub fn validation_set(args: &TrainEgoArgs, cfg: &ScenarioConfig) -> Result<(Scen
     };
     // The training scenario keeps its mix (`--learned-car-prob` included);
     // only the driver, with a sampler seeded for validation, is new.
-    let policy = crate::drivers::use_social_set(
-        &mut vcfg.clone(),
+    let driver = crate::drivers::social_driver(
         &args.social,
         args.inputs_dir(),
         VALIDATION_SEED_BASE,
-        args.social_episode_prob,
         "the validation episodes",
     )?;
-    Ok((vcfg, policy))
+    Ok((vcfg, driver.map(|(_, policy)| policy)))
 }
 
 #[cfg(test)]
