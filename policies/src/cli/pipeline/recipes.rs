@@ -122,9 +122,9 @@ pub(super) mod budget {
     pub const EGO_OURS: u64 = 24_000_000;
     pub const EGO_MA: u64 = 10_000_000;
     pub const CROSS_EVAL_EPISODES: u64 = 500;
-    /// The oracle's episodes: the first 100 of the cross-evaluation's (a
-    /// plan search among learned cars costs about 4 s an episode).
-    pub const ORACLE_EPISODES: u64 = 100;
+    /// The clairvoyant oracle's episodes: the cross-evaluation's 500, as
+    /// every ego's row (349 s on the two cores on 2026-12-24).
+    pub const ORACLE_EPISODES: u64 = 500;
     /// The causal planner's episodes: the first 500 of the
     /// cross-evaluation's, as every ego's row (issue 34; about 7,500 s on
     /// the two cores).

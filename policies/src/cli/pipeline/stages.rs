@@ -212,8 +212,9 @@ impl Stages<'_> {
             "the ceiling of every social set (a clairvoyant planning ego)".into(),
             Output::Report(args.reports.join("oracle.csv"), manifests(ck, &social_checkpoints())),
             Job::Oracle,
-            // 77 s in the staged chain of 2026-12-21 (919 s on 2026-12-17).
-            80.0,
+            // 500 episodes per set: 349 s on the two cores, 2026-12-24 (100
+            // episodes: 77 s in the staged chain of 2026-12-21).
+            350.0,
         );
         self.push(
             "cross-evaluation (5 egos × 6 social sets)".into(),
