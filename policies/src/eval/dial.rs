@@ -59,8 +59,11 @@ pub struct DialArgs {
     #[arg(long, value_delimiter = ',', default_value = "meta,meta_wo_guides,a2c")]
     pub policies: Vec<String>,
     /// Ego methods (short names, as `cross-eval`: ma2020, liu2022,
-    /// ours_wo_guides, ours), or `ego_plan` (the ego that reads each car's β
-    /// and plans on it: slow, about 5 s an episode among learned cars).
+    /// ours_wo_guides, ours), `ego_plan` (the ego that reads each car's β
+    /// and plans on it: slow, about 5 s an episode among learned cars), or
+    /// `causal` (the reference planner of `oracle --causal`, which knows
+    /// every car's β and its driver's network; `meta`, `meta_wo_guides`
+    /// and `a2c` drivers).
     #[arg(long, value_delimiter = ',', default_value = "liu2022")]
     pub egos: Vec<String>,
     /// The fixed preferences (a driver that cannot take a β is skipped there).
@@ -269,14 +272,46 @@ pub fn fixed_beta_driver_from(
     Ok(Some((mix, Box::new(LearnedSocial::new(policy, net, sampling)))))
 }
 
+/// The dial's name for the causal planner (a reference ego: it reads the
+/// cars' β and knows their drivers' networks).
+const CAUSAL: &str = "causal";
+
 /// What `ego_policy` loads for the dial's ego `short`: an ego method's
-/// checkpoint (as `cross-eval` names them), or the `ego_plan`, which has
-/// none (it reads every car's β with `social_meta` and plans on it).
+/// checkpoint (as `cross-eval` names them), or the `ego_plan` or the causal
+/// planner, which have none (the `ego_plan` reads every car's β with
+/// `social_meta` and plans on it).
 fn dial_ego(short: &str) -> Result<&'static str> {
     if short == tjunction_core::agents::ego_plan::NAME {
         return Ok(tjunction_core::agents::ego_plan::NAME);
     }
-    ego_checkpoint(short).map_err(|e| anyhow::anyhow!("{e}, or `{}`", tjunction_core::agents::ego_plan::NAME))
+    if short == CAUSAL {
+        return Ok(CAUSAL);
+    }
+    ego_checkpoint(short)
+        .map_err(|e| anyhow::anyhow!("{e}, or `{}`, or `{CAUSAL}`", tjunction_core::agents::ego_plan::NAME))
+}
+
+/// The causal planner among the dial's `policy` drivers (`None`: the IDM
+/// reference), with its model of them: the networks of the set that holds
+/// every β of that driver.
+fn causal_ego(policy: &str, beta: Option<f64>, dir: &Path) -> Result<Box<dyn Policy>> {
+    let set = match (beta, policy) {
+        (None, _) => "idm",
+        (Some(_), "meta" | "meta_wo_guides") => policy,
+        (Some(_), "a2c") => "a2c_u-3_3",
+        (Some(_), other) => {
+            anyhow::bail!("the causal planner knows the drivers of `meta`, `meta_wo_guides` and `a2c`, not `{other}`")
+        }
+    };
+    // Its own scenario: the dial's cars stay at the cell's β.
+    let mut scratch = tjunction_core::sim::ScenarioConfig::default();
+    let cfg = tjunction_core::agents::PlannerConfig::default();
+    Ok(Box::new(crate::eval::ceiling::causal::planner_for(
+        set,
+        dir,
+        cfg,
+        &mut scratch,
+    )?))
 }
 
 /// One cell to evaluate.
@@ -298,7 +333,10 @@ fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
         social = Some(p);
     }
     cfg.validate().context("scenario")?;
-    let mut ego = ego_policy(dial_ego(&t.ego)?, &args.checkpoints, args.set.seed)?;
+    let mut ego = match dial_ego(&t.ego)? {
+        CAUSAL => causal_ego(&t.policy, t.beta, &args.checkpoints)?,
+        name => ego_policy(name, &args.checkpoints, args.set.seed)?,
+    };
     let r = args
         .set
         .evaluate(&cfg, ego.as_mut(), &mut social, |_| {})
@@ -665,8 +703,12 @@ mod tests {
         assert_eq!(dial_ego("ego_plan").unwrap(), tjunction_core::agents::ego_plan::NAME);
         let e = dial_ego("nope").err().unwrap().to_string();
         assert!(
-            e.contains("unknown ego method `nope`") && e.contains("or `ego_plan`"),
+            e.contains("unknown ego method `nope`") && e.contains("or `ego_plan`") && e.contains("`causal`"),
             "{e}"
         );
+        assert_eq!(dial_ego("causal").unwrap(), CAUSAL);
+        let dir = Path::new(crate::checkpoint::DEFAULT_DIR);
+        let e = causal_ego("guides", Some(1.0), dir).err().unwrap().to_string();
+        assert!(e.contains("not `guides`"), "{e}");
     }
 }
