@@ -81,9 +81,10 @@ pub fn load_into(varmap: &VarMap, bytes: &[u8]) -> Result<(), CheckpointError> {
 /// A builder over the present values of `varmap`'s variables, detached
 /// from them. A model built from it after [`load_into`] computes what the
 /// model of `varmap` does, bit for bit, but records no graph for a backward
-/// pass: a loaded checkpoint only runs forward, and the graph cost its
-/// forward passes (and its fused ops, which keep what a backward pass would
-/// need) a tenth of the causal planner's time.
+/// pass: a loaded checkpoint only runs forward, and recording the graph
+/// (and keeping, in the fused ops, what a backward pass would need) cost
+/// its forward passes time for nothing (with the value head skipped in
+/// acting, 8–13% of the causal planner's).
 pub fn frozen_builder(varmap: &VarMap) -> Result<VarBuilder<'static>, CheckpointError> {
     let data = varmap
         .data()
