@@ -516,46 +516,6 @@ pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], causal: &[(String, f64)]
 /// The title of the cross-evaluation's plot.
 const PLOT_TITLE: &str = "cross-evaluation: success / collision / timeout (labels in red: out of distribution)";
 
-/// One row of `cross_eval.csv`: ego, set, success / collision / timeout
-/// and whether the set is out of the ego's distribution.
-type CsvRow = (String, String, [f64; 3], bool);
-
-/// The rows of a `cross_eval.csv` (`path` names it in errors).
-pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<CsvRow>> {
-    let mut lines = text.lines();
-    let header = lines.next().unwrap_or_default();
-    anyhow::ensure!(
-        header == CSV_HEADER,
-        "{}: expected the header `{CSV_HEADER}`, found `{header}`",
-        path.display()
-    );
-    let mut rows = Vec::new();
-    for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let bad = || {
-            format!(
-                "{} line {}: `{line}` is not a row of {CSV_HEADER}",
-                path.display(),
-                n + 2
-            )
-        };
-        let f: Vec<&str> = line.split(',').collect();
-        anyhow::ensure!(f.len() == 6, "{}", bad());
-        let rate = |s: &str| -> Result<f64> {
-            let v: f64 = s.parse().with_context(bad)?;
-            anyhow::ensure!((0.0..=1.0).contains(&v), "{}", bad());
-            Ok(v)
-        };
-        let ood = match f[5] {
-            "0" => false,
-            "1" => true,
-            _ => anyhow::bail!("{}", bad()),
-        };
-        rows.push((f[0].into(), f[1].into(), [rate(f[2])?, rate(f[3])?, rate(f[4])?], ood));
-    }
-    anyhow::ensure!(!rows.is_empty(), "{}: no rows", path.display());
-    Ok(rows)
-}
-
 /// `cross-eval --replot`: the plot drawn again from the CSV in `reports`.
 fn replot(reports: &Path, stem: &str) -> Result<()> {
     let csv_path = reports.join(format!("{stem}.csv"));
@@ -565,14 +525,16 @@ fn replot(reports: &Path, stem: &str) -> Result<()> {
             csv_path.display()
         )
     })?;
-    let rows = parse_csv(&text, &csv_path)?;
+    // The rows as `cross-eval-seeds` reads them (the seed is not used).
+    let rows = crate::eval::cross_eval_seeds::parse_table(&text, 0, &csv_path.display().to_string())?;
+    anyhow::ensure!(!rows.is_empty(), "{}: no rows", csv_path.display());
     let bars: Vec<Bar> = rows
         .iter()
-        .map(|(ego, social, rates, ood)| Bar {
-            ego,
-            social,
-            ood: *ood,
-            rates: *rates,
+        .map(|c| Bar {
+            ego: &c.ego,
+            social: &c.social,
+            ood: c.ood,
+            rates: c.rates,
             sd: None,
         })
         .collect();
@@ -629,8 +591,12 @@ mod tests {
         );
         let csv_path = dir.path().join("cross_eval.csv");
         let good = format!("{CSV_HEADER}\nours,idm,0.918,0.006,0.076,0\nours,a2c_u-1_3,0.188,0.800,0.012,1\n");
-        let rows = parse_csv(&good, &csv_path).unwrap();
-        assert_eq!(rows[1], ("ours".into(), "a2c_u-1_3".into(), [0.188, 0.8, 0.012], true));
+        let rows = crate::eval::cross_eval_seeds::parse_table(&good, 0, "cross_eval.csv").unwrap();
+        let r = &rows[1];
+        assert_eq!(
+            (r.ego.as_str(), r.social.as_str(), r.rates, r.ood),
+            ("ours", "a2c_u-1_3", [0.188, 0.8, 0.012], true)
+        );
         std::fs::write(&csv_path, &good).unwrap();
         std::fs::write(
             dir.path().join("oracle.csv"),
@@ -647,7 +613,8 @@ mod tests {
             (&format!("{CSV_HEADER}\nours,idm,0.9,0.1,0.0,yes\n"), "line 2"),
             (CSV_HEADER, "no rows"),
         ] {
-            let err = parse_csv(bad, &csv_path).unwrap_err().to_string();
+            std::fs::write(&csv_path, bad).unwrap();
+            let err = format!("{:#}", replot(dir.path(), "cross_eval").unwrap_err());
             assert!(err.contains(says) && err.contains("cross_eval.csv"), "{bad:?}: {err}");
         }
     }

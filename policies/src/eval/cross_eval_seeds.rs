@@ -86,12 +86,17 @@ pub fn parse_table(text: &str, seed: u64, what: &str) -> Result<Vec<SeedCell>> {
                 .filter(|v| (0.0..=1.0).contains(v))
                 .with_context(|| format!("{what}, line {}: `{}` is not a rate", i + 2, f[k]))
         };
+        let ood = match f[5] {
+            "0" => false,
+            "1" => true,
+            other => anyhow::bail!("{what}, line {}: the ood field `{other}` is neither 0 nor 1", i + 2),
+        };
         cells.push(SeedCell {
             ego: f[0].to_string(),
             social: f[1].to_string(),
             seed,
             rates: [num(2)?, num(3)?, num(4)?],
-            ood: f[5] == "1",
+            ood,
         });
     }
     Ok(cells)
