@@ -516,6 +516,59 @@ pub fn plot(cells: &[Cell], ceilings: &[(String, f64)], causal: &[(String, f64)]
 /// The title of the cross-evaluation's plot.
 const PLOT_TITLE: &str = "cross-evaluation: success / collision / timeout (labels in red: out of distribution)";
 
+/// One row of `cross_eval.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CsvRow {
+    /// Ego method (short name).
+    pub ego: String,
+    /// Social set.
+    pub social: String,
+    /// Success, collision and timeout rates.
+    pub rates: [f64; 3],
+    /// Whether the set is outside the ego's training distribution.
+    pub ood: bool,
+}
+
+/// The rows of a `cross_eval.csv` (`what` names it in errors): what
+/// `cross-eval --replot` draws and `cross-eval-seeds` merges.
+pub fn parse_csv(text: &str, what: &str) -> Result<Vec<CsvRow>> {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or_default().trim();
+    anyhow::ensure!(
+        header == CSV_HEADER,
+        "{what}: expected the header `{}`, found `{header}`",
+        CSV_HEADER
+    );
+    let mut cells = Vec::new();
+    for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        anyhow::ensure!(
+            f.len() == 6,
+            "{what}, line {}: expected 6 fields, found {}",
+            i + 2,
+            f.len()
+        );
+        let num = |k: usize| -> Result<f64> {
+            f[k].parse::<f64>()
+                .ok()
+                .filter(|v| (0.0..=1.0).contains(v))
+                .with_context(|| format!("{what}, line {}: `{}` is not a rate", i + 2, f[k]))
+        };
+        let ood = match f[5] {
+            "0" => false,
+            "1" => true,
+            other => anyhow::bail!("{what}, line {}: the ood field `{other}` is neither 0 nor 1", i + 2),
+        };
+        cells.push(CsvRow {
+            ego: f[0].to_string(),
+            social: f[1].to_string(),
+            rates: [num(2)?, num(3)?, num(4)?],
+            ood,
+        });
+    }
+    Ok(cells)
+}
+
 /// `cross-eval --replot`: the plot drawn again from the CSV in `reports`.
 fn replot(reports: &Path, stem: &str) -> Result<()> {
     let csv_path = reports.join(format!("{stem}.csv"));
@@ -525,8 +578,7 @@ fn replot(reports: &Path, stem: &str) -> Result<()> {
             csv_path.display()
         )
     })?;
-    // The rows as `cross-eval-seeds` reads them (the seed is not used).
-    let rows = crate::eval::cross_eval_seeds::parse_table(&text, 0, &csv_path.display().to_string())?;
+    let rows = parse_csv(&text, &csv_path.display().to_string())?;
     anyhow::ensure!(!rows.is_empty(), "{}: no rows", csv_path.display());
     let bars: Vec<Bar> = rows
         .iter()
@@ -591,7 +643,7 @@ mod tests {
         );
         let csv_path = dir.path().join("cross_eval.csv");
         let good = format!("{CSV_HEADER}\nours,idm,0.918,0.006,0.076,0\nours,a2c_u-1_3,0.188,0.800,0.012,1\n");
-        let rows = crate::eval::cross_eval_seeds::parse_table(&good, 0, "cross_eval.csv").unwrap();
+        let rows = parse_csv(&good, "cross_eval.csv").unwrap();
         let r = &rows[1];
         assert_eq!(
             (r.ego.as_str(), r.social.as_str(), r.rates, r.ood),

@@ -6,7 +6,7 @@
 //! and the Fig. 7 plot with error bars (`cross_eval_seeds.png`).
 
 use crate::checkpoint::write_atomic;
-use crate::eval::cross_eval::{Bar, plot_bars};
+use crate::eval::cross_eval::{self, Bar, plot_bars};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -62,44 +62,18 @@ pub struct Summary {
     pub ood: bool,
 }
 
-/// Parses one `cross_eval.csv` of seed `seed`.
+/// Parses one `cross_eval.csv` of seed `seed` ([`cross_eval::parse_csv`]).
 pub fn parse_table(text: &str, seed: u64, what: &str) -> Result<Vec<SeedCell>> {
-    let mut lines = text.lines();
-    let header = lines.next().unwrap_or_default().trim();
-    anyhow::ensure!(
-        header == crate::eval::cross_eval::CSV_HEADER,
-        "{what}: expected the header `{}`, found `{header}`",
-        crate::eval::cross_eval::CSV_HEADER
-    );
-    let mut cells = Vec::new();
-    for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        anyhow::ensure!(
-            f.len() == 6,
-            "{what}, line {}: expected 6 fields, found {}",
-            i + 2,
-            f.len()
-        );
-        let num = |k: usize| -> Result<f64> {
-            f[k].parse::<f64>()
-                .ok()
-                .filter(|v| (0.0..=1.0).contains(v))
-                .with_context(|| format!("{what}, line {}: `{}` is not a rate", i + 2, f[k]))
-        };
-        let ood = match f[5] {
-            "0" => false,
-            "1" => true,
-            other => anyhow::bail!("{what}, line {}: the ood field `{other}` is neither 0 nor 1", i + 2),
-        };
-        cells.push(SeedCell {
-            ego: f[0].to_string(),
-            social: f[1].to_string(),
+    Ok(cross_eval::parse_csv(text, what)?
+        .into_iter()
+        .map(|r| SeedCell {
+            ego: r.ego,
+            social: r.social,
             seed,
-            rates: [num(2)?, num(3)?, num(4)?],
-            ood,
-        });
-    }
-    Ok(cells)
+            rates: r.rates,
+            ood: r.ood,
+        })
+        .collect())
 }
 
 /// The mean and spread per (ego, social), in the order cells first appear.
