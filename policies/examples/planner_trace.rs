@@ -5,7 +5,8 @@
 //! start of the ego's last stretch under its emergency brake, and the last: the ego's path
 //! state, its plan and the plans' scores, and the cars near it.
 //!
-//! `cargo run --release -p tjunction-policies --example planner_trace -- FROM TO [all]`
+//! `cargo run --release -p tjunction-policies --example planner_trace -- FROM TO [all | range A B]`
+//! (`range A B`: the steps A..B of every episode instead).
 
 use anyhow::{Context, Result};
 use tjunction_core::agents::{CausalPlanner, PlannerConfig, Policy};
@@ -18,6 +19,13 @@ fn main() -> Result<()> {
     let from: usize = a.get(1).context("FROM")?.parse()?;
     let to: usize = a.get(2).context("TO")?.parse()?;
     let all = a.get(3).is_some_and(|s| s == "all");
+    let range = match a.get(3).map(String::as_str) {
+        Some("range") => Some((
+            a.get(4).context("range A B")?.parse::<usize>()?,
+            a.get(5).context("range A B")?.parse::<usize>()?,
+        )),
+        _ => None,
+    };
     let set = EpisodeSet::default();
     let cfg = set.scenario();
     let social = [0u8; MAX_SOCIAL];
@@ -82,7 +90,13 @@ fn main() -> Result<()> {
         };
         counts[i] += 1;
         println!("episode {k}: {outcome:?} at step {}", w[0].step_count());
-        if all || outcome == Outcome::Timeout {
+        if let Some((lo, hi)) = range {
+            lines
+                .iter()
+                .skip(lo)
+                .take(hi.saturating_sub(lo))
+                .for_each(|(_, l)| println!("{l}"));
+        } else if all || outcome == Outcome::Timeout {
             // From 30 steps before the ego's emergency brake began to hold
             // it to the end to 15 after, then the last step.
             let mut first = lines.len();

@@ -69,8 +69,20 @@ fn disagreements(pa: &mut CausalPlanner, pb: &mut CausalPlanner, steps: u32) -> 
 }
 
 fn plan_ego() -> CausalPlanner {
+    plan_ego_with(BetaFilterConfig::default())
+}
+
+fn plan_ego_with(filter: BetaFilterConfig) -> CausalPlanner {
     let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
-    ego_plan(small(), BetaFilterConfig::default(), meta).unwrap()
+    ego_plan(small(), filter, meta).unwrap()
+}
+
+/// The filter with the family of drivers that do not see the ego.
+fn with_blind() -> BetaFilterConfig {
+    BetaFilterConfig {
+        blind_prior: 0.2,
+        ..BetaFilterConfig::default()
+    }
 }
 
 #[test]
@@ -88,6 +100,58 @@ fn nothing_the_ego_cannot_observe_changes_its_decisions() {
     let mut ta = CausalPlanner::new(small(), Some(model.clone())).unwrap();
     let mut tb = CausalPlanner::new(small(), Some(model)).unwrap();
     assert!(disagreements(&mut ta, &mut tb, 30) > 0);
+}
+
+#[test]
+fn with_drivers_that_ignore_the_ego_nothing_privileged_reaches_it_either() {
+    let (mut pa, mut pb) = (plan_ego_with(with_blind()), plan_ego_with(with_blind()));
+    assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);
+    assert!((1..=MAX_SOCIAL).any(|s| pa.beliefs(0, s).is_some_and(|b| b.blind > 0.0 && b.blind < 1.0)));
+}
+
+#[test]
+fn the_blind_family_is_a_second_grid_with_its_own_prior() {
+    let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
+    let cfg = with_blind();
+    let g = cfg.grid.len();
+    let mut filter = BetaFilter::new(cfg.clone(), meta).unwrap();
+    let (_, mut real) = social_set("meta", &checkpoints(), 3).unwrap();
+    let mut w = World::new(meta_cfg(BetaDist::Fixed(1.0)), derive_seed(4, 1)).unwrap();
+    let mut acts = vec![0u8; MAX_SOCIAL];
+    let ws = std::slice::from_ref(&w);
+    filter.update(ws);
+    // A car not yet watched has the prior.
+    let p = filter.posterior(0, 1).unwrap();
+    assert_eq!(p.len(), 2 * g + 2);
+    assert!((p[g..2 * g].iter().sum::<f64>() - cfg.blind_prior).abs() < 1e-12);
+    assert!((p[2 * g..].iter().sum::<f64>() - cfg.idm_prior).abs() < 1e-12);
+    assert_eq!(
+        filter.hypothesis(0, 1, g),
+        tjunction_core::sim::Believed::Blind(cfg.grid[0])
+    );
+    assert_eq!(
+        filter.hypothesis(0, 1, g - 1),
+        tjunction_core::sim::Believed::Meta(cfg.grid[g - 1])
+    );
+    for _ in 0..40 {
+        let ws = std::slice::from_ref(&w);
+        filter.update(ws);
+        filter.advance(ws).unwrap();
+        real.act(ws, &mut acts).unwrap();
+        if w.step(1, &acts).unwrap().outcome.is_some() {
+            break;
+        }
+    }
+    let watched: Vec<usize> = (1..=MAX_SOCIAL).filter(|&s| filter.tracks(0, s)).collect();
+    assert!(!watched.is_empty());
+    for s in watched {
+        let p = filter.posterior(0, s).unwrap();
+        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-9 && p.iter().all(|q| *q >= 0.0));
+        let blind = filter.blind_probability(0, s).unwrap();
+        assert!((blind - p[g..2 * g].iter().sum::<f64>()).abs() < 1e-12);
+        // Watching moved it off the prior.
+        assert!((blind - cfg.blind_prior).abs() > 1e-6, "slot {s}: {blind}");
+    }
 }
 
 #[test]
@@ -151,6 +215,20 @@ fn bad_filter_settings_and_models_are_refused() {
         },
         BetaFilterConfig {
             speed_noise: -1.0,
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            blind_prior: 1.0,
+            idm_prior: 0.0,
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            blind_prior: 0.5,
+            idm_prior: 0.5,
+            ..BetaFilterConfig::default()
+        },
+        BetaFilterConfig {
+            blind_prior: -0.1,
             ..BetaFilterConfig::default()
         },
     ] {

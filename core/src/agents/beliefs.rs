@@ -90,9 +90,10 @@ impl Beliefs {
             let slot = j + 1;
             let at = (k * MAX_SOCIAL + j) * h;
             // A car taken for a meta-policy driver starts from the state the
-            // filter keeps for its β; an IDM driver has none.
-            let live =
-                copy.is_present(slot) && self.filter.tracks(env, slot) && matches!(believed[j], Believed::Meta(_));
+            // filter keeps for its hypothesis; an IDM driver has none.
+            let live = copy.is_present(slot)
+                && self.filter.tracks(env, slot)
+                && matches!(believed[j], Believed::Meta(_) | Believed::Blind(_));
             self.copy_live[k * MAX_SOCIAL + j] = live;
             if live {
                 self.copy_hidden[at..at + h].copy_from_slice(self.filter.hidden_at(env, slot, draws[j]));

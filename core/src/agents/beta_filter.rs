@@ -30,9 +30,9 @@
 
 use super::AgentError;
 use super::learned_social::{SocialNet, step_rows};
-use crate::obs::{SOCIAL_NODE_DIM, SOCIAL_NODES_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
+use crate::obs::{SOCIAL_MASK_OFFSET, SOCIAL_NODE_DIM, SOCIAL_NODES_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
 use crate::sim::config::BETA_LIMIT;
-use crate::sim::{Believed, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Trait, World};
+use crate::sim::{Believed, EGO, MAX_SOCIAL, N_ACTIONS, N_SLOTS, Trait, World};
 use candle_core::Device;
 use serde::Serialize;
 
@@ -54,6 +54,11 @@ pub struct BetaFilterConfig {
     /// half each) rather than a meta-policy driver; 0 takes every car for
     /// a meta-policy driver.
     pub idm_prior: f64,
+    /// The prior probability that a car is a meta-policy driver that does
+    /// not see the ego (its observation has no ego): a second family of
+    /// hypotheses on the same grid, for cars that will not stop for the ego
+    /// however it drives. 0 leaves the family out.
+    pub blind_prior: f64,
 }
 
 impl Default for BetaFilterConfig {
@@ -67,6 +72,7 @@ impl Default for BetaFilterConfig {
             // See the module's documentation.
             temperature: 0.5,
             idm_prior: 0.5,
+            blind_prior: 0.0,
         }
     }
 }
@@ -96,6 +102,9 @@ impl BetaFilterConfig {
         if !(0.0..1.0).contains(&self.idm_prior) {
             return bad("the IDM prior must be in [0, 1)");
         }
+        if !(0.0..1.0).contains(&self.blind_prior) || self.idm_prior + self.blind_prior >= 1.0 {
+            return bad("the prior of drivers that ignore the ego must be in [0, 1), and with the IDM prior below 1");
+        }
         Ok(())
     }
 }
@@ -110,17 +119,18 @@ pub struct BetaFilter {
     device: Device,
     hidden_size: usize,
     n: usize,
-    /// `[n × 12 × (G + 2)]` posteriors: the grid's β, then IDM
-    /// conservative and IDM aggressive.
+    /// `[n × 12 × (M + 2)]` posteriors: the M meta-policy hypotheses (the
+    /// grid's β seeing the ego, then, with a blind prior, the grid's β not
+    /// seeing it), then IDM conservative and IDM aggressive.
     post: Vec<f64>,
     /// The prior over those hypotheses.
     prior: Vec<f64>,
     /// `[n × 12]` the gap in front of each car when it was first seen
     /// (infinite: none), the IDM hypotheses' minimum gap comes from it.
     s_des0: Vec<f64>,
-    /// `[n × 12 × G × H]` recurrent states, after the last advance.
+    /// `[n × 12 × M × H]` recurrent states, after the last advance.
     hidden: Vec<f32>,
-    /// `[n × 12 × G]` action probabilities at the last advance.
+    /// `[n × 12 × M]` action probabilities at the last advance.
     probs: Vec<[f32; N_ACTIONS]>,
     /// `[n × 12]` the speeds each action would give the car, then each
     /// IDM trait (last advance).
@@ -152,7 +162,10 @@ impl BetaFilter {
         }
         let hidden_size = net.net.hidden();
         let g = cfg.grid.len();
-        let mut prior = vec![(1.0 - cfg.idm_prior) / g as f64; g];
+        let mut prior = vec![(1.0 - cfg.idm_prior - cfg.blind_prior) / g as f64; g];
+        if cfg.blind_prior > 0.0 {
+            prior.extend(std::iter::repeat_n(cfg.blind_prior / g as f64, g));
+        }
         prior.extend([cfg.idm_prior / 2.0; 2]);
         Ok(Self {
             cfg,
@@ -194,16 +207,21 @@ impl BetaFilter {
         self.cfg.grid.len()
     }
 
-    /// Hypotheses per car: the grid, then the two IDM traits.
+    /// Meta-policy hypotheses per car: the grid, twice with a blind prior.
+    fn m(&self) -> usize {
+        self.prior.len() - 2
+    }
+
+    /// Hypotheses per car: the meta-policy's, then the two IDM traits.
     fn hyp(&self) -> usize {
-        self.cfg.grid.len() + 2
+        self.prior.len()
     }
 
     fn resize(&mut self, n: usize) {
         if self.n == n {
             return;
         }
-        let (g, h) = (self.g(), self.hidden_size);
+        let (g, h) = (self.m(), self.hidden_size);
         let cars = n * MAX_SOCIAL;
         self.n = n;
         self.post = self.prior.repeat(cars);
@@ -230,7 +248,7 @@ impl BetaFilter {
     /// state changes nothing.
     pub fn update(&mut self, worlds: &[World]) {
         self.resize(worlds.len());
-        let (g, nh) = (self.g(), self.hyp());
+        let (g, nh) = (self.m(), self.hyp());
         let (eps, sigma, tau) = (self.cfg.uniform_mix, self.cfg.speed_noise, self.cfg.temperature);
         for (e, w) in worlds.iter().enumerate() {
             let step = w.step_count();
@@ -279,7 +297,7 @@ impl BetaFilter {
     /// give the car. Calling it again on the same state changes nothing.
     pub fn advance(&mut self, worlds: &[World]) -> Result<(), AgentError> {
         self.resize(worlds.len());
-        let (g, h) = (self.g(), self.hidden_size);
+        let (g, m, h) = (self.g(), self.m(), self.hidden_size);
         self.idx.clear();
         let mut row = [0f32; SOCIAL_OBS_DIM];
         for (e, w) in worlds.iter().enumerate() {
@@ -303,7 +321,7 @@ impl BetaFilter {
                     continue;
                 }
                 if !self.tracked[i] {
-                    self.hidden[i * g * h..(i + 1) * g * h].fill(0.0);
+                    self.hidden[i * m * h..(i + 1) * m * h].fill(0.0);
                     // The gap an IDM driver keeps a fraction of: the one it first saw.
                     self.s_des0[i] = w.front_gap(slot);
                 }
@@ -320,8 +338,13 @@ impl BetaFilter {
                         row[SOCIAL_NODES_OFFSET + j * SOCIAL_NODE_DIM + 4] = *m as f32;
                     }
                 }
-                for (q, &b) in self.cfg.grid.iter().enumerate() {
-                    let r = i * g + q;
+                for q in 0..m {
+                    if q == g {
+                        // The blind family: the same row without the ego.
+                        row[SOCIAL_NODES_OFFSET + EGO * SOCIAL_NODE_DIM..][..SOCIAL_NODE_DIM].fill(0.0);
+                        row[SOCIAL_MASK_OFFSET + EGO] = 0.0;
+                    }
+                    let (r, b) = (i * m + q, self.cfg.grid[q % g]);
                     row[2] = b as f32;
                     self.rows[r * SOCIAL_OBS_DIM..(r + 1) * SOCIAL_OBS_DIM].copy_from_slice(&row);
                     self.betas[r] = b as f32;
@@ -349,7 +372,8 @@ impl BetaFilter {
     }
 
     /// The posterior of the car in `slot` (1..=12) of world `env` (the
-    /// prior for a car not yet seen): over the grid's β, then IDM
+    /// prior for a car not yet seen): over the grid's β, then (with a blind
+    /// prior) the grid's β of drivers that do not see the ego, then IDM
     /// conservative, then IDM aggressive ([`BetaFilter::hypothesis`]).
     pub fn posterior(&self, env: usize, slot: usize) -> Option<&[f64]> {
         let k = self.hyp();
@@ -363,9 +387,10 @@ impl BetaFilter {
     /// What hypothesis `h` of a posterior takes the car in `slot` of world
     /// `env` to be.
     pub fn hypothesis(&self, env: usize, slot: usize, h: usize) -> Believed {
-        let g = self.g();
-        match h.checked_sub(g) {
-            None => Believed::Meta(self.cfg.grid[h]),
+        let (g, m) = (self.g(), self.m());
+        match h.checked_sub(m) {
+            None if h < g => Believed::Meta(self.cfg.grid[h]),
+            None => Believed::Blind(self.cfg.grid[h - g]),
             Some(t) => Believed::Idm {
                 tr: if t == 0 { Trait::Conservative } else { Trait::Aggressive },
                 s_des0: self
@@ -378,24 +403,33 @@ impl BetaFilter {
     }
 
     /// The posterior mean of β and its standard deviation for the car in
-    /// `slot` of world `env`, given that it is a meta-policy driver.
+    /// `slot` of world `env`, given that it is a meta-policy driver (seeing
+    /// the ego or not).
     pub fn mean_std(&self, env: usize, slot: usize) -> Option<(f64, f64)> {
-        let p = &self.posterior(env, slot)?[..self.g()];
+        let p = &self.posterior(env, slot)?[..self.m()];
         let mass: f64 = p.iter().sum();
         if mass <= 0.0 {
             return None;
         }
-        let grid = &self.cfg.grid;
-        let mean: f64 = p.iter().zip(grid).map(|(q, b)| q * b).sum::<f64>() / mass;
+        let grid = self.cfg.grid.iter().cycle();
+        let mean: f64 = p.iter().zip(grid.clone()).map(|(q, b)| q * b).sum::<f64>() / mass;
         let var: f64 = p.iter().zip(grid).map(|(q, b)| q * (b - mean).powi(2)).sum::<f64>() / mass;
         Some((mean, var.max(0.0).sqrt()))
+    }
+
+    /// The posterior probability that the car in `slot` of world `env` is
+    /// a meta-policy driver that does not see the ego (0 without a blind
+    /// prior).
+    pub fn blind_probability(&self, env: usize, slot: usize) -> Option<f64> {
+        let p = self.posterior(env, slot)?;
+        Some(p[self.g()..self.m()].iter().sum())
     }
 
     /// The posterior probability that the car in `slot` of world `env` is
     /// an IDM driver (either trait).
     pub fn idm_probability(&self, env: usize, slot: usize) -> Option<f64> {
         let p = self.posterior(env, slot)?;
-        Some(p[self.g()..].iter().sum())
+        Some(p[self.m()..].iter().sum())
     }
 
     /// Whether the car in `slot` of world `env` has been watched for a step
@@ -418,10 +452,11 @@ impl BetaFilter {
         p.len() - 1
     }
 
-    /// The recurrent state of the car in `slot` of world `env` at grid
-    /// point `q` (a hypothesis below the grid's length).
+    /// The recurrent state of the car in `slot` of world `env` under
+    /// meta-policy hypothesis `q` (one of [`BetaFilter::hypothesis`]'s
+    /// `Meta` or `Blind`).
     pub fn hidden_at(&self, env: usize, slot: usize, q: usize) -> &[f32] {
-        let (g, h) = (self.g(), self.hidden_size);
+        let (g, h) = (self.m(), self.hidden_size);
         let r = (env * MAX_SOCIAL + slot - 1) * g + q;
         &self.hidden[r * h..(r + 1) * h]
     }

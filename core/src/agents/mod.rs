@@ -159,6 +159,9 @@ pub struct Belief {
     pub sd: f64,
     /// The posterior probability that it is an IDM driver instead.
     pub idm: f64,
+    /// The posterior probability that it is a meta-policy driver that
+    /// does not see the ego (0 where the ego has no such hypothesis).
+    pub blind: f64,
 }
 
 /// Checks an action buffer's length for a role.

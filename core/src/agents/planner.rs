@@ -24,11 +24,16 @@
 //! `-collision_cost`; a deadlock (IDM traffic) `-collision_cost / 2`; still
 //! driving at the horizon (or the episode's time limit) `0.2 + 0.5 ·
 //! min(progress / 10 m, 1)`, so that among plans that all stay safe it
-//! prefers the one that moves, except standing (under 0.5 m/s) inside the
-//! lanes, where an ego held by its emergency brake waits to be hit:
-//! `-collision_cost / 2`. Inside the lanes: among IDM cars, where the ego's
-//! box reaches the cars' boxes; among learned cars, from where it enters
-//! the lower lane's band (a metre earlier).
+//! prefers the one that moves, except, among learned cars, standing (under
+//! 0.5 m/s) inside the lanes (from where the ego's box enters the lower
+//! lane's band), where an ego held by its emergency brake waits to be hit:
+//! `-collision_cost / 2`. Among IDM cars standing there is a wait like any
+//! other: a conservative car the ego entered in front of stops for it, and
+//! the lane behind that car waits too, while the ego waits for a gap in
+//! the upper lane (as the RL egos do); the deadlock rule below ends the
+//! copies in which that car stopped within the brake's reach. (Scoring it
+//! −cost/2 there as well, as until 2026-12-24, made the planner wait short
+//! of the lane instead: 0.870 against 0.925 on the first 200 episodes.)
 //!
 //! A deadlock: the ego held at rest by its emergency brake beside a car at
 //! rest for [`DEADLOCK_STEPS`] steps. A yielding IDM car stops for an ego
@@ -48,8 +53,8 @@ use super::plan::{CREEP, GO, Plan, WAIT};
 use super::shield::Shield;
 use super::{AgentError, Belief, Policy, Role, check_out};
 use crate::rng::derive_seed;
-use crate::sim::geometry::{CAR_WIDTH, LOWER_LANE_Y, Lane};
-use crate::sim::{MAX_SOCIAL, Outcome, World};
+use crate::sim::geometry::Lane;
+use crate::sim::{Driver, MAX_SOCIAL, Outcome, World};
 use serde::Serialize;
 
 /// How the causal planner searches.
@@ -160,10 +165,6 @@ const PROGRESS_FULL: f64 = 10.0;
 
 /// Below this speed (m/s) an ego inside the lanes at the horizon is stuck there.
 const STUCK_SPEED: f64 = 0.5;
-
-/// Where the lower lane's cars' boxes begin (y): an ego whose box reaches
-/// no higher stands clear of every car.
-const CARS_FROM_Y: f64 = LOWER_LANE_Y - CAR_WIDTH / 2.0;
 
 /// Steps brake-locked at rest beside a car at rest after which a copy in
 /// IDM traffic ends as a deadlock (such a lock never resolves; 1 s leaves the horizon time
@@ -291,20 +292,23 @@ impl CausalPlanner {
         (self.decisions, self.simulated)
     }
 
+    /// How its copies still driving are scored.
+    fn scoring(&self) -> Scoring {
+        Scoring {
+            lane_s: self.lane_s,
+            collision_cost: self.cfg.collision_cost,
+        }
+    }
+
     /// Plans for the worlds `deciders` (indices into `worlds`): the best plan of each.
     fn decide(&mut self, worlds: &[World], deciders: &[usize]) -> Result<Vec<usize>, AgentError> {
         self.make_copies(worlds, deciders);
         let (np, nf) = (self.plans.len(), self.cfg.futures);
         let n = deciders.len() * np * nf;
-        let idm = self.idm();
+        let scoring = self.scoring();
         let c = &mut self.copies;
         let h = self.cfg.horizon as usize;
         let lead = &self.lead;
-        let scoring = Scoring {
-            idm,
-            lane_s: self.lane_s,
-            collision_cost: self.cfg.collision_cost,
-        };
         // Only the first plan of each group that begins alike starts.
         c.active.clear();
         c.active.extend(c.plan.iter().map(|&p| lead[p * h] == p));
@@ -478,8 +482,6 @@ fn leads(plans: &[Plan], horizon: u32) -> Vec<usize> {
 /// How copies still driving are scored.
 #[derive(Clone, Copy, Debug)]
 struct Scoring {
-    /// Whether the traffic is IDM's.
-    idm: bool,
     /// Where the ego's box enters the lower lane's band (arclength).
     lane_s: f64,
     collision_cost: f64,
@@ -489,18 +491,22 @@ impl Scoring {
     /// The score of `copy` still driving, planned from `from`.
     fn still_driving(&self, copy: &World, from: &World) -> f64 {
         let e = copy.ego_path_state();
-        let inside = if self.idm {
-            // Among IDM cars standing short of the cars' boxes is a wait
-            // like any other (the lower lane's band begins a metre before them).
-            copy.ego_corners().iter().any(|p| p.y > CARS_FROM_Y)
-        } else {
-            e.s >= self.lane_s
-        };
-        if inside && e.v_s < STUCK_SPEED {
+        // Among learned cars an ego standing inside the lanes waits to be
+        // hit. Among IDM cars it may stand there: a conservative car it
+        // entered in front of waits for it, and so does the lane behind
+        // that car, while it waits for a gap in the upper lane; where the
+        // car stopped within its brake's reach the copy ends as a deadlock.
+        if e.s >= self.lane_s && e.v_s < STUCK_SPEED && learned_cars(copy) {
             return -self.collision_cost / 2.0;
         }
         0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
     }
+}
+
+/// Whether some car of `world` is driven by a learned driver (in a copy:
+/// taken for one).
+fn learned_cars(world: &World) -> bool {
+    (1..=MAX_SOCIAL).any(|s| world.is_present(s) && world.driver(s) == Driver::External)
 }
 
 impl Policy for CausalPlanner {
@@ -559,6 +565,7 @@ impl Policy for CausalPlanner {
             mean,
             sd,
             idm: f.idm_probability(env, slot)?,
+            blind: f.blind_probability(env, slot)?,
         })
     }
 
@@ -569,7 +576,43 @@ impl Policy for CausalPlanner {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::sim::ScenarioConfig;
+
+    /// A world of IDM traffic whose ego stands inside the lower lane's band,
+    /// its box reaching the lane's cars' (y > 1 m).
+    fn standing_inside(lane_s: f64) -> World {
+        for k in 0..50 {
+            let mut w = World::new(ScenarioConfig::default(), derive_seed(0x57AD, k)).unwrap();
+            let mut outcome = None;
+            while outcome.is_none() && w.ego_path_state().s < lane_s + 1.5 {
+                outcome = w.step(GO, &[WAIT; MAX_SOCIAL]).unwrap().outcome;
+            }
+            while outcome.is_none() && w.ego_path_state().v_s >= STUCK_SPEED {
+                outcome = w.step(WAIT, &[WAIT; MAX_SOCIAL]).unwrap().outcome;
+            }
+            let reaches = w.ego_corners().iter().any(|p| p.y > 1.0);
+            if outcome.is_none() && reaches && (1..=MAX_SOCIAL).any(|s| w.is_present(s)) {
+                return w;
+            }
+        }
+        panic!("no episode left the ego standing inside the lanes");
+    }
+
+    #[test]
+    fn standing_inside_the_lanes_costs_only_among_learned_cars() {
+        let scoring = CausalPlanner::new(PlannerConfig::default(), None).unwrap().scoring();
+        let from = World::new(ScenarioConfig::default(), 1).unwrap();
+        let mut w = standing_inside(scoring.lane_s);
+        // Among IDM cars a wait like any other, with its progress.
+        let idm = scoring.still_driving(&w, &from);
+        assert!(idm > 0.2, "{idm}");
+        // One learned car on the road, and the ego waits to be hit.
+        let slot = (1..=MAX_SOCIAL).find(|&s| w.is_present(s)).unwrap();
+        w.set_external(slot, Some(0.0)).unwrap();
+        assert_eq!(scoring.still_driving(&w, &from), -scoring.collision_cost / 2.0);
+    }
 
     #[test]
     fn plans_share_their_steps_until_they_part() {

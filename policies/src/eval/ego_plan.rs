@@ -54,6 +54,11 @@ pub struct FilterArgs {
     /// each trait) rather than a meta-policy driver.
     #[arg(long, default_value_t = BetaFilterConfig::default().idm_prior)]
     pub idm_prior: f64,
+    /// β filter: the prior probability that a car is a meta-policy driver
+    /// that does not see the ego (a car that will not stop for it); 0
+    /// leaves that family of hypotheses out.
+    #[arg(long, default_value_t = BetaFilterConfig::default().blind_prior)]
+    pub blind_prior: f64,
 }
 
 impl FilterArgs {
@@ -74,6 +79,7 @@ impl FilterArgs {
             speed_noise: self.speed_noise,
             temperature: self.temperature,
             idm_prior: self.idm_prior,
+            blind_prior: self.blind_prior,
         };
         cfg.validate()?;
         Ok(cfg)
@@ -113,6 +119,11 @@ pub struct PosteriorError {
     pub after_s: f64,
     /// Mean absolute error of the posterior mean.
     pub mae: f64,
+    /// Mean posterior probability that the car does not see the ego (0
+    /// without that family of hypotheses).
+    pub blind: f64,
+    /// Mean posterior probability that the car is an IDM driver.
+    pub idm: f64,
     /// Cars measured.
     pub cars: usize,
 }
@@ -146,7 +157,8 @@ struct Probe {
     /// Per world and slot: steps the car has been watched.
     age: Vec<u32>,
     marks: Vec<u32>,
-    err: Vec<(f64, usize)>,
+    /// Per mark: the summed error, blind and IDM probabilities, the cars.
+    err: Vec<(f64, f64, f64, usize)>,
 }
 
 impl Policy for Probe {
@@ -164,14 +176,16 @@ impl Policy for Probe {
         for (e, w) in worlds.iter().enumerate() {
             for k in 0..MAX_SOCIAL {
                 let i = e * MAX_SOCIAL + k;
-                let Some(tjunction_core::agents::Belief { mean, .. }) = self.inner.beliefs(e, k + 1) else {
+                let Some(tjunction_core::agents::Belief { mean, blind, idm, .. }) = self.inner.beliefs(e, k + 1) else {
                     self.age[i] = 0;
                     continue;
                 };
                 self.age[i] += 1;
                 if let Some(m) = self.marks.iter().position(|&a| a == self.age[i]) {
                     self.err[m].0 += (mean - w.beta(k + 1)).abs();
-                    self.err[m].1 += 1;
+                    self.err[m].1 += blind;
+                    self.err[m].2 += idm;
+                    self.err[m].3 += 1;
                 }
             }
         }
@@ -194,7 +208,7 @@ fn eval_set(args: &EgoPlanArgs, social: &str) -> Result<PlanCell> {
     let mut probe = Probe {
         inner,
         age: Vec::new(),
-        err: vec![(0.0, 0); marks.len()],
+        err: vec![(0.0, 0.0, 0.0, 0); marks.len()],
         marks,
     };
     let result = args
@@ -209,9 +223,11 @@ fn eval_set(args: &EgoPlanArgs, social: &str) -> Result<PlanCell> {
         MARKS_S
             .iter()
             .zip(&probe.err)
-            .map(|(&after_s, &(sum, cars))| PosteriorError {
+            .map(|(&after_s, &(sum, blind, idm, cars))| PosteriorError {
                 after_s,
                 mae: sum / cars.max(1) as f64,
+                blind: blind / cars.max(1) as f64,
+                idm: idm / cars.max(1) as f64,
                 cars,
             })
             .collect()
@@ -316,7 +332,12 @@ pub fn run(args: &EgoPlanArgs) -> Result<()> {
         let errs: Vec<String> = c
             .posterior_error
             .iter()
-            .map(|p| format!("{:.0} s: {:.3} ({} cars)", p.after_s, p.mae, p.cars))
+            .map(|p| {
+                format!(
+                    "{:.0} s: {:.3} ({} cars, P(IDM) {:.2}, P(blind) {:.2})",
+                    p.after_s, p.mae, p.cars, p.idm, p.blind
+                )
+            })
             .collect();
         println!(
             "{:<15} {}  {:.1} decisions/s  posterior |E[β] − β|: {}",

@@ -85,6 +85,14 @@ impl World {
         self.driver[slot]
     }
 
+    /// Whether the driver of a social car does not see the ego: never in an
+    /// episode; in a believing ego's copies of the world, a car it takes for
+    /// a driver that ignores it ([`super::Believed::Blind`]). Its
+    /// observation then has no ego.
+    pub fn ignores_ego(&self, slot: usize) -> bool {
+        self.ego_blind.get(slot).copied().unwrap_or(false)
+    }
+
     /// The car the ego collided with in this episode, as it was then (none
     /// before a collision).
     pub fn ego_contact(&self) -> Option<Contact> {

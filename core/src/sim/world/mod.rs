@@ -95,6 +95,10 @@ pub struct World {
     pub(crate) s_des0: [f64; N_SLOTS],
     pub(crate) seen: [bool; N_SLOTS],
     pub(crate) v_des: [f64; N_SLOTS],
+    // Drivers that do not see the ego: set in a believing ego's copies
+    // only (`believed_copy_of`), never in an episode.
+    #[serde(default)]
+    pub(crate) ego_blind: [bool; N_SLOTS],
     // Social-only front car of every slot for the current state
     // (refreshed at the end of every step, reused by the next one).
     pub(crate) front: [u8; N_SLOTS],
@@ -156,6 +160,7 @@ impl World {
             s_des0: [f64::INFINITY; N_SLOTS],
             seen: [false; N_SLOTS],
             v_des: [0.0; N_SLOTS],
+            ego_blind: [false; N_SLOTS],
             front: [NO_FRONT; N_SLOTS],
             front_gap: [f64::INFINITY; N_SLOTS],
             ego: EgoPathState {

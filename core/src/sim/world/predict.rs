@@ -13,8 +13,8 @@
 //!
 //! [`World::believed_copy_of`] turns a copy of the world into what an ego
 //! that plans on its own beliefs may simulate: every car driven as the ego
-//! takes it to be (a meta-policy driver of a β, or an IDM driver of a
-//! trait), every other hidden quantity (traits, IDM state, the episode's
+//! takes it to be (a meta-policy driver of a β, seeing the ego or not, or
+//! an IDM driver of a trait), every other hidden quantity (traits, IDM state, the episode's
 //! draws of drivers) set to one value that does not depend on the real
 //! world's.
 
@@ -79,6 +79,7 @@ impl World {
             self.v_des[i] = V_DES0;
             self.driver[i] = Driver::Idm;
             self.beta[i] = 0.0;
+            self.ego_blind[i] = false;
             if !self.present[i] {
                 continue;
             }
@@ -93,6 +94,11 @@ impl World {
                 Some(Believed::Meta(b)) => {
                     self.driver[i] = Driver::External;
                     self.beta[i] = if b.is_finite() { *b } else { 0.0 };
+                }
+                Some(Believed::Blind(b)) => {
+                    self.driver[i] = Driver::External;
+                    self.beta[i] = if b.is_finite() { *b } else { 0.0 };
+                    self.ego_blind[i] = true;
                 }
                 None => self.driver[i] = Driver::External,
             }
@@ -112,6 +118,9 @@ impl World {
 pub enum Believed {
     /// A meta-policy driver with this preference.
     Meta(f64),
+    /// A meta-policy driver with this preference that does not see the ego
+    /// (its observation has no ego): a car that will not stop for it.
+    Blind(f64),
     /// An IDM driver of this trait, which first saw the gap `s_des0` in
     /// front of it (infinite: none).
     Idm {
@@ -120,4 +129,39 @@ pub enum Believed {
         /// The gap it first saw.
         s_des0: f64,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::obs::{SOCIAL_MASK_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
+    use crate::sim::slots::EGO;
+
+    fn ego_mask(w: &World, slot: usize) -> f32 {
+        let mut row = [0f32; SOCIAL_OBS_DIM];
+        write_social_obs(w, slot, &mut row).unwrap();
+        row[SOCIAL_MASK_OFFSET + EGO]
+    }
+
+    #[test]
+    fn a_car_believed_blind_sees_no_ego_and_the_rest_do() {
+        let mut w = World::new(ScenarioConfig::default(), 7).unwrap();
+        while (1..N_SLOTS).filter(|&s| w.is_present(s)).count() < 2 {
+            w.step(0, &[0; N_SLOTS - 1]).unwrap();
+        }
+        let cars: Vec<usize> = (1..N_SLOTS).filter(|&s| w.is_present(s)).collect();
+        assert!(cars.iter().all(|&s| !w.ignores_ego(s) && ego_mask(&w, s) == 1.0));
+        let (blind, seeing) = (cars[0], cars[1]);
+        let mut believed = [Believed::Meta(1.0); N_SLOTS - 1];
+        believed[blind - 1] = Believed::Blind(-2.0);
+        let mut copy = w.clone();
+        copy.believed_copy_of(&believed, &w.cfg.social.clone());
+        assert!(copy.ignores_ego(blind) && !copy.ignores_ego(seeing));
+        assert_eq!((copy.beta(blind), copy.driver(blind)), (-2.0, Driver::External));
+        assert_eq!((ego_mask(&copy, blind), ego_mask(&copy, seeing)), (0.0, 1.0));
+        // A copy made again with other beliefs forgets it.
+        copy.believed_copy_of(&[Believed::Meta(0.0); N_SLOTS - 1], &w.cfg.social.clone());
+        assert!(!copy.ignores_ego(blind) && ego_mask(&copy, blind) == 1.0);
+    }
 }

@@ -108,6 +108,7 @@ impl World {
         self.s_des0[slot] = f64::INFINITY;
         self.seen[slot] = false;
         self.v_des[slot] = V_DES0;
+        self.ego_blind[slot] = false;
         self.last_entered[lane.index()] = Some(slot);
     }
 }
