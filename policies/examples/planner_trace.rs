@@ -1,4 +1,6 @@
-//! Traces the causal planner among IDM cars: runs the evaluation's episodes
+//! Traces the causal planner among IDM cars (or, with `SET=name` in the
+//! environment, among a learned set's, whose episodes then differ from the
+//! evaluation's: its drivers sample per world): runs the evaluation's episodes
 //! `FROM..TO` one world at a time (the planner decides per world, so each
 //! plays as in `oracle --causal`), prints each outcome, and for every
 //! timed-out episode (or every episode with `all`) the steps around the
@@ -6,10 +8,11 @@
 //! state, its plan and the plans' scores, and the cars near it.
 //!
 //! `cargo run --release -p tjunction-policies --example planner_trace -- FROM TO [all | range A B]`
-//! (`range A B`: the steps A..B of every episode instead).
+//! (`range A B`: the steps A..B of every episode instead; `collisions`:
+//! the last 40 steps of every episode that ends in a collision).
 
 use anyhow::{Context, Result};
-use tjunction_core::agents::{CausalPlanner, PlannerConfig, Policy};
+use tjunction_core::agents::{PlannerConfig, Policy};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, Outcome, World};
 use tjunction_policies::eval::episodes::EpisodeSet;
@@ -19,6 +22,9 @@ fn main() -> Result<()> {
     let from: usize = a.get(1).context("FROM")?.parse()?;
     let to: usize = a.get(2).context("TO")?.parse()?;
     let all = a.get(3).is_some_and(|s| s == "all");
+    let collisions = a.get(3).is_some_and(|s| s == "collisions");
+    let social_name = std::env::var("SET").unwrap_or_else(|_| "idm".into());
+    let dir = std::path::Path::new(tjunction_policies::checkpoint::DEFAULT_DIR);
     let range = match a.get(3).map(String::as_str) {
         Some("range") => Some((
             a.get(4).context("range A B")?.parse::<usize>()?,
@@ -27,11 +33,22 @@ fn main() -> Result<()> {
         _ => None,
     };
     let set = EpisodeSet::default();
-    let cfg = set.scenario();
-    let social = [0u8; MAX_SOCIAL];
+    let mut cfg = set.scenario();
+    let mut social = [0u8; MAX_SOCIAL];
+    tjunction_policies::eval::ceiling::causal::planner_for(&social_name, dir, PlannerConfig::default(), &mut cfg)?;
     let mut counts = [0usize; 3];
     for k in from..to {
-        let mut planner = CausalPlanner::new(PlannerConfig::default(), None)?;
+        let mut planner = tjunction_policies::eval::ceiling::causal::planner_for(
+            &social_name,
+            dir,
+            PlannerConfig::default(),
+            &mut cfg.clone(),
+        )?;
+        let mut real = if social_name == "idm" {
+            None
+        } else {
+            Some(tjunction_policies::drivers::social_set(&social_name, dir, derive_seed(set.seed, k as u64))?.1)
+        };
         let mut w = vec![World::new(cfg.clone(), derive_seed(set.seed, k as u64))?];
         let mut lines = Vec::new();
         let mut act = [0u8; 1];
@@ -55,9 +72,12 @@ fn main() -> Result<()> {
                     }
                     let p = w[0].position(s);
                     if (p - ep).length() < 9.0 {
+                        let who = match w[0].driver(s) {
+                            tjunction_core::sim::Driver::External => format!("β{:.1} a{}", w[0].beta(s), social[s - 1]),
+                            _ => format!("{:?}", w[0].trait_of(s)),
+                        };
                         near += &format!(
-                            " [{s} {:?} x{:.1} y{:.1} v{:.2} vdes{:.2}]",
-                            w[0].trait_of(s),
+                            " [{s} {who} x{:.1} y{:.1} v{:.2} vdes{:.2}]",
                             p.x,
                             p.y,
                             w[0].velocity(s).x,
@@ -79,6 +99,9 @@ fn main() -> Result<()> {
                     ),
                 ));
             }
+            if let Some(r) = &mut real {
+                r.act(&w, &mut social)?;
+            }
             if let Some(o) = w[0].step(act[0], &social)?.outcome {
                 break o;
             }
@@ -90,7 +113,15 @@ fn main() -> Result<()> {
         };
         counts[i] += 1;
         println!("episode {k}: {outcome:?} at step {}", w[0].step_count());
-        if let Some((lo, hi)) = range {
+        if collisions {
+            if i == 1 {
+                let n = lines.len();
+                lines
+                    .iter()
+                    .skip(n.saturating_sub(40))
+                    .for_each(|(_, l)| println!("{l}"));
+            }
+        } else if let Some((lo, hi)) = range {
             lines
                 .iter()
                 .skip(lo)
