@@ -35,15 +35,13 @@ fn main() -> Result<()> {
     let set = EpisodeSet::default();
     let mut cfg = set.scenario();
     let mut social = [0u8; MAX_SOCIAL];
-    tjunction_policies::eval::ceiling::causal::planner_for(&social_name, dir, PlannerConfig::default(), &mut cfg)?;
+    // Built once (it also gives the scenario its set's drivers); each
+    // episode plans with a fresh clone.
+    let fresh =
+        tjunction_policies::eval::ceiling::causal::planner_for(&social_name, dir, PlannerConfig::default(), &mut cfg)?;
     let mut counts = [0usize; 3];
     for k in from..to {
-        let mut planner = tjunction_policies::eval::ceiling::causal::planner_for(
-            &social_name,
-            dir,
-            PlannerConfig::default(),
-            &mut cfg.clone(),
-        )?;
+        let mut planner = fresh.clone();
         let mut real = if social_name == "idm" {
             None
         } else {

@@ -68,6 +68,21 @@ fn disagreements(pa: &mut CausalPlanner, pb: &mut CausalPlanner, steps: u32) -> 
     differ
 }
 
+/// Runs `filter` on `w` for up to `steps` steps, the cars driven by
+/// `real` and the ego creeping, so the cars have someone to react to.
+fn watch(filter: &mut BetaFilter, real: &mut dyn Policy, w: &mut World, steps: usize) {
+    let mut acts = vec![0u8; MAX_SOCIAL];
+    for _ in 0..steps {
+        let ws = std::slice::from_ref(w);
+        filter.update(ws);
+        filter.advance(ws).unwrap();
+        real.act(ws, &mut acts).unwrap();
+        if w.step(1, &acts).unwrap().outcome.is_some() {
+            break;
+        }
+    }
+}
+
 fn plan_ego() -> CausalPlanner {
     plan_ego_with(BetaFilterConfig::default())
 }
@@ -117,9 +132,7 @@ fn the_blind_family_is_a_second_grid_with_its_own_prior() {
     let mut filter = BetaFilter::new(cfg.clone(), meta).unwrap();
     let (_, mut real) = social_set("meta", &checkpoints(), 3).unwrap();
     let mut w = World::new(meta_cfg(BetaDist::Fixed(1.0)), derive_seed(4, 1)).unwrap();
-    let mut acts = vec![0u8; MAX_SOCIAL];
-    let ws = std::slice::from_ref(&w);
-    filter.update(ws);
+    filter.update(std::slice::from_ref(&w));
     // A car not yet watched has the prior.
     let p = filter.posterior(0, 1).unwrap();
     assert_eq!(p.len(), 2 * g + 2);
@@ -133,15 +146,7 @@ fn the_blind_family_is_a_second_grid_with_its_own_prior() {
         filter.hypothesis(0, 1, g - 1),
         tjunction_core::sim::Believed::Meta(cfg.grid[g - 1])
     );
-    for _ in 0..40 {
-        let ws = std::slice::from_ref(&w);
-        filter.update(ws);
-        filter.advance(ws).unwrap();
-        real.act(ws, &mut acts).unwrap();
-        if w.step(1, &acts).unwrap().outcome.is_some() {
-            break;
-        }
-    }
+    watch(&mut filter, real.as_mut(), &mut w, 40);
     let watched: Vec<usize> = (1..=MAX_SOCIAL).filter(|&s| filter.tracks(0, s)).collect();
     assert!(!watched.is_empty());
     for s in watched {
@@ -164,17 +169,7 @@ fn the_filter_finds_the_beta_of_meta_policy_cars() {
         let mut filter = BetaFilter::new(BetaFilterConfig::default(), meta.clone()).unwrap();
         let (_, mut real) = social_set("meta", &checkpoints(), 3).unwrap();
         let mut w = World::new(meta_cfg(BetaDist::Fixed(beta)), derive_seed(4, 0)).unwrap();
-        let mut acts = vec![0u8; MAX_SOCIAL];
-        for _ in 0..60 {
-            let ws = std::slice::from_ref(&w);
-            filter.update(ws);
-            filter.advance(ws).unwrap();
-            real.act(ws, &mut acts).unwrap();
-            // The ego creeps, so the cars have someone to react to.
-            if w.step(1, &acts).unwrap().outcome.is_some() {
-                break;
-            }
-        }
+        watch(&mut filter, real.as_mut(), &mut w, 60);
         let means: Vec<f64> = (1..=MAX_SOCIAL)
             .filter(|&s| filter.tracks(0, s))
             .map(|s| filter.mean_std(0, s).unwrap().0)

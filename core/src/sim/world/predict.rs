@@ -156,12 +156,12 @@ mod tests {
         let mut believed = [Believed::Meta(1.0); N_SLOTS - 1];
         believed[blind - 1] = Believed::Blind(-2.0);
         let mut copy = w.clone();
-        copy.believed_copy_of(&believed, &w.cfg.social.clone());
+        copy.believed_copy_of(&believed, &w.cfg.social);
         assert!(copy.ignores_ego(blind) && !copy.ignores_ego(seeing));
         assert_eq!((copy.beta(blind), copy.driver(blind)), (-2.0, Driver::External));
         assert_eq!((ego_mask(&copy, blind), ego_mask(&copy, seeing)), (0.0, 1.0));
         // A copy made again with other beliefs forgets it.
-        copy.believed_copy_of(&[Believed::Meta(0.0); N_SLOTS - 1], &w.cfg.social.clone());
+        copy.believed_copy_of(&[Believed::Meta(0.0); N_SLOTS - 1], &w.cfg.social);
         assert!(!copy.ignores_ego(blind) && ego_mask(&copy, blind) == 1.0);
     }
 }
