@@ -158,3 +158,76 @@ fn no_shared_beta_is_drawn_at_zero_and_every_episode_shares_one_at_one() {
     bad.shared_beta_prob = f64::NAN;
     assert!(World::new(bad, 0).is_err(), "NaN is refused");
 }
+
+fn blind(p: f64, episode_prob: f64) -> ScenarioConfig {
+    ScenarioConfig {
+        blind_prob: p,
+        ..mixed(episode_prob)
+    }
+}
+
+/// Counts (blind, seeing) learned car-steps and the IDM car-steps that were
+/// blind over `steps` steps, checking that each blind car's observation has
+/// no ego and each seeing car's has one.
+fn blindness(w: &mut World, steps: u32) -> (usize, usize, usize) {
+    use tjunction_core::obs::{SOCIAL_MASK_OFFSET, SOCIAL_OBS_DIM, social::write_social_obs};
+    use tjunction_core::sim::EGO;
+    let (mut blind, mut seeing, mut idm_blind) = (0, 0, 0);
+    let acts = [0u8; MAX_SOCIAL];
+    let mut row = [0f32; SOCIAL_OBS_DIM];
+    for _ in 0..steps {
+        for slot in 1..=MAX_SOCIAL {
+            if !w.is_present(slot) {
+                continue;
+            }
+            write_social_obs(w, slot, &mut row).unwrap();
+            let sees = row[SOCIAL_MASK_OFFSET + EGO] == 1.0;
+            assert_eq!(sees, !w.ignores_ego(slot), "slot {slot}");
+            match (w.driver(slot), w.ignores_ego(slot)) {
+                (Driver::External, true) => blind += 1,
+                (Driver::External, false) => seeing += 1,
+                (Driver::Idm, b) => idm_blind += usize::from(b),
+            }
+        }
+        if w.is_done() {
+            break;
+        }
+        w.step(0, &acts).unwrap();
+    }
+    (blind, seeing, idm_blind)
+}
+
+#[test]
+fn learned_cars_ignore_the_ego_in_the_given_share_and_idm_cars_never() {
+    let mut w = World::new(blind(0.3, 0.5), 0).unwrap();
+    let (mut b, mut s, mut idm) = (0, 0, 0);
+    for k in 0..200 {
+        w.reset(derive_seed(17, k));
+        let (bk, sk, ik) = blindness(&mut w, 80);
+        (b, s, idm) = (b + bk, s + sk, idm + ik);
+    }
+    assert_eq!(idm, 0, "an IDM car was drawn blind");
+    // Car-steps, not cars, so the share is noisier than a binomial of the steps.
+    let share = b as f64 / (b + s) as f64;
+    assert!(
+        (share - 0.3).abs() < 0.08,
+        "blind share {share} of {} learned car-steps",
+        b + s
+    );
+}
+
+#[test]
+fn no_car_ignores_the_ego_at_zero_and_every_learned_car_at_one() {
+    let mut with = World::new(blind(0.0, 0.5), 0).unwrap();
+    let mut one = World::new(blind(1.0, 0.5), 0).unwrap();
+    for k in 0..30 {
+        with.reset(derive_seed(19, k));
+        let (b, _, _) = blindness(&mut with, 60);
+        assert_eq!(b, 0, "episode {k}");
+        one.reset(derive_seed(19, k));
+        let (_, s, _) = blindness(&mut one, 60);
+        assert_eq!(s, 0, "episode {k}: at 1 every learned car ignores the ego");
+    }
+    let err = World::new(blind(1.5, 0.5), 0).expect_err("a probability above 1 is accepted");
+    assert!(err.to_string().contains("blind_prob"), "{err}");
+}

@@ -31,8 +31,8 @@ pub fn write_social_obs(world: &World, slot: usize, out: &mut [f32]) -> Result<(
     out[2] = world.beta(slot) as f32;
     out[3] = if d > 0.0 { 1.0 } else { 0.0 };
     let (nodes, mask) = out[SOCIAL_NODES_OFFSET..].split_at_mut(SOCIAL_NODES * SOCIAL_NODE_DIM);
-    // A driver that ignores the ego (in a believing ego's copies only) sees
-    // every car but it.
+    // A driver that ignores the ego (drawn with `blind_prob`, or believed so
+    // in a believing ego's copies) sees every car but it.
     let blind = world.ignores_ego(slot);
     for j in 0..N_SLOTS {
         let node = &mut nodes[j * SOCIAL_NODE_DIM..(j + 1) * SOCIAL_NODE_DIM];

@@ -190,6 +190,15 @@ pub struct ScenarioConfig {
     /// switch this on so the ego learns to avoid the trap and no samples
     /// are spent in it. Evaluations keep it off.
     pub deadlock_steps: u32,
+    /// Probability that a learned car ignores the ego: its observation
+    /// leaves the ego out, so it drives as if the ego were not there and
+    /// stops for it only by chance. Beyond the paper, for training an ego
+    /// that must not count on a learned car stopping for it (the A2C
+    /// drivers, held out of every ego's training, do not). Drawn per learned
+    /// car at its spawn; at 0 (the default) no draw is made, so existing
+    /// seeds are unchanged.
+    #[serde(default)]
+    pub blind_prob: f64,
 }
 
 impl Default for ScenarioConfig {
@@ -209,6 +218,7 @@ impl Default for ScenarioConfig {
             shared_beta_prob: 0.0,
             reward: RewardConfig::default(),
             deadlock_steps: 0,
+            blind_prob: 0.0,
         }
     }
 }
@@ -249,6 +259,7 @@ impl ScenarioConfig {
         prob("social.learned_prob", self.social.learned_prob)?;
         prob("social_episode_prob", self.social_episode_prob)?;
         prob("shared_beta_prob", self.shared_beta_prob)?;
+        prob("blind_prob", self.blind_prob)?;
         check(
             self.idm_noise.is_finite() && self.idm_noise >= 0.0,
             "idm_noise",

@@ -85,10 +85,11 @@ impl World {
         self.driver[slot]
     }
 
-    /// Whether the driver of a social car does not see the ego: never in an
-    /// episode; in a believing ego's copies of the world, a car it takes for
-    /// a driver that ignores it ([`super::Believed::Blind`]). Its
-    /// observation then has no ego.
+    /// Whether the driver of a social car does not see the ego: in an
+    /// episode, a learned car drawn so with the scenario's `blind_prob` (0
+    /// unless a trainer sets it); in a believing ego's copies of the world,
+    /// a car it takes for a driver that ignores it
+    /// ([`super::Believed::Blind`]). Its observation then has no ego.
     pub fn ignores_ego(&self, slot: usize) -> bool {
         self.ego_blind.get(slot).copied().unwrap_or(false)
     }

@@ -107,6 +107,8 @@ impl World {
         cfg.social = spawns.clone();
         cfg.social_episode_prob = 1.0;
         cfg.shared_beta_prob = 0.0;
+        // Whether a car will ignore the ego is no more known than its β.
+        cfg.blind_prob = 0.0;
         self.episode_social = true;
         self.episode_beta = None;
         self.ego_contact = None;

@@ -22,6 +22,7 @@ impl World {
                 let Some(slot) = self.free_slot(lane) else { break };
                 let (driver, beta) = self.draw_driver();
                 self.add_car(slot, lane, x, V_DES0, tr, driver, beta);
+                self.draw_blind(slot);
                 tr = Trait::draw(&mut self.rng, p);
                 let (lo, hi) = tr.gap_range();
                 d += self.rng.uniform_range(lo, hi) + geometry::CAR_LENGTH;
@@ -50,9 +51,19 @@ impl World {
             {
                 let (driver, beta) = self.draw_driver();
                 self.add_car(slot, lane, entry, V_DES0, tr, driver, beta);
+                self.draw_blind(slot);
                 out.spawned[slot] = true;
                 self.history.forget(slot);
             }
+        }
+    }
+
+    /// Whether the learned car just placed in `slot` ignores the ego
+    /// (`blind_prob`); no draw when it is 0 or the car is an IDM driver.
+    fn draw_blind(&mut self, slot: usize) {
+        let p = self.cfg.blind_prob;
+        if p > 0.0 && self.driver[slot] == Driver::External {
+            self.ego_blind[slot] = self.rng.bernoulli(p);
         }
     }
 

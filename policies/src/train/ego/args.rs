@@ -122,6 +122,14 @@ pub struct TrainEgoArgs {
     /// episode will.
     #[arg(long)]
     pub learned_car_prob: Option<f64>,
+    /// With a learned `--social` set: the probability that a learned car
+    /// ignores the ego (the ego is left out of its observation, so it stops
+    /// for the ego only by chance). Beyond the paper: the meta-policy's cars
+    /// stop for an ego standing in their lane, an ego learns to count on it,
+    /// and drivers held out of training (the A2C sets) run into it. Default
+    /// 0: every learned car sees the ego.
+    #[arg(long)]
+    pub blind_car_prob: Option<f64>,
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
@@ -181,8 +189,12 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
             Some(p) if p < 1.0 => format!(" (each car of those learned with probability {p}, else IDM)"),
             _ => String::new(),
         };
+        let blind = match args.blind_car_prob {
+            Some(p) if p > 0.0 => format!(", each learned car ignoring the ego with probability {p}"),
+            _ => String::new(),
+        };
         format!(
-            "the training distribution: learned `{}` cars in a share {} of the episodes{per_car}, IDM cars (con_prob {}) in the rest",
+            "the training distribution: learned `{}` cars in a share {} of the episodes{per_car}{blind}, IDM cars (con_prob {}) in the rest",
             args.social, args.social_episode_prob, args.con_prob
         )
     }

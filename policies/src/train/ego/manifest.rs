@@ -37,6 +37,7 @@ pub(crate) fn write_checkpoint(
             "reward": format!("{:?}", args.reward).to_lowercase(),
             "fail_reward": args.fail_reward,
             "learned_car_prob": args.learned_car_prob,
+            "blind_car_prob": args.blind_car_prob,
             "vae": vae_note,
             "inputs": args.inputs_dir().display().to_string(),
             "traits": trait_notes(args, tr, heldout_accuracy),

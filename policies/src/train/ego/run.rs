@@ -200,6 +200,7 @@ pub(crate) fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, 
         "the training episodes",
     )?;
     apply_learned_car_prob(args, &mut cfg)?;
+    apply_blind_car_prob(args, &mut cfg)?;
     cfg.validate().context("scenario")?;
     Ok((cfg, social_policy))
 }
@@ -218,6 +219,20 @@ fn apply_learned_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Resu
         "--learned-car-prob needs a learned --social set (got `idm`)"
     );
     cfg.social.learned_prob = p;
+    Ok(())
+}
+
+/// Sets `--blind-car-prob` on `cfg`, whose learned set is already chosen.
+fn apply_blind_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()> {
+    let Some(p) = args.blind_car_prob else {
+        return Ok(());
+    };
+    anyhow::ensure!((0.0..=1.0).contains(&p), "--blind-car-prob must be in [0, 1], got {p}");
+    anyhow::ensure!(
+        args.social != "idm",
+        "--blind-car-prob needs a learned --social set (got `idm`)"
+    );
+    cfg.blind_prob = p;
     Ok(())
 }
 

@@ -168,4 +168,25 @@ mod tests {
             .map(|e| format!("{e:#}"));
         assert!(err.is_some_and(|e| e.contains("--fail-reward")));
     }
+
+    #[test]
+    fn blind_car_prob_reaches_training_and_validation() {
+        let blind = parse(&["--social", "meta", "--blind-car-prob", "0.4"]);
+        let (train, _) = super::super::run::training_scenario(&blind).unwrap();
+        assert_eq!(train.blind_prob, 0.4);
+        let (v, _) = validation_set(&blind, &train).unwrap();
+        assert_eq!(v.blind_prob, 0.4, "validation keeps the training mix");
+        assert!(validation_note(&blind).contains("ignoring the ego with probability 0.4"));
+        let (plain, _) = super::super::run::training_scenario(&parse(&["--social", "meta"])).unwrap();
+        assert_eq!(plain.blind_prob, 0.0);
+        for bad in [
+            &["--social", "meta", "--blind-car-prob", "-0.1"][..],
+            &["--blind-car-prob", "0.5"],
+        ] {
+            let err = super::super::run::training_scenario(&parse(bad))
+                .err()
+                .map(|e| format!("{e:#}"));
+            assert!(err.is_some_and(|e| e.contains("--blind-car-prob")), "{bad:?}");
+        }
+    }
 }
