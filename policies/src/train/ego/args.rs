@@ -130,6 +130,12 @@ pub struct TrainEgoArgs {
     /// 0: every learned car sees the ego.
     #[arg(long)]
     pub blind_car_prob: Option<f64>,
+    /// With a meta-policy `--social` set (`meta`, `meta_wo_guides`,
+    /// `meta_u-3_3`): draw each learned car's β uniformly from [LO, HI]
+    /// (within the dial's [−3, 3]) in place of the set's own range. Beyond the
+    /// paper: how β is drawn per car is the training mix's choice.
+    #[arg(long, num_args = 2, value_names = ["LO", "HI"], allow_negative_numbers = true)]
+    pub social_beta: Option<Vec<f64>>,
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
@@ -193,8 +199,12 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
             Some(p) if p > 0.0 => format!(", each learned car ignoring the ego with probability {p}"),
             _ => String::new(),
         };
+        let beta = match args.social_beta.as_deref() {
+            Some([lo, hi]) => format!(" (β ~ U[{lo}, {hi}])"),
+            _ => String::new(),
+        };
         format!(
-            "the training distribution: learned `{}` cars in a share {} of the episodes{per_car}{blind}, IDM cars (con_prob {}) in the rest",
+            "the training distribution: learned `{}` cars{beta} in a share {} of the episodes{per_car}{blind}, IDM cars (con_prob {}) in the rest",
             args.social, args.social_episode_prob, args.con_prob
         )
     }

@@ -38,6 +38,7 @@ pub(crate) fn write_checkpoint(
             "fail_reward": args.fail_reward,
             "learned_car_prob": args.learned_car_prob,
             "blind_car_prob": args.blind_car_prob,
+            "social_beta": args.social_beta,
             "vae": vae_note,
             "inputs": args.inputs_dir().display().to_string(),
             "traits": trait_notes(args, tr, heldout_accuracy),

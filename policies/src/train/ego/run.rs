@@ -26,7 +26,7 @@ use tjunction_core::nets::inputs::{LATENT_DIM, ego_inputs};
 use tjunction_core::nets::stg_infer::StgConfig;
 use tjunction_core::obs::EGO_OBS_DIM;
 use tjunction_core::rng::{Rng, derive_seed};
-use tjunction_core::sim::{MAX_SOCIAL, Outcome, RewardConfig, ScenarioConfig};
+use tjunction_core::sim::{BetaDist, MAX_SOCIAL, Outcome, RewardConfig, ScenarioConfig};
 
 /// Episodes the training log's outcome rates are taken over.
 const RECENT_EPISODES: usize = 200;
@@ -201,6 +201,7 @@ pub(crate) fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, 
     )?;
     apply_learned_car_prob(args, &mut cfg)?;
     apply_blind_car_prob(args, &mut cfg)?;
+    apply_social_beta(args, &mut cfg)?;
     cfg.validate().context("scenario")?;
     Ok((cfg, social_policy))
 }
@@ -233,6 +234,29 @@ fn apply_blind_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result
         "--blind-car-prob needs a learned --social set (got `idm`)"
     );
     cfg.blind_prob = p;
+    Ok(())
+}
+
+/// Sets `--social-beta` on `cfg`, whose learned set is already chosen.
+fn apply_social_beta(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()> {
+    let Some(range) = args.social_beta.as_deref() else {
+        return Ok(());
+    };
+    let &[lo, hi] = range else {
+        anyhow::bail!("--social-beta takes two values, LO and HI, got {range:?}");
+    };
+    anyhow::ensure!(
+        args.social.starts_with("meta"),
+        "--social-beta needs a meta-policy --social set (meta, meta_wo_guides, meta_u-3_3), got `{}`: \
+         an A2C set's β picks the driver of each car",
+        args.social
+    );
+    let dial = -3.0..=3.0;
+    anyhow::ensure!(
+        dial.contains(&lo) && dial.contains(&hi) && lo <= hi,
+        "--social-beta must be LO ≤ HI within the dial's [-3, 3], got {lo} {hi}"
+    );
+    cfg.social.beta = BetaDist::Uniform { lo, hi };
     Ok(())
 }
 

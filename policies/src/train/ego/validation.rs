@@ -90,6 +90,7 @@ pub fn validation_set(args: &TrainEgoArgs, cfg: &ScenarioConfig) -> Result<(Scen
 mod tests {
     use super::*;
     use crate::train::ego::args::validation_note;
+    use tjunction_core::sim::BetaDist;
 
     #[derive(clap::Parser)]
     struct Wrap {
@@ -187,6 +188,33 @@ mod tests {
                 .err()
                 .map(|e| format!("{e:#}"));
             assert!(err.is_some_and(|e| e.contains("--blind-car-prob")), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn social_beta_reaches_training_and_validation() {
+        let adv = parse(&["--social", "meta_u-3_3", "--social-beta", "-3", "0"]);
+        let (train, _) = super::super::run::training_scenario(&adv).unwrap();
+        assert_eq!(train.social.beta, BetaDist::Uniform { lo: -3.0, hi: 0.0 });
+        let (v, _) = validation_set(&adv, &train).unwrap();
+        assert_eq!(v.social.beta, train.social.beta, "validation keeps the training mix");
+        assert!(validation_note(&adv).contains("β ~ U[-3, 0]"));
+        let (plain, _) = super::super::run::training_scenario(&parse(&["--social", "meta_u-3_3"])).unwrap();
+        assert_eq!(
+            plain.social.beta,
+            BetaDist::Uniform { lo: -3.0, hi: 3.0 },
+            "the set's own range by default"
+        );
+        for bad in [
+            &["--social", "meta", "--social-beta", "1", "0"][..],
+            &["--social", "meta", "--social-beta", "-4", "0"],
+            &["--social", "a2c_u-1_3", "--social-beta", "-1", "0"],
+            &["--social-beta", "-1", "0"],
+        ] {
+            let err = super::super::run::training_scenario(&parse(bad))
+                .err()
+                .map(|e| format!("{e:#}"));
+            assert!(err.is_some_and(|e| e.contains("--social-beta")), "{bad:?}");
         }
     }
 }
