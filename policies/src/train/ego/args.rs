@@ -132,10 +132,11 @@ pub struct TrainEgoArgs {
     pub blind_car_prob: Option<f64>,
     /// With a meta-policy `--social` set (`meta`, `meta_wo_guides`,
     /// `meta_u-3_3`): draw each learned car's β uniformly from [LO, HI]
-    /// (within the dial's [−3, 3]) in place of the set's own range. Beyond the
-    /// paper: how β is drawn per car is the training mix's choice.
-    #[arg(long, num_args = 2, value_names = ["LO", "HI"], allow_negative_numbers = true)]
-    pub social_beta: Option<Vec<f64>>,
+    /// (within the dial's [−3, 3]) in place of the set's own range, given
+    /// as `LO,HI` (for example `--social-beta -3,0`). Beyond the paper: how β
+    /// is drawn per car is the training mix's choice.
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub social_beta: Option<String>,
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
@@ -199,8 +200,8 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
             Some(p) if p > 0.0 => format!(", each learned car ignoring the ego with probability {p}"),
             _ => String::new(),
         };
-        let beta = match args.social_beta.as_deref() {
-            Some([lo, hi]) => format!(" (β ~ U[{lo}, {hi}])"),
+        let beta = match args.social_beta.as_deref().map(super::run::parse_beta_range) {
+            Some(Ok((lo, hi))) => format!(" (β ~ U[{lo}, {hi}])"),
             _ => String::new(),
         };
         format!(

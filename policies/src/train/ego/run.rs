@@ -242,22 +242,29 @@ fn apply_social_beta(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()
     let Some(range) = args.social_beta.as_deref() else {
         return Ok(());
     };
-    let &[lo, hi] = range else {
-        anyhow::bail!("--social-beta takes two values, LO and HI, got {range:?}");
-    };
+    let (lo, hi) = parse_beta_range(range)?;
     anyhow::ensure!(
         args.social.starts_with("meta"),
         "--social-beta needs a meta-policy --social set (meta, meta_wo_guides, meta_u-3_3), got `{}`: \
          an A2C set's β picks the driver of each car",
         args.social
     );
+    cfg.social.beta = BetaDist::Uniform { lo, hi };
+    Ok(())
+}
+
+/// `--social-beta`'s `LO,HI`, checked to lie within the dial's [−3, 3] with LO ≤ HI.
+pub(crate) fn parse_beta_range(range: &str) -> Result<(f64, f64)> {
+    let parse = |v: &str| v.trim().parse::<f64>().ok();
+    let Some((Some(lo), Some(hi))) = range.split_once(',').map(|(a, b)| (parse(a), parse(b))) else {
+        anyhow::bail!("--social-beta takes LO,HI (for example -3,0), got `{range}`");
+    };
     let dial = -3.0..=3.0;
     anyhow::ensure!(
         dial.contains(&lo) && dial.contains(&hi) && lo <= hi,
-        "--social-beta must be LO ≤ HI within the dial's [-3, 3], got {lo} {hi}"
+        "--social-beta must be LO ≤ HI within the dial's [-3, 3], got {lo},{hi}"
     );
-    cfg.social.beta = BetaDist::Uniform { lo, hi };
-    Ok(())
+    Ok((lo, hi))
 }
 
 /// A fresh model and optimisers with the trait source of `args`.

@@ -181,7 +181,8 @@ mod tests {
         let (plain, _) = super::super::run::training_scenario(&parse(&["--social", "meta"])).unwrap();
         assert_eq!(plain.blind_prob, 0.0);
         for bad in [
-            &["--social", "meta", "--blind-car-prob", "-0.1"][..],
+            &["--social", "meta", "--blind-car-prob=-0.1"][..],
+            &["--social", "meta", "--blind-car-prob", "1.5"],
             &["--blind-car-prob", "0.5"],
         ] {
             let err = super::super::run::training_scenario(&parse(bad))
@@ -193,7 +194,7 @@ mod tests {
 
     #[test]
     fn social_beta_reaches_training_and_validation() {
-        let adv = parse(&["--social", "meta_u-3_3", "--social-beta", "-3", "0"]);
+        let adv = parse(&["--social", "meta_u-3_3", "--social-beta", "-3,0"]);
         let (train, _) = super::super::run::training_scenario(&adv).unwrap();
         assert_eq!(train.social.beta, BetaDist::Uniform { lo: -3.0, hi: 0.0 });
         let (v, _) = validation_set(&adv, &train).unwrap();
@@ -206,10 +207,12 @@ mod tests {
             "the set's own range by default"
         );
         for bad in [
-            &["--social", "meta", "--social-beta", "1", "0"][..],
-            &["--social", "meta", "--social-beta", "-4", "0"],
-            &["--social", "a2c_u-1_3", "--social-beta", "-1", "0"],
-            &["--social-beta", "-1", "0"],
+            &["--social", "meta", "--social-beta", "1,0"][..],
+            &["--social", "meta", "--social-beta", "-4,0"],
+            &["--social", "a2c_u-1_3", "--social-beta", "-1,0"],
+            &["--social-beta", "-1,0"],
+            &["--social", "meta", "--social-beta", "-1"],
+            &["--social", "meta", "--social-beta", "a,b"],
         ] {
             let err = super::super::run::training_scenario(&parse(bad))
                 .err()
