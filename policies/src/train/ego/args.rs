@@ -200,7 +200,7 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
             Some(p) if p > 0.0 => format!(", each learned car ignoring the ego with probability {p}"),
             _ => String::new(),
         };
-        let beta = match args.social_beta.as_deref().map(super::run::parse_beta_range) {
+        let beta = match args.social_beta.as_deref().map(parse_beta_range) {
             Some(Ok((lo, hi))) => format!(" (β ~ U[{lo}, {hi}])"),
             _ => String::new(),
         };
@@ -209,4 +209,18 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
             args.social, args.social_episode_prob, args.con_prob
         )
     }
+}
+
+/// `--social-beta`'s `LO,HI`, checked to lie within the dial's [−3, 3] with LO ≤ HI.
+pub(crate) fn parse_beta_range(range: &str) -> anyhow::Result<(f64, f64)> {
+    let parse = |v: &str| v.trim().parse::<f64>().ok();
+    let Some((Some(lo), Some(hi))) = range.split_once(',').map(|(a, b)| (parse(a), parse(b))) else {
+        anyhow::bail!("--social-beta takes LO,HI (for example -3,0), got `{range}`");
+    };
+    let dial = -3.0..=3.0;
+    anyhow::ensure!(
+        dial.contains(&lo) && dial.contains(&hi) && lo <= hi,
+        "--social-beta must be LO ≤ HI within the dial's [-3, 3], got {lo},{hi}"
+    );
+    Ok((lo, hi))
 }

@@ -2,7 +2,7 @@
 //! updating, logging, checkpointing and validating, then shipping the
 //! selected weights with their evaluation.
 
-use super::args::{EgoReward, TrainEgoArgs, TraitSource};
+use super::args::{EgoReward, TrainEgoArgs, TraitSource, parse_beta_range};
 use super::collect::{CollectorState, EgoCollector};
 use super::ma2020;
 use super::manifest::write_checkpoint;
@@ -251,20 +251,6 @@ fn apply_social_beta(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()
     );
     cfg.social.beta = BetaDist::Uniform { lo, hi };
     Ok(())
-}
-
-/// `--social-beta`'s `LO,HI`, checked to lie within the dial's [−3, 3] with LO ≤ HI.
-pub(crate) fn parse_beta_range(range: &str) -> Result<(f64, f64)> {
-    let parse = |v: &str| v.trim().parse::<f64>().ok();
-    let Some((Some(lo), Some(hi))) = range.split_once(',').map(|(a, b)| (parse(a), parse(b))) else {
-        anyhow::bail!("--social-beta takes LO,HI (for example -3,0), got `{range}`");
-    };
-    let dial = -3.0..=3.0;
-    anyhow::ensure!(
-        dial.contains(&lo) && dial.contains(&hi) && lo <= hi,
-        "--social-beta must be LO ≤ HI within the dial's [-3, 3], got {lo},{hi}"
-    );
-    Ok((lo, hi))
 }
 
 /// A fresh model and optimisers with the trait source of `args`.
