@@ -208,33 +208,29 @@ pub(crate) fn training_scenario(args: &TrainEgoArgs) -> Result<(ScenarioConfig, 
 
 /// Sets `--learned-car-prob` on `cfg`, whose learned set is already chosen.
 fn apply_learned_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()> {
-    let Some(p) = args.learned_car_prob else {
-        return Ok(());
-    };
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&p),
-        "--learned-car-prob must be in [0, 1], got {p}"
-    );
-    anyhow::ensure!(
-        args.social != "idm",
-        "--learned-car-prob needs a learned --social set (got `idm`)"
-    );
-    cfg.social.learned_prob = p;
+    if let Some(p) = learned_set_prob(args, "--learned-car-prob", args.learned_car_prob)? {
+        cfg.social.learned_prob = p;
+    }
     Ok(())
 }
 
 /// Sets `--blind-car-prob` on `cfg`, whose learned set is already chosen.
 fn apply_blind_car_prob(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()> {
-    let Some(p) = args.blind_car_prob else {
-        return Ok(());
-    };
-    anyhow::ensure!((0.0..=1.0).contains(&p), "--blind-car-prob must be in [0, 1], got {p}");
-    anyhow::ensure!(
-        args.social != "idm",
-        "--blind-car-prob needs a learned --social set (got `idm`)"
-    );
-    cfg.blind_prob = p;
+    if let Some(p) = learned_set_prob(args, "--blind-car-prob", args.blind_car_prob)? {
+        cfg.blind_prob = p;
+    }
     Ok(())
+}
+
+/// The value of `flag`, a per-car probability of a learned `--social` set:
+/// in [0, 1], and refused with IDM traffic, which has no learned car.
+fn learned_set_prob(args: &TrainEgoArgs, flag: &str, p: Option<f64>) -> Result<Option<f64>> {
+    let Some(p) = p else {
+        return Ok(None);
+    };
+    anyhow::ensure!((0.0..=1.0).contains(&p), "{flag} must be in [0, 1], got {p}");
+    anyhow::ensure!(args.social != "idm", "{flag} needs a learned --social set (got `idm`)");
+    Ok(Some(p))
 }
 
 /// Sets `--social-beta` on `cfg`, whose learned set is already chosen.
@@ -243,8 +239,10 @@ fn apply_social_beta(args: &TrainEgoArgs, cfg: &mut ScenarioConfig) -> Result<()
         return Ok(());
     };
     let (lo, hi) = parse_beta_range(range)?;
+    // The meta-policy sets draw β from an interval; an A2C set's β is one of
+    // its integers and picks the driver of each car.
     anyhow::ensure!(
-        args.social.starts_with("meta"),
+        matches!(cfg.social.beta, BetaDist::Uniform { .. }),
         "--social-beta needs a meta-policy --social set (meta, meta_wo_guides, meta_u-3_3), got `{}`: \
          an A2C set's β picks the driver of each car",
         args.social
