@@ -67,6 +67,55 @@ fn its_decisions_do_not_depend_on_the_future_draws() {
 }
 
 #[test]
+fn it_scores_its_best_plans_again_on_fresh_futures() {
+    let (mix, model) = learned_social_set("meta", &checkpoints(), Sampling::Greedy).unwrap();
+    let cfg = ScenarioConfig {
+        social: mix,
+        ..ScenarioConfig::default()
+    };
+    let w = World::new(cfg, derive_seed(8, 1)).unwrap();
+    let verify = PlannerConfig {
+        verify_plans: 2,
+        verify_futures: 3,
+        ..small()
+    };
+    let mut once = CausalPlanner::new(small(), Some(model.clone())).unwrap();
+    let mut twice = CausalPlanner::new(verify.clone(), Some(model.clone())).unwrap();
+    let (mut x, mut y) = ([0u8], [0u8]);
+    once.act(std::slice::from_ref(&w), &mut x).unwrap();
+    twice.act(std::slice::from_ref(&w), &mut y).unwrap();
+    // The first round is the same; only the two best plans' means are
+    // recomputed, over 2 + 3 futures, at the cost of 2 × 3 more copies.
+    let (a, b) = (once.last_scores(0).unwrap(), twice.last_scores(0).unwrap());
+    let mut order: Vec<usize> = (0..a.len()).collect();
+    order.sort_by(|&i, &j| a[j].total_cmp(&a[i]).then(i.cmp(&j)));
+    for (p, (sa, sb)) in a.iter().zip(b).enumerate() {
+        if !order[..2].contains(&p) {
+            assert_eq!(sa, sb, "plan {p} was not among the best two");
+        }
+    }
+    let (steps_once, steps_twice) = (once.work().1, twice.work().1);
+    assert!(
+        steps_twice > steps_once,
+        "{steps_twice} copy-steps against {steps_once}"
+    );
+    assert!(steps_twice - steps_once <= 6 * 30, "{steps_twice} against {steps_once}");
+    // It drives one of the plans it scored again, and the same for the same present.
+    let driven = twice
+        .plans()
+        .iter()
+        .position(|p| Some(p) == twice.current_plan(0))
+        .unwrap();
+    assert!(order[..2].contains(&driven));
+    let mut b_world = w.clone();
+    b_world.reseed_future(777);
+    let mut again = CausalPlanner::new(verify, Some(model)).unwrap();
+    let mut z = [0u8];
+    again.act(std::slice::from_ref(&b_world), &mut z).unwrap();
+    assert_eq!((y, again.last_scores(0)), (z, twice.last_scores(0)));
+}
+
+#[test]
 fn it_drives_through_an_empty_road() {
     let cfg = ScenarioConfig {
         traffic: false,

@@ -20,6 +20,13 @@
 //! are copied from it at the step where they part (or take its score if it
 //! has ended by then).
 //!
+//! With [`PlannerConfig::verify_plans`] set, the few plans that scored
+//! best are scored again on [`PlannerConfig::verify_futures`] fresh
+//! futures, and the plan driven is the best of them over all their
+//! futures. The best of many plans scored on a few futures each is often
+//! one whose futures were lucky (none of its few futures held the car that
+//! does not stop); its fresh futures tell.
+//!
 //! Scores: reaching the goal 1; a collision (or leaving the road)
 //! `-collision_cost`; a deadlock (IDM traffic) `-collision_cost / 2`; still
 //! driving at the horizon (or the episode's time limit) `0.2 + 0.5 ·
@@ -72,6 +79,11 @@ pub struct PlannerConfig {
     pub library: PlanLibrary,
     /// Base of the planner's own random draws.
     pub seed: u64,
+    /// How many of the best-scoring plans are scored again on fresh
+    /// futures before one is driven (0: none; see [`CausalPlanner`]).
+    pub verify_plans: usize,
+    /// Fresh futures each of them is scored on.
+    pub verify_futures: usize,
 }
 
 impl Default for PlannerConfig {
@@ -83,6 +95,8 @@ impl Default for PlannerConfig {
             collision_cost: 10.0,
             library: PlanLibrary::default(),
             seed: 0x0CA0_5A1E,
+            verify_plans: 0,
+            verify_futures: 0,
         }
     }
 }
@@ -142,14 +156,25 @@ impl PlannerConfig {
         if !(self.collision_cost.is_finite() && self.collision_cost >= 0.0) {
             return bad("the collision cost must be finite and not negative");
         }
+        if self.verify_plans > 0 && self.verify_futures == 0 {
+            return bad("plans scored again need at least one fresh future");
+        }
         Ok(())
     }
 
     /// The settings in words, for reports.
     pub fn describe(&self) -> String {
         let plans: Vec<String> = self.library.plans().iter().map(Plan::describe).collect();
+        let verify = if self.verify_plans > 0 {
+            format!(
+                ", the best {} scored again on {} fresh futures",
+                self.verify_plans, self.verify_futures
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{} plans ({}), {} sampled futures each, horizon {} steps, a decision every {} steps, collision cost {}",
+            "{} plans ({}), {} sampled futures each{verify}, horizon {} steps, a decision every {} steps, collision cost {}",
             plans.len(),
             plans.join("; "),
             self.futures,
@@ -277,7 +302,8 @@ impl CausalPlanner {
     }
 
     /// The mean score of every plan (in [`CausalPlanner::plans`] order) at
-    /// world `env`'s last decision.
+    /// world `env`'s last decision (over all its futures, for the plans
+    /// scored again).
     pub fn last_scores(&self, env: usize) -> Option<&[f64]> {
         self.scores.get(env).map(Vec::as_slice).filter(|s| !s.is_empty())
     }
@@ -302,16 +328,53 @@ impl CausalPlanner {
 
     /// Plans for the worlds `deciders` (indices into `worlds`): the best plan of each.
     fn decide(&mut self, worlds: &[World], deciders: &[usize]) -> Result<Vec<usize>, AgentError> {
-        self.make_copies(worlds, deciders);
         let (np, nf) = (self.plans.len(), self.cfg.futures);
-        let n = deciders.len() * np * nf;
+        let every: Vec<usize> = (0..np).collect();
+        let sets = vec![every; deciders.len()];
+        self.make_copies(worlds, deciders, &sets, nf, None);
+        self.simulate(worlds, nf, true)?;
+        let mut best = self.best_plans(worlds.len(), deciders);
+        let k = self.cfg.verify_plans.min(np);
+        if k == 0 {
+            return Ok(best);
+        }
+        // The best few again, on futures of their own: the plan that scored
+        // best on a few futures is, among many, often one whose few futures
+        // were lucky.
+        let m = self.cfg.verify_futures;
+        let candidates: Vec<Vec<usize>> = deciders.iter().map(|&e| top_plans(&self.scores[e], k)).collect();
+        self.make_copies(worlds, deciders, &candidates, m, Some(VERIFY_SALT));
+        self.simulate(worlds, m, false)?;
+        for (d, &e) in deciders.iter().enumerate() {
+            let means = &mut self.scores[e];
+            let mut top = (best[d], f64::NEG_INFINITY);
+            for (j, &p) in candidates[d].iter().enumerate() {
+                let at = (d * k + j) * m;
+                let fresh: f64 = self.copies.score[at..at + m].iter().sum();
+                let mean = (means[p] * nf as f64 + fresh) / (nf + m) as f64;
+                means[p] = mean;
+                if mean > top.1 {
+                    top = (p, mean);
+                }
+            }
+            best[d] = top.0;
+        }
+        Ok(best)
+    }
+
+    /// Simulates the copies of [`Self::make_copies`] (`nf` futures per
+    /// plan) to their ends or the horizon and scores them. With `share`
+    /// (every plan of the library, in order, per decider) the plans that
+    /// begin alike share their first steps.
+    fn simulate(&mut self, worlds: &[World], nf: usize, share: bool) -> Result<(), AgentError> {
+        let n = self.copies.plan.len();
         let scoring = self.scoring();
         let c = &mut self.copies;
         let h = self.cfg.horizon as usize;
         let lead = &self.lead;
         // Only the first plan of each group that begins alike starts.
         c.active.clear();
-        c.active.extend(c.plan.iter().map(|&p| lead[p * h] == p));
+        c.active.extend(c.plan.iter().map(|&p| !share || lead[p * h] == p));
         c.score.clear();
         c.score.resize(n, f64::NAN);
         c.acts.resize(n * MAX_SOCIAL, 0);
@@ -323,7 +386,7 @@ impl CausalPlanner {
         // The step whose groups the copies not simulated follow at the end.
         let mut last = h - 1;
         for t in 0..h {
-            if t > 0 {
+            if share && t > 0 {
                 for i in 0..n {
                     let p = c.plan[i];
                     let was = lead[p * h + t - 1];
@@ -375,21 +438,24 @@ impl CausalPlanner {
             }
         }
         // The copies never simulated end as their group's first (an earlier one).
-        for i in 0..n {
-            if c.score[i].is_nan() {
-                let p = c.plan[i];
-                c.score[i] = c.score[i - (p - lead[p * h + last]) * nf];
+        if share {
+            for i in 0..n {
+                if c.score[i].is_nan() {
+                    let p = c.plan[i];
+                    c.score[i] = c.score[i - (p - lead[p * h + last]) * nf];
+                }
             }
         }
-        Ok(self.best_plans(worlds.len(), deciders))
+        Ok(())
     }
 
-    /// One copy of every decider's world per plan and future, in
-    /// (decider, plan, future) order, each reseeded with the future's draws
-    /// (the same for every plan), and the drivers' samplers' seeds.
-    fn make_copies(&mut self, worlds: &[World], deciders: &[usize]) {
-        let (np, nf) = (self.plans.len(), self.cfg.futures);
-        let n = deciders.len() * np * nf;
+    /// For every decider `deciders[d]`, one copy of its world per plan of
+    /// `sets[d]` and per future (`nf` of them), in (decider, plan, future)
+    /// order, each reseeded with the future's draws (the same for every
+    /// plan), and the drivers' samplers' seeds. `salt` keys the draws of a
+    /// second round apart from the first's.
+    fn make_copies(&mut self, worlds: &[World], deciders: &[usize], sets: &[Vec<usize>], nf: usize, salt: Option<u64>) {
+        let n: usize = sets.iter().map(|s| s.len() * nf).sum();
         let idm = self.idm();
         if let Some(b) = &mut self.beliefs {
             b.prepare(n);
@@ -400,18 +466,21 @@ impl CausalPlanner {
         c.plan.clear();
         c.seeds.clear();
         let mut k = 0;
-        for &e in deciders {
+        for (&e, set) in deciders.iter().zip(sets) {
             let w = &worlds[e];
             // A believing ego keys its draws to what it sees, never to the episode's seed.
             let key = match &self.beliefs {
                 Some(_) => beliefs::observed_key(w),
                 None => w.seed(),
             };
-            let decision = derive_seed(derive_seed(self.cfg.seed, key), w.step_count() as u64);
+            let mut decision = derive_seed(derive_seed(self.cfg.seed, key), w.step_count() as u64);
+            if let Some(salt) = salt {
+                decision = derive_seed(decision, salt);
+            }
             if let Some(b) = &mut self.beliefs {
                 b.draw_futures(e, nf, decision);
             }
-            for p in 0..np {
+            for &p in set {
                 for f in 0..nf as u64 {
                     if k < c.worlds.len() {
                         c.worlds[k].clone_from(w);
@@ -477,6 +546,17 @@ fn leads(plans: &[Plan], horizon: u32) -> Vec<usize> {
         }
     }
     lead
+}
+
+/// Keys the draws of the second round (the best plans scored again) apart from the first's.
+const VERIFY_SALT: u64 = 0x5EC0_0D;
+
+/// The `k` plans of highest mean score `means`, best first (the earlier one on ties).
+fn top_plans(means: &[f64], k: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..means.len()).collect();
+    order.sort_by(|&a, &b| means[b].total_cmp(&means[a]).then(a.cmp(&b)));
+    order.truncate(k);
+    order
 }
 
 /// How copies still driving are scored.
@@ -612,6 +692,13 @@ mod tests {
         let slot = (1..=MAX_SOCIAL).find(|&s| w.is_present(s)).unwrap();
         w.set_external(slot, Some(0.0)).unwrap();
         assert_eq!(scoring.still_driving(&w, &from), -scoring.collision_cost / 2.0);
+    }
+
+    #[test]
+    fn the_plans_scored_again_are_the_best_first() {
+        assert_eq!(top_plans(&[0.2, 0.9, -5.0, 0.9, 0.5], 3), vec![1, 3, 4]);
+        assert_eq!(top_plans(&[0.2, 0.9], 5), vec![1, 0]);
+        assert!(top_plans(&[0.2], 0).is_empty());
     }
 
     #[test]

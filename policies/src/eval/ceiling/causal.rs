@@ -40,6 +40,12 @@ pub struct PlannerArgs {
     /// Causal planner: base of its own random draws (the futures it samples).
     #[arg(long, default_value_t = PlannerConfig::default().seed)]
     pub planner_seed: u64,
+    /// Causal planner: how many of the best-scoring plans to score again on fresh futures before driving one (0: none).
+    #[arg(long, default_value_t = PlannerConfig::default().verify_plans)]
+    pub verify_plans: usize,
+    /// Causal planner: fresh futures for each plan scored again.
+    #[arg(long, default_value_t = PlannerConfig::default().verify_futures)]
+    pub verify_futures: usize,
 }
 
 impl PlannerArgs {
@@ -57,6 +63,8 @@ impl PlannerArgs {
                 creep_then_wait: self.creep_then_wait.clone(),
             },
             seed: self.planner_seed,
+            verify_plans: self.verify_plans,
+            verify_futures: self.verify_futures,
         };
         cfg.validate()?;
         Ok(cfg)
@@ -133,5 +141,12 @@ mod tests {
         assert_eq!(cli.planner.config().unwrap(), PlannerConfig::default());
         let cli = Cli::try_parse_from(["x", "--futures", "0"]).unwrap();
         assert!(cli.planner.config().is_err());
+        let cli = Cli::try_parse_from(["x", "--verify-plans", "3", "--verify-futures", "12"]).unwrap();
+        let cfg = cli.planner.config().unwrap();
+        assert_eq!((cfg.verify_plans, cfg.verify_futures), (3, 12));
+        assert!(cfg.describe().contains("the best 3 scored again on 12 fresh futures"));
+        let cli = Cli::try_parse_from(["x", "--verify-plans", "3"]).unwrap();
+        let e = cli.planner.config().unwrap_err().to_string();
+        assert!(e.contains("fresh future"), "{e}");
     }
 }
