@@ -549,7 +549,7 @@ fn leads(plans: &[Plan], horizon: u32) -> Vec<usize> {
 }
 
 /// Keys the draws of the second round (the best plans scored again) apart from the first's.
-const VERIFY_SALT: u64 = 0x5EC0_0D;
+const VERIFY_SALT: u64 = 0x005E_C00D;
 
 /// The `k` plans of highest mean score `means`, best first (the earlier one on ties).
 fn top_plans(means: &[f64], k: usize) -> Vec<usize> {
