@@ -1,13 +1,14 @@
 //! The causal planner (`oracle --causal`): its model of the drivers stays in
 //! step with the real drivers, its decisions never depend on the future
-//! draws of the world, and it drives through an empty road.
+//! draws of the world (with its second round of futures too), it scores
+//! its best plans again where asked, and it drives through an empty road.
 
 #![allow(clippy::unwrap_used)]
 
 mod common;
 
 use common::checkpoints;
-use tjunction_core::agents::{CausalPlanner, PlannerConfig, Policy, Sampling};
+use tjunction_core::agents::{CausalPlanner, LearnedSocial, PlannerConfig, Policy, Sampling};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, Outcome, ScenarioConfig, World};
 use tjunction_policies::drivers::{learned_social_set, social_set};
@@ -45,42 +46,49 @@ fn its_model_of_the_drivers_keeps_their_recurrent_states() {
     assert!(compared > 25, "only {compared} cars compared");
 }
 
-#[test]
-fn its_decisions_do_not_depend_on_the_future_draws() {
+/// A world of the `meta` set's traffic, and the planner's model of its drivers.
+fn meta_world() -> (World, LearnedSocial) {
     let (mix, model) = learned_social_set("meta", &checkpoints(), Sampling::Greedy).unwrap();
     let cfg = ScenarioConfig {
         social: mix,
         ..ScenarioConfig::default()
     };
-    let a = World::new(cfg, derive_seed(8, 1)).unwrap();
+    (World::new(cfg, derive_seed(8, 1)).unwrap(), model)
+}
+
+/// The small planner scoring its best two plans again on three fresh futures.
+fn verifying() -> PlannerConfig {
+    PlannerConfig {
+        verify_plans: 2,
+        verify_futures: 3,
+        ..small()
+    }
+}
+
+#[test]
+fn its_decisions_do_not_depend_on_the_future_draws() {
+    let (a, model) = meta_world();
     // The same present, other future draws of the world.
     let mut b = a.clone();
     b.reseed_future(12345);
-    let mut pa = CausalPlanner::new(small(), Some(model.clone())).unwrap();
-    let mut pb = CausalPlanner::new(small(), Some(model)).unwrap();
-    let (mut x, mut y) = ([0u8], [0u8]);
-    pa.act(std::slice::from_ref(&a), &mut x).unwrap();
-    pb.act(std::slice::from_ref(&b), &mut y).unwrap();
-    assert_eq!(x, y);
-    assert_eq!(pa.last_scores(0), pb.last_scores(0));
-    assert_eq!(pa.plans().len(), pa.last_scores(0).unwrap().len());
+    // With one round of futures and with the second round too.
+    for cfg in [small(), verifying()] {
+        let mut pa = CausalPlanner::new(cfg.clone(), Some(model.clone())).unwrap();
+        let mut pb = CausalPlanner::new(cfg, Some(model.clone())).unwrap();
+        let (mut x, mut y) = ([0u8], [0u8]);
+        pa.act(std::slice::from_ref(&a), &mut x).unwrap();
+        pb.act(std::slice::from_ref(&b), &mut y).unwrap();
+        assert_eq!(x, y);
+        assert_eq!(pa.last_scores(0), pb.last_scores(0));
+        assert_eq!(pa.plans().len(), pa.last_scores(0).unwrap().len());
+    }
 }
 
 #[test]
 fn it_scores_its_best_plans_again_on_fresh_futures() {
-    let (mix, model) = learned_social_set("meta", &checkpoints(), Sampling::Greedy).unwrap();
-    let cfg = ScenarioConfig {
-        social: mix,
-        ..ScenarioConfig::default()
-    };
-    let w = World::new(cfg, derive_seed(8, 1)).unwrap();
-    let verify = PlannerConfig {
-        verify_plans: 2,
-        verify_futures: 3,
-        ..small()
-    };
+    let (w, model) = meta_world();
     let mut once = CausalPlanner::new(small(), Some(model.clone())).unwrap();
-    let mut twice = CausalPlanner::new(verify.clone(), Some(model.clone())).unwrap();
+    let mut twice = CausalPlanner::new(verifying(), Some(model)).unwrap();
     let (mut x, mut y) = ([0u8], [0u8]);
     once.act(std::slice::from_ref(&w), &mut x).unwrap();
     twice.act(std::slice::from_ref(&w), &mut y).unwrap();
@@ -100,19 +108,14 @@ fn it_scores_its_best_plans_again_on_fresh_futures() {
         "{steps_twice} copy-steps against {steps_once}"
     );
     assert!(steps_twice - steps_once <= 6 * 30, "{steps_twice} against {steps_once}");
-    // It drives one of the plans it scored again, and the same for the same present.
+    // It drives one of the plans it scored again (and the same for the same
+    // present: `its_decisions_do_not_depend_on_the_future_draws`).
     let driven = twice
         .plans()
         .iter()
         .position(|p| Some(p) == twice.current_plan(0))
         .unwrap();
     assert!(order[..2].contains(&driven));
-    let mut b_world = w.clone();
-    b_world.reseed_future(777);
-    let mut again = CausalPlanner::new(verify, Some(model)).unwrap();
-    let mut z = [0u8];
-    again.act(std::slice::from_ref(&b_world), &mut z).unwrap();
-    assert_eq!((y, again.last_scores(0)), (z, twice.last_scores(0)));
 }
 
 #[test]
