@@ -4,6 +4,7 @@
 
 #![allow(clippy::unwrap_used)] // tests fail loudly by design
 
+use tjunction_core::env::BatchEnv;
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{BetaDist, Driver, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
 
@@ -230,4 +231,61 @@ fn no_car_ignores_the_ego_at_zero_and_every_learned_car_at_one() {
     }
     let err = World::new(blind(1.5, 0.5), 0).expect_err("a probability above 1 is accepted");
     assert!(err.to_string().contains("blind_prob"), "{err}");
+}
+
+#[test]
+fn a_moved_beta_range_reaches_the_cars_spawned_after_it_and_keeps_the_stream() {
+    // The batch's worlds draw β from [-1, 3]; moved to [-3, -2], every car
+    // of the episodes that follow has a β in it.
+    let mut env = BatchEnv::new(mixed(1.0), 4, 5).unwrap();
+    let (ego, social) = ([0u8; 4], [0u8; 4 * MAX_SOCIAL]);
+    env.set_beta_dist(&BetaDist::Uniform { lo: -3.0, hi: -2.0 }).unwrap();
+    for e in 0..4 {
+        let w = env.world_mut(e).unwrap();
+        w.reset(derive_seed(13, e as u64));
+    }
+    let mut seen = 0;
+    for _ in 0..80 {
+        for w in env.worlds() {
+            for slot in 1..=MAX_SOCIAL {
+                if w.is_present(slot) && w.driver(slot) == Driver::External {
+                    let b = w.beta(slot);
+                    assert!((-3.0..=-2.0).contains(&b), "β {b} outside the moved range");
+                    seen += 1;
+                }
+            }
+        }
+        env.step(&ego, &social).unwrap();
+    }
+    assert!(seen > 0, "no learned car seen");
+    // A uniform range takes one draw per car whatever its width: the same
+    // episode under two ranges spawns the same cars at the same steps.
+    let spawns = |lo: f64, hi: f64| {
+        let mut w = World::new(mixed(1.0), 21).unwrap();
+        w.set_beta_dist(BetaDist::Uniform { lo, hi }).unwrap();
+        w.reset(21);
+        let mut at = Vec::new();
+        for t in 0..120 {
+            for slot in 1..=MAX_SOCIAL {
+                if w.is_present(slot) {
+                    at.push((t, slot, format!("{:?} {:?}", w.trait_of(slot), w.position(slot))));
+                }
+            }
+            if w.is_done() {
+                break;
+            }
+            w.step(0, &[0u8; MAX_SOCIAL]).unwrap();
+        }
+        at
+    };
+    assert_eq!(spawns(-1.0, 3.0), spawns(-3.0, 0.0));
+    // A bad range is refused and changes nothing.
+    let err = env.set_beta_dist(&BetaDist::Uniform { lo: 1.0, hi: -1.0 }).unwrap_err();
+    assert!(err.to_string().contains("social.beta"), "{err}");
+    assert!(
+        env.worlds()
+            .iter()
+            .all(|w| w.config().social.beta == BetaDist::Uniform { lo: -3.0, hi: -2.0 })
+    );
+    assert!(env.set_beta_dist(&BetaDist::Fixed(f64::NAN)).is_err());
 }

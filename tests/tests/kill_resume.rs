@@ -267,10 +267,10 @@ fn every_trainer_killed_and_resumed_ends_with_the_same_bytes() {
             vec![],
         ),
         (
-            "train-ego among learned cars, with selection",
+            "train-ego among learned cars, with selection and a curriculum over the dial",
             format!(
                 "{ego} --vae none --social meta --social-episode-prob 0.5 --samples 4800 --select-from 0.5 \
-                 --select-every 40 --select-episodes 2"
+                 --select-every 40 --select-episodes 2 --social-beta-from 2,3 --social-beta-ramp 0.8"
             ),
             vec!["social_meta"],
         ),

@@ -7,7 +7,7 @@
 use crate::error::{Result, SimError};
 use crate::obs::{self, EGO_OBS_DIM, HIST_OBS_DIM, SOCIAL_OBS_DIM};
 use crate::rng::derive_seed;
-use crate::sim::{MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig, World};
+use crate::sim::{BetaDist, MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig, World};
 
 /// An episode that ended in the last step.
 #[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
@@ -86,6 +86,16 @@ impl BatchEnv {
     /// One world, mutably (for example to change a car's β).
     pub fn world_mut(&mut self, e: usize) -> Option<&mut World> {
         self.worlds.get_mut(e)
+    }
+
+    /// Draws the β of learned cars spawned from now on from `beta`, in every
+    /// world ([`World::set_beta_dist`]); refused before any world changes.
+    pub fn set_beta_dist(&mut self, beta: &BetaDist) -> Result<()> {
+        beta.validate()?;
+        for w in &mut self.worlds {
+            w.set_beta_dist(beta.clone())?;
+        }
+        Ok(())
     }
 
     fn seed_for(&self, e: usize, k: u64) -> u64 {

@@ -34,7 +34,8 @@ impl BetaDist {
         BetaDist::Set(vec![-1.0, 0.0, 1.0, 2.0, 3.0])
     }
 
-    fn validate(&self) -> Result<()> {
+    /// Refuses a β outside ±[`BETA_LIMIT`], an empty set or `lo > hi`.
+    pub fn validate(&self) -> Result<()> {
         let bad = |v: f64| !v.is_finite() || v.abs() > BETA_LIMIT;
         match self {
             BetaDist::Fixed(b) if bad(*b) => Err(SimError::InvalidBeta(*b)),

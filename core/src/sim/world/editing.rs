@@ -3,7 +3,7 @@
 
 use super::{Driver, EgoPathState, World};
 use crate::error::{Result, SimError};
-use crate::sim::config::validate_beta;
+use crate::sim::config::{BetaDist, validate_beta};
 use crate::sim::geometry::{Lane, MAX_SPEED};
 use crate::sim::slots::{self, N_SLOTS};
 use crate::sim::traits::Trait;
@@ -15,6 +15,16 @@ impl World {
         validate_beta(beta)?;
         self.check_social_car(slot)?;
         self.beta[slot] = beta;
+        Ok(())
+    }
+
+    /// Draws the β of learned cars spawned from now on from `beta` (a
+    /// curriculum over the dial moves it between updates of a trainer);
+    /// cars on the road keep theirs. A uniform range of any width takes one
+    /// draw per car, so moving it leaves the rest of the stream where it was.
+    pub fn set_beta_dist(&mut self, beta: BetaDist) -> Result<()> {
+        beta.validate()?;
+        self.cfg.social.beta = beta;
         Ok(())
     }
 

@@ -137,6 +137,19 @@ pub struct TrainEgoArgs {
     /// is drawn per car is the training mix's choice.
     #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
     pub social_beta: Option<String>,
+    /// With a meta-policy `--social` set: a curriculum over the dial. Each
+    /// learned car's β is drawn from a range that moves linearly from
+    /// `LO,HI` at the run's start to the training range (`--social-beta`,
+    /// else the set's own) at fraction `--social-beta-ramp` of the run, and
+    /// stays there; validation episodes use the training range. Beyond the
+    /// paper (for example `--social-beta-from -3,3 --social-beta -3,0`: from
+    /// the whole dial towards its adversarial end).
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub social_beta_from: Option<String>,
+    /// With `--social-beta-from`: the fraction of the run, in (0, 1], over
+    /// which its range moves to the training range.
+    #[arg(long, default_value_t = 0.5)]
+    pub social_beta_ramp: f64,
     /// Training seed.
     #[arg(long, default_value_t = 50)]
     pub seed: u64,
@@ -200,10 +213,20 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
             Some(p) if p > 0.0 => format!(", each learned car ignoring the ego with probability {p}"),
             _ => String::new(),
         };
-        let beta = match args.social_beta.as_deref().map(parse_beta_range) {
+        let mut beta = match args.social_beta.as_deref().map(parse_beta_range) {
             Some(Ok((lo, hi))) => format!(" (β ~ U[{lo}, {hi}])"),
             _ => String::new(),
         };
+        if let Some(Ok((lo, hi))) = args
+            .social_beta_from
+            .as_deref()
+            .map(|r| parse_range("--social-beta-from", r))
+        {
+            beta.push_str(&format!(
+                " (in training the range moved from U[{lo}, {hi}] to it over the first {} of the run)",
+                args.social_beta_ramp
+            ));
+        }
         format!(
             "the training distribution: learned `{}` cars{beta} in a share {} of the episodes{per_car}{blind}, IDM cars (con_prob {}) in the rest",
             args.social, args.social_episode_prob, args.con_prob
@@ -213,14 +236,19 @@ pub(crate) fn validation_note(args: &TrainEgoArgs) -> String {
 
 /// `--social-beta`'s `LO,HI`, checked to lie within the dial's [−3, 3] with LO ≤ HI.
 pub(crate) fn parse_beta_range(range: &str) -> anyhow::Result<(f64, f64)> {
+    parse_range("--social-beta", range)
+}
+
+/// The `LO,HI` of option `flag`, checked to lie within the dial's [−3, 3] with LO ≤ HI.
+pub(crate) fn parse_range(flag: &str, range: &str) -> anyhow::Result<(f64, f64)> {
     let parse = |v: &str| v.trim().parse::<f64>().ok();
     let Some((Some(lo), Some(hi))) = range.split_once(',').map(|(a, b)| (parse(a), parse(b))) else {
-        anyhow::bail!("--social-beta takes LO,HI (for example -3,0), got `{range}`");
+        anyhow::bail!("{flag} takes LO,HI (for example -3,0), got `{range}`");
     };
     let dial = -3.0..=3.0;
     anyhow::ensure!(
         dial.contains(&lo) && dial.contains(&hi) && lo <= hi,
-        "--social-beta must be LO ≤ HI within the dial's [-3, 3], got {lo},{hi}"
+        "{flag} must be LO ≤ HI within the dial's [-3, 3], got {lo},{hi}"
     );
     Ok((lo, hi))
 }

@@ -15,7 +15,7 @@ use tjunction_core::nets::inputs::{LATENT_DIM, ego_inputs};
 use tjunction_core::nets::policy_net::PolicyNet;
 use tjunction_core::obs::EGO_OBS_DIM;
 use tjunction_core::rng::{Rng, derive_seed};
-use tjunction_core::sim::{MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig};
+use tjunction_core::sim::{BetaDist, MAX_SOCIAL, N_SLOTS, Outcome, ScenarioConfig};
 
 /// Collects ego rollouts from a batch of worlds, split into shards that
 /// are collected in parallel, one thread each (`threads` of them; fewer
@@ -95,6 +95,15 @@ impl EgoCollector {
             s.labels = Some(LabelRecorder::new(t_len, s.env.len(), state_dim));
         }
         self.labels = Some(LabelRecorder::new(t_len, b, state_dim));
+    }
+
+    /// Draws the β of learned cars spawned from now on from `beta`, in every
+    /// shard's worlds (the curriculum over the dial).
+    pub fn set_beta_dist(&mut self, beta: &BetaDist) -> Result<()> {
+        for s in &mut self.shards {
+            s.env.set_beta_dist(beta)?;
+        }
+        Ok(())
     }
 
     /// Fills `r` with `r.t_len` steps of every world.

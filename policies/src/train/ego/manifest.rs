@@ -39,6 +39,8 @@ pub(crate) fn write_checkpoint(
             "learned_car_prob": args.learned_car_prob,
             "blind_car_prob": args.blind_car_prob,
             "social_beta": args.social_beta,
+            "social_beta_from": args.social_beta_from,
+            "social_beta_ramp": args.social_beta_from.as_ref().map(|_| args.social_beta_ramp),
             "vae": vae_note,
             "inputs": args.inputs_dir().display().to_string(),
             "traits": trait_notes(args, tr, heldout_accuracy),

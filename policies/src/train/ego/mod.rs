@@ -8,11 +8,12 @@
 //!
 //! One file a part: the options ([`args`]), the model and optimisers
 //! ([`trainer`]), the rollout collector ([`collect`]), the loop
-//! ([`run`]), its resume state ([`resume`]), validation and evaluation
+//! ([`run`]), the curriculum over the dial ([`curriculum`]), its resume state ([`resume`]), validation and evaluation
 //! ([`validation`]) and the checkpoint's manifest ([`manifest`]).
 
 pub mod args;
 pub mod collect;
+pub mod curriculum;
 pub mod ma2020;
 pub mod manifest;
 pub mod resume;

@@ -4,6 +4,7 @@
 
 use super::args::{EgoReward, TrainEgoArgs, TraitSource, parse_beta_range};
 use super::collect::{CollectorState, EgoCollector};
+use super::curriculum::BetaCurriculum;
 use super::ma2020;
 use super::manifest::write_checkpoint;
 use super::resume::{ResumeMeta, load_resume, save_resume};
@@ -56,6 +57,7 @@ const CSV_HEADER: [&str; 16] = [
 pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     check(args)?;
     let (cfg, social_policy) = training_scenario(args)?;
+    let curriculum = BetaCurriculum::from_args(args, &cfg)?;
     let mut tr = new_trainer(args)?;
     let ppo_cfg = args
         .ppo
@@ -95,6 +97,11 @@ pub fn train_ego(args: &TrainEgoArgs) -> Result<()> {
     let mut warned = false;
     while meta.updates < total_updates {
         let frac = meta.updates as f64 / total_updates as f64;
+        if let Some(c) = &curriculum {
+            // Set at every update from its number alone, so a resumed run
+            // draws as one never stopped.
+            col.set_beta_dist(&c.at(frac))?;
+        }
         let (stats, sup) = update(
             args,
             &mut tr,
