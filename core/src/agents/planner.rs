@@ -42,6 +42,14 @@
 //! −cost/2 there as well, as until 2026-12-24, made the planner wait short
 //! of the lane instead: 0.870 against 0.925 on the first 200 episodes.)
 //!
+//! With [`PlannerConfig::hold_short`], among learned cars and from a
+//! decision taken with the ego's box short of the lanes, a copy whose ego
+//! is inside them at the horizon scores `-collision_cost / 2` moving or
+//! not: the ego enters only with a plan that crosses within the horizon
+//! (or, failing any, the least bad). Without it the planner noses into the
+//! lower lane on plans still driving there at the horizon, and among A2C
+//! cars stands where a car that does not stop comes, with no plan back.
+//!
 //! A deadlock: the ego held at rest by its emergency brake beside a car at
 //! rest for [`DEADLOCK_STEPS`] steps. A yielding IDM car stops for an ego
 //! entering its lane ahead of it; if it stops within the brake's reach the
@@ -84,6 +92,10 @@ pub struct PlannerConfig {
     pub verify_plans: usize,
     /// Fresh futures each of them is scored on.
     pub verify_futures: usize,
+    /// Among learned cars, from outside the lanes, count a copy that ends
+    /// inside them short of the goal as standing there (see
+    /// [`CausalPlanner`]): enter only to cross.
+    pub hold_short: bool,
 }
 
 impl Default for PlannerConfig {
@@ -97,6 +109,7 @@ impl Default for PlannerConfig {
             seed: 0x0CA0_5A1E,
             verify_plans: 0,
             verify_futures: 0,
+            hold_short: false,
         }
     }
 }
@@ -173,8 +186,13 @@ impl PlannerConfig {
         } else {
             String::new()
         };
+        let hold = if self.hold_short {
+            ", holding short of the lanes among learned cars until a plan crosses them"
+        } else {
+            ""
+        };
         format!(
-            "{} plans ({}), {} sampled futures each{verify}, horizon {} steps, a decision every {} steps, collision cost {}",
+            "{} plans ({}), {} sampled futures each{verify}, horizon {} steps, a decision every {} steps, collision cost {}{hold}",
             plans.len(),
             plans.join("; "),
             self.futures,
@@ -323,6 +341,7 @@ impl CausalPlanner {
         Scoring {
             lane_s: self.lane_s,
             collision_cost: self.cfg.collision_cost,
+            hold_short: self.cfg.hold_short,
         }
     }
 
@@ -565,6 +584,8 @@ struct Scoring {
     /// Where the ego's box enters the lower lane's band (arclength).
     lane_s: f64,
     collision_cost: f64,
+    /// [`PlannerConfig::hold_short`].
+    hold_short: bool,
 }
 
 impl Scoring {
@@ -576,7 +597,13 @@ impl Scoring {
         // entered in front of waits for it, and so does the lane behind
         // that car, while it waits for a gap in the upper lane; where the
         // car stopped within its brake's reach the copy ends as a deadlock.
-        if e.s >= self.lane_s && e.v_s < STUCK_SPEED && learned_cars(copy) {
+        let inside = e.s >= self.lane_s;
+        // Holding short: a plan from outside the lanes that leaves the ego
+        // inside them at the horizon, moving or not, has entered without
+        // crossing; among A2C cars that is how the ego ends up standing
+        // where a car that does not stop comes (the trace of 2026-12-25).
+        let entered = self.hold_short && from.ego_path_state().s < self.lane_s;
+        if inside && (e.v_s < STUCK_SPEED || entered) && learned_cars(copy) {
             return -self.collision_cost / 2.0;
         }
         0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
@@ -692,6 +719,77 @@ mod tests {
         let slot = (1..=MAX_SOCIAL).find(|&s| w.is_present(s)).unwrap();
         w.set_external(slot, Some(0.0)).unwrap();
         assert_eq!(scoring.still_driving(&w, &from), -scoring.collision_cost / 2.0);
+    }
+
+    /// A world of IDM traffic whose ego drives at `go` inside the lower
+    /// lane's band (past `lane_s` by a metre, still moving), with a car on the road.
+    fn moving_inside(lane_s: f64) -> World {
+        for k in 0..50 {
+            let mut w = World::new(ScenarioConfig::default(), derive_seed(0x40F1, k)).unwrap();
+            let mut outcome = None;
+            while outcome.is_none() && w.ego_path_state().s < lane_s + 1.0 {
+                outcome = w.step(GO, &[WAIT; MAX_SOCIAL]).unwrap().outcome;
+            }
+            if outcome.is_none() && w.ego_path_state().v_s >= STUCK_SPEED && (1..=MAX_SOCIAL).any(|s| w.is_present(s)) {
+                return w;
+            }
+        }
+        panic!("no episode left the ego moving inside the lanes");
+    }
+
+    #[test]
+    fn holding_short_scores_entering_without_crossing_as_standing_there() {
+        let planner = |hold_short| {
+            let cfg = PlannerConfig {
+                hold_short,
+                ..PlannerConfig::default()
+            };
+            CausalPlanner::new(cfg, None).unwrap().scoring()
+        };
+        let (plain, hold) = (planner(false), planner(true));
+        let mut w = moving_inside(hold.lane_s);
+        let slot = (1..=MAX_SOCIAL).find(|&s| w.is_present(s)).unwrap();
+        w.set_external(slot, Some(0.0)).unwrap();
+        // Planned from the start, short of the lanes.
+        let outside = World::new(ScenarioConfig::default(), 1).unwrap();
+        assert!(outside.ego_path_state().s < hold.lane_s);
+        assert!(plain.still_driving(&w, &outside) > 0.2);
+        assert_eq!(hold.still_driving(&w, &outside), -hold.collision_cost / 2.0);
+        // Planned from inside the lanes, or among IDM cars, it is moving like any other copy.
+        assert!(hold.still_driving(&w, &w) > 0.0);
+        w.set_external(slot, None).unwrap();
+        assert!(hold.still_driving(&w, &outside) > 0.2);
+    }
+
+    #[test]
+    fn from_rest_at_the_lanes_edge_go_crosses_within_the_default_horizon() {
+        // Holding short asks a plan from outside to cross within the
+        // horizon: on an empty road it must be able to.
+        let lane_s = Shield::default().entry_s(Lane::Lower);
+        let cfg = ScenarioConfig {
+            traffic: false,
+            ..ScenarioConfig::default()
+        };
+        let mut w = World::new(cfg, 3).unwrap();
+        while w.ego_path_state().s < lane_s - 0.3 {
+            w.step(CREEP, &[WAIT; MAX_SOCIAL]).unwrap();
+        }
+        for _ in 0..30 {
+            w.step(WAIT, &[WAIT; MAX_SOCIAL]).unwrap();
+        }
+        assert!(w.ego_path_state().v_s < 0.05, "{:?}", w.ego_path_state());
+        assert!(w.ego_path_state().s < lane_s);
+        let h = PlannerConfig::default().horizon;
+        let mut steps = 0;
+        let outcome = loop {
+            steps += 1;
+            if let Some(o) = w.step(GO, &[WAIT; MAX_SOCIAL]).unwrap().outcome {
+                break o;
+            }
+            assert!(steps < h, "still driving after the horizon");
+        };
+        assert_eq!(outcome, Outcome::Success);
+        assert!(steps + 10 < h, "{steps} steps of {h}: too tight to cross");
     }
 
     #[test]

@@ -46,6 +46,9 @@ pub struct PlannerArgs {
     /// Causal planner: fresh futures for each plan scored again.
     #[arg(long, default_value_t = PlannerConfig::default().verify_futures)]
     pub verify_futures: usize,
+    /// Causal planner: among learned cars, enter the lanes only on a plan that crosses them within the horizon (a plan that leaves the ego inside them at the horizon scores as standing there).
+    #[arg(long)]
+    pub hold_short: bool,
 }
 
 impl PlannerArgs {
@@ -65,6 +68,7 @@ impl PlannerArgs {
             seed: self.planner_seed,
             verify_plans: self.verify_plans,
             verify_futures: self.verify_futures,
+            hold_short: self.hold_short,
         };
         cfg.validate()?;
         Ok(cfg)
