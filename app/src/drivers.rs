@@ -12,9 +12,7 @@ use crate::checkpoints::Catalogue;
 use std::fmt;
 use std::str::FromStr;
 use tjunction_core::agents::shield::{self, Shield, Shielded};
-use tjunction_core::agents::{
-    AgentError, BetaFilterConfig, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, ego_plan,
-};
+use tjunction_core::agents::{AgentError, BetaFilterConfig, ConstantPolicy, Policy, RandomPolicy, Role, ego_plan};
 use tjunction_core::nets::checkpoint;
 use tjunction_core::nets::manifest::Manifest;
 use tjunction_core::rng::derive_seed;
@@ -289,7 +287,7 @@ pub fn load_plan_ego(catalogue: &Catalogue) -> Result<tjunction_core::agents::Ca
     checkpoint::read_tensors(&bytes, &candle_core::Device::Cpu)
         .map_err(|e| format!("checkpoint `{PLAN_MODEL}`: {e}"))?;
     let net = tjunction_core::agents::loader::social_net(&manifest, &bytes).map_err(|e| e.to_string())?;
-    ego_plan::ego_plan(PlannerConfig::default(), BetaFilterConfig::default(), net).map_err(|e| e.to_string())
+    ego_plan::ego_plan(ego_plan::planner_config(), BetaFilterConfig::default(), net).map_err(|e| e.to_string())
 }
 
 /// Reads the checkpoints `names` from the catalogue and builds one social

@@ -8,7 +8,7 @@
 
 use anyhow::Result;
 use std::time::Instant;
-use tjunction_core::agents::{BetaFilterConfig, PlannerConfig, Policy, Sampling};
+use tjunction_core::agents::{BetaFilterConfig, Policy, Sampling, ego_plan};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{MAX_SOCIAL, ScenarioConfig, World};
 use tjunction_policies::drivers::learned_social_set;
@@ -23,7 +23,7 @@ fn main() -> Result<()> {
         social: mix,
         ..ScenarioConfig::default()
     };
-    let mut ego = plan_ego(dir, PlannerConfig::default(), BetaFilterConfig::default())?;
+    let mut ego = plan_ego(dir, ego_plan::planner_config(), BetaFilterConfig::default())?;
     let (mut a, mut acts) = ([0u8], vec![0u8; MAX_SOCIAL]);
     let (mut steps, mut episode) = (0u64, 0u64);
     let mut w = World::new(cfg.clone(), derive_seed(0x5BEED, 0))?;

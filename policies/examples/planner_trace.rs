@@ -8,6 +8,8 @@
 //! state, its plan and the plans' scores, and the cars near it.
 //!
 //! `cargo run --release -p tjunction-policies --example planner_trace -- FROM TO [all | range A B]`
+//! (with `HOLD=0` in the environment the planner does not hold short of
+//! the lanes: [`PlannerConfig::hold_short`])
 //! (`range A B`: the steps A..B of every episode instead; `collisions`:
 //! the last 40 steps of every episode that ends in a collision).
 
@@ -37,8 +39,11 @@ fn main() -> Result<()> {
     let mut social = [0u8; MAX_SOCIAL];
     // Built once (it also gives the scenario its set's drivers); each
     // episode plans with a fresh clone.
-    let fresh =
-        tjunction_policies::eval::ceiling::causal::planner_for(&social_name, dir, PlannerConfig::default(), &mut cfg)?;
+    let planner_cfg = PlannerConfig {
+        hold_short: std::env::var("HOLD").map_or(true, |v| v != "0"),
+        ..PlannerConfig::default()
+    };
+    let fresh = tjunction_policies::eval::ceiling::causal::planner_for(&social_name, dir, planner_cfg, &mut cfg)?;
     let mut counts = [0usize; 3];
     for k in from..to {
         let mut planner = fresh.clone();

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use tjunction_core::agents::{
-    BetaFilterConfig, ConstantPolicy, PlannerConfig, Policy, RandomPolicy, Role, ego_plan, load_policy, loader,
+    BetaFilterConfig, ConstantPolicy, Policy, RandomPolicy, Role, ego_plan, load_policy, loader,
 };
 use tjunction_core::sim::ScenarioConfig;
 use tjunction_policies::eval::episodes::{EpisodeSet, EvalResult, Rate};
@@ -23,7 +23,7 @@ fn ego(name: &str, store: &Store, seed: u64) -> PyResult<Box<dyn Policy>> {
             let (m, bytes) = store.read("social_meta").map_err(value_err)?;
             let meta = loader::social_net(&m, &bytes).map_err(agent_err)?;
             Box::new(
-                ego_plan::ego_plan(PlannerConfig::default(), BetaFilterConfig::default(), meta).map_err(agent_err)?,
+                ego_plan::ego_plan(ego_plan::planner_config(), BetaFilterConfig::default(), meta).map_err(agent_err)?,
             )
         }
         _ => {

@@ -23,6 +23,18 @@ use crate::sim::{BetaDist, SocialMix};
 /// The name of the ego.
 pub const NAME: &str = "ego_plan";
 
+/// The planner settings the `ego_plan` drives with unless told otherwise:
+/// the causal planner's defaults without [`PlannerConfig::hold_short`]. Its
+/// evaluated rows ran so; among its model's cars holding short only adds
+/// waits to an ego that already waits too much (the record
+/// `causal-hold-short-2026-12-25`).
+pub fn planner_config() -> PlannerConfig {
+    PlannerConfig {
+        hold_short: false,
+        ..PlannerConfig::default()
+    }
+}
+
 /// The `ego_plan`: the causal planner with `cfg`, planning on what the
 /// filter with `filter` infers, with the meta-policy `meta` as its model
 /// of every car. Fails on bad settings or a network not conditioned on β.

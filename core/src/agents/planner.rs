@@ -42,13 +42,16 @@
 //! −cost/2 there as well, as until 2026-12-24, made the planner wait short
 //! of the lane instead: 0.870 against 0.925 on the first 200 episodes.)
 //!
-//! With [`PlannerConfig::hold_short`], among learned cars and from a
-//! decision taken with the ego's box short of the lanes, a copy whose ego
-//! is inside them at the horizon scores `-collision_cost / 2` moving or
-//! not: the ego enters only with a plan that crosses within the horizon
-//! (or, failing any, the least bad). Without it the planner noses into the
-//! lower lane on plans still driving there at the horizon, and among A2C
-//! cars stands where a car that does not stop comes, with no plan back.
+//! Holding short ([`PlannerConfig::hold_short`], on by default): among
+//! learned cars and from a decision taken with the ego's box short of the
+//! lanes, a copy whose ego is inside them at the horizon scores
+//! `-collision_cost / 2`, moving or not: the ego enters only on a plan that
+//! crosses within the horizon (or, failing any, the least bad). Without it
+//! the planner nosed into the lower lane on plans still driving there at
+//! the horizon, and among A2C cars stood where a car that does not stop
+//! comes, with no plan back (a third of the collisions over 100 validation
+//! episodes per learned set, for the same success: the record
+//! `causal-hold-short-2026-12-25`).
 //!
 //! A deadlock: the ego held at rest by its emergency brake beside a car at
 //! rest for [`DEADLOCK_STEPS`] steps. A yielding IDM car stops for an ego
@@ -94,7 +97,9 @@ pub struct PlannerConfig {
     pub verify_futures: usize,
     /// Among learned cars, from outside the lanes, count a copy that ends
     /// inside them short of the goal as standing there (see
-    /// [`CausalPlanner`]): enter only to cross.
+    /// [`CausalPlanner`]): enter only to cross. On by default (since
+    /// 2026-12-25); the `ego_plan` runs without it
+    /// ([`super::ego_plan::planner_config`]).
     pub hold_short: bool,
 }
 
@@ -109,7 +114,7 @@ impl Default for PlannerConfig {
             seed: 0x0CA0_5A1E,
             verify_plans: 0,
             verify_futures: 0,
-            hold_short: false,
+            hold_short: true,
         }
     }
 }

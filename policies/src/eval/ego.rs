@@ -56,7 +56,7 @@ pub fn ego_policy(name: &str, dir: &std::path::Path, seed: u64) -> Result<Box<dy
         "wait" => Box::new(ConstantPolicy::new(Role::Ego, 0)?),
         "fast" => Box::new(ConstantPolicy::new(Role::Ego, 2)?),
         "random" => Box::new(RandomPolicy::new(Role::Ego, seed)),
-        ego_plan::NAME => Box::new(plan_ego(dir, PlannerConfig::default(), BetaFilterConfig::default())?),
+        ego_plan::NAME => Box::new(plan_ego(dir, ego_plan::planner_config(), BetaFilterConfig::default())?),
         _ => {
             let (manifest, bytes) = checkpoint::read(dir, name).with_context(|| {
                 if checkpoint::exists(dir, name) {

@@ -20,7 +20,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
-use tjunction_core::agents::{AgentError, BetaFilterConfig, CausalPlanner, Policy, Role};
+use tjunction_core::agents::{AgentError, BetaFilterConfig, CausalPlanner, Policy, Role, ego_plan};
 use tjunction_core::sim::{MAX_SOCIAL, World};
 
 /// The sets whose cars the `ego_plan`'s model (`social_meta`) drives.
@@ -203,7 +203,11 @@ fn eval_set(args: &EgoPlanArgs, social: &str) -> Result<PlanCell> {
         cfg.social = mix;
         real = Some(p);
     }
-    let inner = plan_ego(&args.checkpoints, args.planner.config()?, args.filter.config()?)?;
+    let inner = plan_ego(
+        &args.checkpoints,
+        args.planner.config_over(&ego_plan::planner_config())?,
+        args.filter.config()?,
+    )?;
     let marks: Vec<u32> = MARKS_S.iter().map(|s| (s / cfg.dt).round() as u32).collect();
     let mut probe = Probe {
         inner,
@@ -291,7 +295,7 @@ pub fn run(args: &EgoPlanArgs) -> Result<()> {
     anyhow::ensure!(args.set.episodes > 0, "--episodes must be at least 1");
     anyhow::ensure!(args.jobs > 0, "--jobs must be at least 1");
     anyhow::ensure!(!args.socials.is_empty(), "nothing to evaluate");
-    let planner = args.planner.config()?;
+    let planner = args.planner.config_over(&ego_plan::planner_config())?;
     let filter = args.filter.config()?;
     let settings = serde_json::json!({
         "episodes": args.set.episodes,

@@ -10,11 +10,13 @@ pub fn checkpoints() -> PathBuf {
 }
 
 /// A small planner: 2 futures, `horizon` steps ahead, go, wait 10 then go,
-/// go 5 then wait, creep, wait.
+/// go 5 then wait, creep, wait; not holding short (within a horizon this
+/// short no plan crosses the lanes, and holding short would only ever wait).
 pub fn small(horizon: u32) -> PlannerConfig {
     PlannerConfig {
         futures: 2,
         horizon,
+        hold_short: false,
         library: PlanLibrary {
             wait_then_go: vec![10],
             creep_then_go: vec![],

@@ -46,14 +46,21 @@ pub struct PlannerArgs {
     /// Causal planner: fresh futures for each plan scored again.
     #[arg(long, default_value_t = PlannerConfig::default().verify_futures)]
     pub verify_futures: usize,
-    /// Causal planner: among learned cars, enter the lanes only on a plan that crosses them within the horizon (a plan that leaves the ego inside them at the horizon scores as standing there).
-    #[arg(long)]
-    pub hold_short: bool,
+    /// Causal planner: among learned cars, enter the lanes only on a plan that crosses them within the horizon (a plan that leaves the ego inside them at the horizon scores as standing there); `--hold-short false` to enter on any plan. Default: on for `oracle --causal`, off for `ego-plan`
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub hold_short: Option<bool>,
 }
 
 impl PlannerArgs {
-    /// The planner's configuration, checked.
+    /// The planner's configuration, checked (the causal planner's defaults
+    /// where the command line is silent).
     pub fn config(&self) -> Result<PlannerConfig> {
+        self.config_over(&PlannerConfig::default())
+    }
+
+    /// The planner's configuration, checked, with the settings that have
+    /// no default of their own on the command line (holding short) from `base`.
+    pub fn config_over(&self, base: &PlannerConfig) -> Result<PlannerConfig> {
         let cfg = PlannerConfig {
             futures: self.futures,
             replan_every: self.replan_every,
@@ -68,7 +75,7 @@ impl PlannerArgs {
             seed: self.planner_seed,
             verify_plans: self.verify_plans,
             verify_futures: self.verify_futures,
-            hold_short: self.hold_short,
+            hold_short: self.hold_short.unwrap_or(base.hold_short),
         };
         cfg.validate()?;
         Ok(cfg)
@@ -149,6 +156,28 @@ mod tests {
         let cfg = cli.planner.config().unwrap();
         assert_eq!((cfg.verify_plans, cfg.verify_futures), (3, 12));
         assert!(cfg.describe().contains("the best 3 scored again on 12 fresh futures"));
+        // Holding short: the planner's default, unless the command's own base says otherwise.
+        let off = PlannerConfig {
+            hold_short: false,
+            ..PlannerConfig::default()
+        };
+        assert!(Cli::try_parse_from(["x"]).unwrap().planner.config().unwrap().hold_short);
+        assert!(
+            !Cli::try_parse_from(["x"])
+                .unwrap()
+                .planner
+                .config_over(&off)
+                .unwrap()
+                .hold_short
+        );
+        for (args, hold) in [
+            (&["x", "--hold-short"][..], true),
+            (&["x", "--hold-short", "false"], false),
+        ] {
+            let cli = Cli::try_parse_from(args).unwrap();
+            assert_eq!(cli.planner.config_over(&off).unwrap().hold_short, hold, "{args:?}");
+            assert_eq!(cli.planner.config().unwrap().hold_short, hold, "{args:?}");
+        }
         let cli = Cli::try_parse_from(["x", "--verify-plans", "3"]).unwrap();
         let e = cli.planner.config().unwrap_err().to_string();
         assert!(e.contains("fresh future"), "{e}");
