@@ -16,6 +16,7 @@ pub mod learned_ego;
 pub mod learned_social;
 pub mod loader;
 pub mod plan;
+pub(crate) mod plan_score;
 pub mod planner;
 pub mod policy_state;
 pub mod shield;
