@@ -287,13 +287,13 @@ impl Stages<'_> {
 
 /// The causal planner's stage at scale 1 (s): 500 episodes of each set,
 /// the sets in table order on a work queue of the two cores. From the CPU
-/// seconds of each set's 500-episode run (2026-12-24, the record
-/// `causal-planner-2026-12-24`: IDM 88, 69 since 112886a (`idm-standing-2026-12-24`),
-/// Meta-RL 1963, Meta-RL-w/o-g 1789, A2C-U{−1,3} 4120, Meta-RL-U(−3,3) 1958,
-/// A2C-U{−3,3} 3672): one core
-/// runs IDM, the ablation's set, Meta-RL-U(−3,3) and A2C-U{−3,3}, the other
-/// Meta-RL and A2C-U{−1,3}, and the first ends last.
-pub(super) const CAUSAL_ESTIMATE_S: f64 = 69.0 + 1789.0 + 1958.0 + 3672.0;
+/// seconds of each set's 500-episode run holding short (2026-12-25, the
+/// record `causal-hold-short-2026-12-25`: Meta-RL 1223, Meta-RL-w/o-g 1178,
+/// A2C-U{−1,3} 2389, Meta-RL-U(−3,3) 1468, A2C-U{−3,3} 2315) and IDM's
+/// (69, `idm-standing-2026-12-24`): one core runs IDM, the ablation's set,
+/// Meta-RL-U(−3,3) and A2C-U{−3,3}, the other Meta-RL and A2C-U{−1,3}, and
+/// the first ends last.
+pub(super) const CAUSAL_ESTIMATE_S: f64 = 69.0 + 1178.0 + 1468.0 + 2315.0;
 
 #[cfg(test)]
 mod tests {
