@@ -11,7 +11,7 @@ use crate::sim::{Driver, MAX_SOCIAL, World};
 const PROGRESS_FULL: f64 = 10.0;
 
 /// Below this speed (m/s) an ego inside the lanes at the horizon is stuck there.
-pub(super) const STUCK_SPEED: f64 = 0.5;
+const STUCK_SPEED: f64 = 0.5;
 
 /// How copies still driving are scored.
 #[derive(Clone, Copy, Debug)]
@@ -37,6 +37,7 @@ impl Scoring {
     /// The score of `copy` still driving, planned from `from`.
     pub(super) fn still_driving(&self, copy: &World, from: &World) -> f64 {
         let e = copy.ego_path_state();
+        let from_s = from.ego_path_state().s;
         // Among learned cars an ego standing inside the lanes waits to be
         // hit. Among IDM cars it may stand there: a conservative car it
         // entered in front of waits for it, and so does the lane behind
@@ -47,11 +48,11 @@ impl Scoring {
         // inside them at the horizon, moving or not, has entered without
         // crossing; among A2C cars that is how the ego ends up standing
         // where a car that does not stop comes (the trace of 2026-12-25).
-        let entered = self.hold_short && from.ego_path_state().s < self.lane_s;
+        let entered = self.hold_short && from_s < self.lane_s;
         if inside && (e.v_s < STUCK_SPEED || entered) && learned_cars(copy) {
             return -self.collision_cost / 2.0;
         }
-        0.2 + 0.5 * ((e.s - from.ego_path_state().s) / PROGRESS_FULL).clamp(0.0, 1.0)
+        0.2 + 0.5 * ((e.s - from_s) / PROGRESS_FULL).clamp(0.0, 1.0)
     }
 }
 

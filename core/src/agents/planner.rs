@@ -249,6 +249,9 @@ pub struct CausalPlanner {
     lead: Vec<usize>,
     copies: Copies,
     scratch: Vec<u8>,
+    /// How its copies still driving are scored (built once: it samples the
+    /// ego's path for where the lanes begin).
+    scoring: Scoring,
     /// Copy-steps simulated so far (for speed reports).
     simulated: u64,
     decisions: u64,
@@ -262,6 +265,7 @@ impl CausalPlanner {
         cfg.validate()?;
         let plans = cfg.library.plans();
         let lead = leads(&plans, cfg.horizon);
+        let scoring = Scoring::new(cfg.collision_cost, cfg.hold_short);
         Ok(Self {
             name: "causal".into(),
             plans,
@@ -274,6 +278,7 @@ impl CausalPlanner {
             lead,
             copies: Copies::default(),
             scratch: Vec::new(),
+            scoring,
             simulated: 0,
             decisions: 0,
         })
@@ -331,11 +336,6 @@ impl CausalPlanner {
         (self.decisions, self.simulated)
     }
 
-    /// How its copies still driving are scored.
-    fn scoring(&self) -> Scoring {
-        Scoring::new(self.cfg.collision_cost, self.cfg.hold_short)
-    }
-
     /// Plans for the worlds `deciders` (indices into `worlds`): the best plan of each.
     fn decide(&mut self, worlds: &[World], deciders: &[usize]) -> Result<Vec<usize>, AgentError> {
         let (np, nf) = (self.plans.len(), self.cfg.futures);
@@ -378,7 +378,7 @@ impl CausalPlanner {
     /// begin alike share their first steps.
     fn simulate(&mut self, worlds: &[World], nf: usize, share: bool) -> Result<(), AgentError> {
         let n = self.copies.plan.len();
-        let scoring = self.scoring();
+        let scoring = self.scoring;
         let c = &mut self.copies;
         let h = self.cfg.horizon as usize;
         let lead = &self.lead;
