@@ -238,3 +238,59 @@ fn bad_filter_settings_and_models_are_refused() {
         .to_string();
     assert!(e.contains("conditioned on β"), "{e}");
 }
+
+/// The filter taking each episode's cars to be all of one kind.
+fn by_episode() -> BetaFilterConfig {
+    BetaFilterConfig {
+        episode_types: true,
+        ..BetaFilterConfig::default()
+    }
+}
+
+#[test]
+fn with_episodes_of_one_kind_nothing_privileged_reaches_it_either() {
+    let (mut pa, mut pb) = (plan_ego_with(by_episode()), plan_ego_with(by_episode()));
+    assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);
+}
+
+#[test]
+fn episodes_of_one_kind_pool_every_cars_evidence() {
+    let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
+    let idm_world = ScenarioConfig {
+        social: SocialMix {
+            learned_prob: 0.0,
+            beta: BetaDist::Fixed(0.0),
+        },
+        ..ScenarioConfig::default()
+    };
+    let mut learned = Vec::new();
+    for (cfg, seed) in [(meta_cfg(BetaDist::Uniform { lo: -1.0, hi: 3.0 }), 0), (idm_world, 1)] {
+        let mut filter = BetaFilter::new(by_episode(), meta.clone()).unwrap();
+        let (_, mut real) = social_set("meta", &checkpoints(), 3).unwrap();
+        let mut w = World::new(cfg, derive_seed(5, seed)).unwrap();
+        filter.update(std::slice::from_ref(&w));
+        assert!(
+            (filter.learned_probability(0) - 0.5).abs() < 1e-12,
+            "the prior before any car is seen"
+        );
+        watch(&mut filter, real.as_mut(), &mut w, 80);
+        let p_learned = filter.learned_probability(0);
+        let watched: Vec<usize> = (1..=MAX_SOCIAL).filter(|&s| filter.tracks(0, s)).collect();
+        assert!(watched.len() >= 2, "{watched:?}");
+        for s in watched {
+            // Every car present takes the episode's odds.
+            let p = filter.posterior(0, s).unwrap();
+            assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-9 && p.iter().all(|q| *q >= 0.0));
+            assert!((filter.idm_probability(0, s).unwrap() - (1.0 - p_learned)).abs() < 1e-9);
+        }
+        learned.push(p_learned);
+    }
+    assert!(learned[0] > 0.9 && learned[1] < 0.1, "P(learned episode): {learned:?}");
+    // Pooling needs an IDM hypothesis to weigh against.
+    let cfg = BetaFilterConfig {
+        episode_types: true,
+        idm_prior: 0.0,
+        ..BetaFilterConfig::default()
+    };
+    assert!(cfg.validate().is_err());
+}

@@ -65,6 +65,14 @@ pub struct BetaFilterConfig {
     /// hypotheses on the same grid, for cars that will not stop for the ego
     /// however it drives. 0 leaves the family out.
     pub blind_prior: f64,
+    /// Whether the cars of an episode are taken to be all IDM drivers or
+    /// all meta-policy drivers, as in the robust ego's training mix
+    /// (method §6: each episode's cars are IDM or meta-policy, half each),
+    /// rather than each car one or the other on its own: then the odds
+    /// that a car is an IDM driver pool the evidence of every car seen in
+    /// the episode so far, and cars still to come spawn with those odds
+    /// ([`BetaFilterConfig::idm_prior`] is then the episode's prior).
+    pub episode_types: bool,
 }
 
 impl Default for BetaFilterConfig {
@@ -79,6 +87,7 @@ impl Default for BetaFilterConfig {
             temperature: 0.5,
             idm_prior: 0.5,
             blind_prior: 0.0,
+            episode_types: false,
         }
     }
 }
@@ -111,6 +120,9 @@ impl BetaFilterConfig {
         if !(0.0..1.0).contains(&self.blind_prior) || self.idm_prior + self.blind_prior >= 1.0 {
             return bad("the prior of drivers that ignore the ego must be in [0, 1), and with the IDM prior below 1");
         }
+        if self.episode_types && self.idm_prior <= 0.0 {
+            return bad("episodes of IDM or learned cars need an IDM prior above 0");
+        }
         Ok(())
     }
 }
@@ -131,6 +143,15 @@ pub struct BetaFilter {
     post: Vec<f64>,
     /// The prior over those hypotheses.
     prior: Vec<f64>,
+    /// With [`BetaFilterConfig::episode_types`]: `[n × 12 × (M + 2)]` the
+    /// posteriors with each car's odds of being an IDM driver replaced by
+    /// the episode's.
+    pooled: Vec<f64>,
+    /// With [`BetaFilterConfig::episode_types`], per world: the log-odds of
+    /// a learned episode that the cars gone from it gave, and the episode's
+    /// log-odds now.
+    gone: Vec<f64>,
+    odds: Vec<f64>,
     /// `[n × 12]` the gap in front of each car when it was first seen
     /// (infinite: none), the IDM hypotheses' minimum gap comes from it.
     s_des0: Vec<f64>,
@@ -176,6 +197,9 @@ impl BetaFilter {
         Ok(Self {
             cfg,
             prior,
+            pooled: Vec::new(),
+            gone: Vec::new(),
+            odds: Vec::new(),
             s_des0: Vec::new(),
             nets: vec![net],
             device: Device::Cpu,
@@ -231,6 +255,13 @@ impl BetaFilter {
         let cars = n * MAX_SOCIAL;
         self.n = n;
         self.post = self.prior.repeat(cars);
+        self.pooled = if self.cfg.episode_types {
+            self.post.clone()
+        } else {
+            Vec::new()
+        };
+        self.gone = vec![0.0; n];
+        self.odds = vec![self.prior_log_odds(); n];
         self.s_des0 = vec![f64::INFINITY; cars];
         self.hidden = vec![0.0; cars * m * h];
         self.probs = vec![[1.0 / N_ACTIONS as f32; N_ACTIONS]; cars * m];
@@ -240,6 +271,60 @@ impl BetaFilter {
         self.updated = vec![None; n];
         self.rows = vec![0.0; cars * m * SOCIAL_OBS_DIM];
         self.betas = vec![0.0; cars * m];
+    }
+
+    /// The prior log-odds that a car (with [`BetaFilterConfig::episode_types`],
+    /// an episode) is learned rather than IDM.
+    fn prior_log_odds(&self) -> f64 {
+        ((1.0 - self.cfg.idm_prior) / self.cfg.idm_prior).ln()
+    }
+
+    /// The log-odds of a learned driver against an IDM driver that car `i`'s
+    /// driving alone gave, over those of the prior (bounded: a family's mass
+    /// may underflow where the other fits far better).
+    fn evidence(&self, i: usize) -> f64 {
+        let (m, k) = (self.m(), self.hyp());
+        let p = &self.post[i * k..(i + 1) * k];
+        let learned: f64 = p[..m].iter().sum();
+        let idm: f64 = p[m..].iter().sum();
+        ((learned.max(1e-300) / idm.max(1e-300)).ln() - self.prior_log_odds()).clamp(-EVIDENCE_LIMIT, EVIDENCE_LIMIT)
+    }
+
+    /// With [`BetaFilterConfig::episode_types`]: the episode's log-odds of
+    /// learned cars from every car seen in world `e`, and each present car's
+    /// posterior with those odds.
+    fn pool(&mut self, e: usize) {
+        let (m, k) = (self.m(), self.hyp());
+        let cars = e * MAX_SOCIAL..(e + 1) * MAX_SOCIAL;
+        let odds = self.prior_log_odds() + self.gone[e] + cars.clone().map(|i| self.evidence(i)).sum::<f64>();
+        self.odds[e] = odds;
+        let learned = 1.0 / (1.0 + (-odds).exp());
+        for i in cars {
+            let (src, dst) = (&self.post[i * k..(i + 1) * k], &mut self.pooled[i * k..(i + 1) * k]);
+            let (l, d): (f64, f64) = (src[..m].iter().sum(), src[m..].iter().sum());
+            if l > 0.0 && d > 0.0 {
+                src[..m]
+                    .iter()
+                    .zip(&mut dst[..m])
+                    .for_each(|(s, t)| *t = s / l * learned);
+                src[m..]
+                    .iter()
+                    .zip(&mut dst[m..])
+                    .for_each(|(s, t)| *t = s / d * (1.0 - learned));
+            } else {
+                dst.copy_from_slice(src);
+            }
+        }
+    }
+
+    /// With [`BetaFilterConfig::episode_types`], the probability that world
+    /// `env`'s episode is one of learned cars (the prior's before any car
+    /// was seen); without, the prior's probability that a car is learned.
+    pub fn learned_probability(&self, env: usize) -> f64 {
+        match self.odds.get(env) {
+            Some(&o) if self.cfg.episode_types => 1.0 / (1.0 + (-o).exp()),
+            _ => 1.0 - self.cfg.idm_prior,
+        }
     }
 
     fn reset_car(&mut self, i: usize) {
@@ -263,9 +348,17 @@ impl BetaFilter {
             }
             self.updated[e] = Some(step);
             let follows = self.at[e].is_some_and(|a| a + 1 == step);
+            if !follows {
+                // A new episode (or a gap in the watching): nothing seen yet.
+                self.gone[e] = 0.0;
+            }
             for k in 0..MAX_SOCIAL {
                 let (slot, i) = (k + 1, e * MAX_SOCIAL + k);
                 if !(follows && self.tracked[i] && w.is_present(slot) && !w.last_step().spawned[slot]) {
+                    if follows && self.cfg.episode_types {
+                        // A car gone from the episode still says what kind it was.
+                        self.gone[e] += self.evidence(i);
+                    }
                     self.reset_car(i);
                     continue;
                 }
@@ -293,6 +386,9 @@ impl BetaFilter {
                 } else {
                     post.copy_from_slice(&self.prior);
                 }
+            }
+            if self.cfg.episode_types {
+                self.pool(e);
             }
         }
     }
@@ -387,7 +483,12 @@ impl BetaFilter {
             return None;
         }
         let i = env * MAX_SOCIAL + slot - 1;
-        Some(&self.post[i * k..(i + 1) * k])
+        let post = if self.cfg.episode_types {
+            &self.pooled
+        } else {
+            &self.post
+        };
+        Some(&post[i * k..(i + 1) * k])
     }
 
     /// What hypothesis `h` of a posterior takes the car in `slot` of world
@@ -467,6 +568,10 @@ impl BetaFilter {
         &self.hidden[r * h..(r + 1) * h]
     }
 }
+
+/// The most log-odds of a learned driver against an IDM one that one car's
+/// driving gives (its families' masses may underflow).
+const EVIDENCE_LIMIT: f64 = 50.0;
 
 /// The middle of the fraction of its first gap an IDM driver of trait `tr`
 /// keeps as its minimum gap (it draws a fresh one every step).

@@ -59,6 +59,12 @@ pub struct FilterArgs {
     /// leaves that family of hypotheses out.
     #[arg(long, default_value_t = BetaFilterConfig::default().blind_prior)]
     pub blind_prior: f64,
+    /// β filter: take each episode's cars to be all IDM drivers or all
+    /// meta-policy drivers, as the robust ego's training mix has them (the
+    /// odds that a car is an IDM driver pool every car seen in the episode;
+    /// `--idm-prior` is then the episode's prior).
+    #[arg(long)]
+    pub episode_types: bool,
 }
 
 impl FilterArgs {
@@ -80,6 +86,7 @@ impl FilterArgs {
             temperature: self.temperature,
             idm_prior: self.idm_prior,
             blind_prior: self.blind_prior,
+            episode_types: self.episode_types,
         };
         cfg.validate()?;
         Ok(cfg)
