@@ -83,8 +83,10 @@ impl Beliefs {
     pub(super) fn believe(&mut self, copy: &mut World, k: usize, env: usize, f: usize) {
         let draws = &self.draws[f];
         let believed: [Believed; MAX_SOCIAL] = std::array::from_fn(|j| self.filter.hypothesis(env, j + 1, draws[j]));
-        // Cars still to come are learned as often as the filter takes this episode's to be.
-        self.spawns.learned_prob = self.filter.learned_probability(env);
+        if self.filter.config().episode_types {
+            // Cars still to come are learned as often as the filter takes this episode's to be.
+            self.spawns.learned_prob = self.filter.learned_probability(env);
+        }
         copy.believed_copy_of(&believed, &self.spawns);
         copy.cfg.deadlock_steps = DEADLOCK_STEPS;
         let h = self.filter.net().net.hidden();
