@@ -82,6 +82,11 @@ pub struct DialArgs {
     /// one (the cross-evaluation and training sample).
     #[arg(long)]
     pub greedy: bool,
+    /// The `causal` ego: among learned cars, enter the lanes only on a plan
+    /// that crosses them within the horizon (its default, as `oracle
+    /// --causal`'s); `--causal-hold-short false` to enter on any plan.
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub causal_hold_short: Option<bool>,
     /// Cells evaluated at once (threads).
     #[arg(long, default_value_t = crate::threads::default_threads())]
     pub jobs: usize,
@@ -294,7 +299,7 @@ fn dial_ego(short: &str) -> Result<&'static str> {
 /// The causal planner among the dial's `policy` drivers (`None`: the IDM
 /// reference), with its model of them: the networks of the set that holds
 /// every β of that driver.
-fn causal_ego(policy: &str, beta: Option<f64>, dir: &Path) -> Result<Box<dyn Policy>> {
+fn causal_ego(policy: &str, beta: Option<f64>, dir: &Path, hold_short: Option<bool>) -> Result<Box<dyn Policy>> {
     let set = match (beta, policy) {
         (None, _) => "idm",
         (Some(_), "meta" | "meta_wo_guides") => policy,
@@ -305,7 +310,11 @@ fn causal_ego(policy: &str, beta: Option<f64>, dir: &Path) -> Result<Box<dyn Pol
     };
     // Its own scenario: the dial's cars stay at the cell's β.
     let mut scratch = tjunction_core::sim::ScenarioConfig::default();
-    let cfg = tjunction_core::agents::PlannerConfig::default();
+    let base = tjunction_core::agents::PlannerConfig::default();
+    let cfg = tjunction_core::agents::PlannerConfig {
+        hold_short: hold_short.unwrap_or(base.hold_short),
+        ..base
+    };
     Ok(Box::new(crate::eval::ceiling::causal::planner_for(
         set,
         dir,
@@ -334,7 +343,7 @@ fn eval_cell(args: &DialArgs, t: &Todo) -> Result<DialCell> {
     }
     cfg.validate().context("scenario")?;
     let mut ego = match dial_ego(&t.ego)? {
-        CAUSAL => causal_ego(&t.policy, t.beta, &args.checkpoints)?,
+        CAUSAL => causal_ego(&t.policy, t.beta, &args.checkpoints, args.causal_hold_short)?,
         name => ego_policy(name, &args.checkpoints, args.set.seed)?,
     };
     let r = args
@@ -611,6 +620,27 @@ pub fn run(args: &DialArgs) -> Result<()> {
 mod tests {
     use super::*;
 
+    #[test]
+    fn the_causal_ego_holds_short_unless_told() {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            dial: DialArgs,
+        }
+        use clap::Parser;
+        for (args, want) in [
+            (&["x"][..], None),
+            (&["x", "--causal-hold-short"], Some(true)),
+            (&["x", "--causal-hold-short", "false"], Some(false)),
+        ] {
+            assert_eq!(
+                Cli::try_parse_from(args).unwrap().dial.causal_hold_short,
+                want,
+                "{args:?}"
+            );
+        }
+    }
+
     fn cell(policy: &str, beta: Option<f64>, k: usize) -> DialCell {
         let n = 200;
         DialCell {
@@ -708,7 +738,7 @@ mod tests {
         );
         assert_eq!(dial_ego("causal").unwrap(), CAUSAL);
         let dir = Path::new(crate::checkpoint::DEFAULT_DIR);
-        let e = causal_ego("guides", Some(1.0), dir).err().unwrap().to_string();
+        let e = causal_ego("guides", Some(1.0), dir, None).err().unwrap().to_string();
         assert!(e.contains("not `guides`"), "{e}");
     }
 }

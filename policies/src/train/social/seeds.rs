@@ -138,6 +138,7 @@ pub fn validation_cells(dir: &Path, name: &str, episodes: usize, jobs: usize) ->
             ..EpisodeSet::default()
         },
         greedy: false,
+        causal_hold_short: None,
         jobs,
         checkpoints: dir.to_path_buf(),
         // Unused: `run_cells` writes nothing.
