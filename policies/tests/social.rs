@@ -300,6 +300,7 @@ fn tiny_end_to_end_social_training_and_report_schemas() {
             con_prob: 0.75,
         },
         greedy: false,
+        causal_hold_short: None,
         jobs: 2,
         checkpoints: ck.clone(),
         reports: rep.clone(),
