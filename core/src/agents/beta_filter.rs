@@ -33,6 +33,13 @@
 //! out of the car's observation: a car that will not stop for the ego. On
 //! 20 episodes its posterior mass came out alike for A2C and meta-policy
 //! cars (0.16–0.19): most steps of driving do not depend on the ego.
+//!
+//! Another option, off by default ([`BetaFilterConfig::episode_types`]),
+//! takes an episode's cars to be all IDM drivers or all meta-policy
+//! drivers, as the robust ego's training mix has them: the odds of an IDM
+//! driver then pool every car seen in the episode. Over 500 episodes of
+//! Meta-RL it found the episode's kind within a second and drove no
+//! better (the record `ego-plan-priors-2026-12-25`).
 
 use super::AgentError;
 use super::learned_social::{SocialNet, step_rows};
