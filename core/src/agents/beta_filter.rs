@@ -286,14 +286,18 @@ impl BetaFilter {
         ((1.0 - self.cfg.idm_prior) / self.cfg.idm_prior).ln()
     }
 
-    /// The log-odds of a learned driver against an IDM driver that car `i`'s
-    /// driving alone gave, over those of the prior (bounded: a family's mass
-    /// may underflow where the other fits far better).
-    fn evidence(&self, i: usize) -> f64 {
+    /// The masses of car `i`'s own posterior on the learned drivers'
+    /// hypotheses and on the IDM drivers'.
+    fn families(&self, i: usize) -> (f64, f64) {
         let (m, k) = (self.m(), self.hyp());
         let p = &self.post[i * k..(i + 1) * k];
-        let learned: f64 = p[..m].iter().sum();
-        let idm: f64 = p[m..].iter().sum();
+        (p[..m].iter().sum(), p[m..].iter().sum())
+    }
+
+    /// The log-odds of a learned driver against an IDM driver that a car's
+    /// driving alone gave, over those of the prior, from its [`Self::families`]
+    /// (bounded: a family's mass may underflow where the other fits far better).
+    fn evidence(&self, (learned, idm): (f64, f64)) -> f64 {
         ((learned.max(1e-300) / idm.max(1e-300)).ln() - self.prior_log_odds()).clamp(-EVIDENCE_LIMIT, EVIDENCE_LIMIT)
     }
 
@@ -302,13 +306,12 @@ impl BetaFilter {
     /// posterior with those odds.
     fn pool(&mut self, e: usize) {
         let (m, k) = (self.m(), self.hyp());
-        let cars = e * MAX_SOCIAL..(e + 1) * MAX_SOCIAL;
-        let odds = self.prior_log_odds() + self.gone[e] + cars.clone().map(|i| self.evidence(i)).sum::<f64>();
-        self.odds[e] = odds;
-        let learned = 1.0 / (1.0 + (-odds).exp());
-        for i in cars {
+        let masses: [(f64, f64); MAX_SOCIAL] = std::array::from_fn(|j| self.families(e * MAX_SOCIAL + j));
+        self.odds[e] = self.prior_log_odds() + self.gone[e] + masses.iter().map(|&f| self.evidence(f)).sum::<f64>();
+        let learned = self.learned_probability(e);
+        for (j, (l, d)) in masses.into_iter().enumerate() {
+            let i = e * MAX_SOCIAL + j;
             let (src, dst) = (&self.post[i * k..(i + 1) * k], &mut self.pooled[i * k..(i + 1) * k]);
-            let (l, d): (f64, f64) = (src[..m].iter().sum(), src[m..].iter().sum());
             if l > 0.0 && d > 0.0 {
                 src[..m]
                     .iter()
@@ -364,7 +367,7 @@ impl BetaFilter {
                 if !(follows && self.tracked[i] && w.is_present(slot) && !w.last_step().spawned[slot]) {
                     if follows && self.cfg.episode_types {
                         // A car gone from the episode still says what kind it was.
-                        self.gone[e] += self.evidence(i);
+                        self.gone[e] += self.evidence(self.families(i));
                     }
                     self.reset_car(i);
                     continue;
