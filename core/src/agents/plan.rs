@@ -20,14 +20,31 @@ pub fn action_name(a: u8) -> &'static str {
     }
 }
 
-/// An open-loop plan: each phase holds an action for so many steps, then
-/// `then` holds to the end.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+/// A gap rule: a plan's actions other than `wait` become `wait` while the
+/// ego, short of a lane, could no longer stop before it and some car of
+/// that lane could reach the stretch the ego sweeps before the ego has left
+/// it (the [`super::shield::Shield`]'s check), a car taken to drive at
+/// `speed` m/s at most (or its present speed, if faster) and `margin_s`
+/// seconds to spare. It reads only the cars' positions and velocities.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct GapRule {
+    /// The fastest a car is taken to drive (m/s), unless it drives faster now.
+    pub speed: f64,
+    /// Seconds between the ego leaving a stretch and a car arriving.
+    pub margin_s: f64,
+}
+
+/// A plan: each phase holds an action for so many steps, then `then`
+/// holds to the end; open-loop, unless a [`GapRule`] holds it back where
+/// a car could come (then its actions depend on the world it drives in).
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Plan {
     /// (action, steps) in order.
     pub phases: Vec<(u8, u32)>,
     /// The action after the phases.
     pub then: u8,
+    /// The gap rule it drives under, if any.
+    pub gap: Option<GapRule>,
 }
 
 impl Plan {
@@ -36,6 +53,7 @@ impl Plan {
         Self {
             phases: Vec::new(),
             then: a,
+            gap: None,
         }
     }
 
@@ -44,6 +62,16 @@ impl Plan {
         Self {
             phases: vec![(a, n)],
             then,
+            gap: None,
+        }
+    }
+
+    /// `go` under the gap rule `rule`: up to the lane's edge, then across
+    /// where no car could come.
+    pub fn gap_go(rule: GapRule) -> Self {
+        Self {
+            gap: Some(rule),
+            ..Self::hold(GO)
         }
     }
 
@@ -58,7 +86,8 @@ impl Plan {
         self.then
     }
 
-    /// A short description, for example `go 10, wait 40, go`.
+    /// A short description, for example `go 10, wait 40, go`, or
+    /// `go at a gap (cars at 4 m/s, 1 s)` under a gap rule.
     pub fn describe(&self) -> String {
         let mut parts: Vec<String> = self
             .phases
@@ -67,10 +96,15 @@ impl Plan {
             .map(|(a, n)| format!("{} {n}", action_name(*a)))
             .collect();
         parts.push(action_name(self.then).to_string());
-        parts.join(", ")
+        let open = parts.join(", ");
+        match self.gap {
+            Some(g) => format!("{open} at a gap (cars at {} m/s, {} s)", g.speed, g.margin_s),
+            None => open,
+        }
     }
 
-    /// The plan's shape without its lengths, for example `go-wait-go`.
+    /// The plan's shape without its lengths, for example `go-wait-go`
+    /// (`gap-go` under a gap rule).
     pub fn family(&self) -> String {
         let mut parts: Vec<&str> = self
             .phases
@@ -79,7 +113,12 @@ impl Plan {
             .map(|(a, _)| action_name(*a))
             .collect();
         parts.push(action_name(self.then));
-        parts.join("-")
+        let open = parts.join("-");
+        if self.gap.is_some() {
+            format!("gap-{open}")
+        } else {
+            open
+        }
     }
 }
 
@@ -92,6 +131,7 @@ mod tests {
         let p = Plan {
             phases: vec![(GO, 2), (WAIT, 3)],
             then: GO,
+            gap: None,
         };
         let acts: Vec<u8> = (0..7).map(|t| p.action(t)).collect();
         assert_eq!(acts, vec![GO, GO, WAIT, WAIT, WAIT, GO, GO]);
@@ -100,5 +140,11 @@ mod tests {
         let go = Plan::two(WAIT, 0, GO);
         assert_eq!((go.describe().as_str(), go.family().as_str()), ("go", "go"));
         assert_eq!(Plan::hold(CREEP).action(99), CREEP);
+        let gap = Plan::gap_go(GapRule {
+            speed: 4.0,
+            margin_s: 1.0,
+        });
+        assert_eq!((gap.action(0), gap.family().as_str()), (GO, "gap-go"));
+        assert_eq!(gap.describe(), "go at a gap (cars at 4 m/s, 1 s)");
     }
 }

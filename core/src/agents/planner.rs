@@ -20,6 +20,13 @@
 //! are copied from it at the step where they part (or take its score if it
 //! has ended by then).
 //!
+//! Plans under a gap rule ([`PlanLibrary::gap_go`], none by default) are
+//! not open-loop: [`Shield`]'s check holds their `go` short of a lane until
+//! no car of it could come, read in each copy from that copy's cars (and,
+//! driven, from the real ones). Among drivers of unknown β such a plan goes
+//! in the futures whose cars let it and waits in the others, where an
+//! open-loop plan must be safe in every future at once. They share no steps.
+//!
 //! With [`PlannerConfig::verify_plans`] set, the few plans that scored
 //! best are scored again on [`PlannerConfig::verify_futures`] fresh
 //! futures, and the plan driven is the best of them over all their
@@ -67,8 +74,9 @@
 use super::beliefs::{self, Beliefs};
 use super::beta_filter::BetaFilter;
 use super::learned_social::LearnedSocial;
-use super::plan::{CREEP, GO, Plan, WAIT};
+use super::plan::{CREEP, GO, GapRule, Plan, WAIT};
 use super::plan_score::Scoring;
+use super::shield::Shield;
 use super::{AgentError, Belief, Policy, Role, check_out};
 use crate::rng::derive_seed;
 use crate::sim::{MAX_SOCIAL, Outcome, World};
@@ -130,6 +138,8 @@ pub struct PlanLibrary {
     pub go_then_wait: Vec<u32>,
     /// Creep this long, then wait.
     pub creep_then_wait: Vec<u32>,
+    /// `go` under each of these gap rules (see [`CausalPlanner`]).
+    pub gap_go: Vec<GapRule>,
 }
 
 impl Default for PlanLibrary {
@@ -139,6 +149,7 @@ impl Default for PlanLibrary {
             creep_then_go: vec![5, 10, 20],
             go_then_wait: vec![5, 10, 20],
             creep_then_wait: vec![10, 20],
+            gap_go: Vec::new(),
         }
     }
 }
@@ -153,6 +164,7 @@ impl PlanLibrary {
         v.extend(self.creep_then_wait.iter().map(|&n| Plan::two(CREEP, n, WAIT)));
         v.push(Plan::hold(CREEP));
         v.push(Plan::hold(WAIT));
+        v.extend(self.gap_go.iter().map(|&g| Plan::gap_go(g)));
         v
     }
 }
@@ -175,6 +187,11 @@ impl PlannerConfig {
         }
         if self.verify_plans > 0 && self.verify_futures == 0 {
             return bad("plans scored again need at least one fresh future");
+        }
+        for g in &self.library.gap_go {
+            if !(g.speed.is_finite() && g.speed >= 0.0 && g.margin_s.is_finite() && g.margin_s >= 0.0) {
+                return bad("a gap rule's speed and margin must be finite and not negative");
+            }
         }
         Ok(())
     }
@@ -232,6 +249,8 @@ pub struct CausalPlanner {
     name: String,
     cfg: PlannerConfig,
     plans: Vec<Plan>,
+    /// Per plan, the check of its gap rule (built once: it samples the ego's path).
+    gaps: Vec<Option<Shield>>,
     /// The drivers' model, kept in step with the real drivers' recurrent
     /// states by running it on the real worlds (none in IDM traffic).
     model: Option<LearnedSocial>,
@@ -265,10 +284,15 @@ impl CausalPlanner {
         cfg.validate()?;
         let plans = cfg.library.plans();
         let lead = leads(&plans, cfg.horizon);
+        let gaps = plans
+            .iter()
+            .map(|p| p.gap.map(|g| Shield::new(g.speed, g.margin_s)))
+            .collect();
         let scoring = Scoring::new(cfg.collision_cost, cfg.hold_short);
         Ok(Self {
             name: "causal".into(),
             plans,
+            gaps,
             sim: model.clone(),
             model,
             beliefs: None,
@@ -428,7 +452,7 @@ impl CausalPlanner {
                 if !c.active[i] {
                     continue;
                 }
-                let a = self.plans[c.plan[i]].action(t as u32);
+                let a = plan_action(&self.plans, &self.gaps, c.plan[i], t as u32, &c.worlds[i]);
                 let acts = &c.acts[i * MAX_SOCIAL..(i + 1) * MAX_SOCIAL];
                 self.simulated += 1;
                 if let Some(o) = c.worlds[i].step(a, acts)?.outcome {
@@ -541,18 +565,38 @@ impl CausalPlanner {
     }
 }
 
+/// The action of plan `p` at its step `t` in `world`: its own, or `wait`
+/// where its gap rule (`gaps[p]`) holds it back.
+fn plan_action(plans: &[Plan], gaps: &[Option<Shield>], p: usize, t: u32, world: &World) -> u8 {
+    let a = plans[p].action(t);
+    match &gaps[p] {
+        Some(shield) => shield.filter(world, a),
+        None => a,
+    }
+}
+
 /// For every plan `p` and step `t < horizon`, `lead[p * horizon + t]`: the
-/// first plan whose actions agree with `p`'s over steps `0..=t`.
+/// first plan whose actions agree with `p`'s over steps `0..=t` (a plan
+/// under a gap rule, whose actions depend on its world, leads itself).
 fn leads(plans: &[Plan], horizon: u32) -> Vec<usize> {
     let h = horizon as usize;
     let mut lead = vec![0; plans.len() * h];
+    let open = |q: usize| plans[q].gap.is_none();
     for t in 0..h {
         for p in 0..plans.len() {
             let a = plans[p].action(t as u32);
             // Groups only split: the first of p's group at t - 1 that acts as p does at t.
-            lead[p * h + t] = (0..=p)
-                .find(|&q| (t == 0 || lead[q * h + t - 1] == lead[p * h + t - 1]) && plans[q].action(t as u32) == a)
-                .unwrap_or(p);
+            lead[p * h + t] = if open(p) {
+                (0..=p)
+                    .find(|&q| {
+                        open(q)
+                            && (t == 0 || lead[q * h + t - 1] == lead[p * h + t - 1])
+                            && plans[q].action(t as u32) == a
+                    })
+                    .unwrap_or(p)
+            } else {
+                p
+            };
         }
     }
     lead
@@ -601,7 +645,7 @@ impl Policy for CausalPlanner {
         }
         for (e, w) in worlds.iter().enumerate() {
             out[e] = match self.current[e] {
-                Some((p, since)) if !w.is_done() => self.plans[p].action(w.step_count() - since),
+                Some((p, since)) if !w.is_done() => plan_action(&self.plans, &self.gaps, p, w.step_count() - since, w),
                 _ => WAIT,
             };
         }
@@ -678,6 +722,65 @@ mod tests {
         assert_eq!(top_plans(&[0.2, 0.9, -5.0, 0.9, 0.5], 3), vec![1, 3, 4]);
         assert_eq!(top_plans(&[0.2, 0.9], 5), vec![1, 0]);
         assert!(top_plans(&[0.2], 0).is_empty());
+    }
+
+    #[test]
+    fn a_gap_plan_leads_itself_and_waits_for_an_oncoming_car() {
+        use crate::sim::Driver;
+        use crate::sim::geometry::CAR_LENGTH;
+        use crate::sim::traits::Trait;
+        let rule = GapRule {
+            speed: 0.0,
+            margin_s: 1.0,
+        };
+        let library = PlanLibrary {
+            gap_go: vec![rule],
+            ..PlanLibrary::default()
+        };
+        let plans = library.plans();
+        let g = plans.len() - 1;
+        assert_eq!(plans[g], Plan::gap_go(rule));
+        let h = 70;
+        let lead = leads(&plans, h);
+        for t in 0..h as usize {
+            // Its actions depend on its world: no plan shares its steps.
+            assert_eq!(lead[g * h as usize + t], g);
+            assert!((0..g).all(|p| lead[p * h as usize + t] != g));
+        }
+        // Without it, the open plans share as before.
+        assert_eq!(&lead[..g * h as usize], &leads(&plans[..g], h)[..]);
+        let gaps: Vec<Option<Shield>> = plans
+            .iter()
+            .map(|p| p.gap.map(|r| Shield::new(r.speed, r.margin_s)))
+            .collect();
+        let mut w = World::new(ScenarioConfig::default(), 1).unwrap();
+        w.clear_traffic();
+        w.place_ego(-2.6, 0.0).unwrap();
+        assert_eq!(plan_action(&plans, &gaps, g, 0, &w), GO, "an empty road");
+        // A car 6 m to the right in the lower lane, coming at 3 m/s: wait;
+        // the same car at rest (a car yielding) lets it go.
+        w.place_social(Lane::Lower, 6.0 + CAR_LENGTH, 3.0, Trait::Aggressive, Driver::Idm, 0.0)
+            .unwrap();
+        assert_eq!(plan_action(&plans, &gaps, g, 0, &w), WAIT);
+        assert_eq!(plan_action(&plans, &gaps, 0, 0, &w), GO, "the open `go` goes");
+        let mut still = World::new(ScenarioConfig::default(), 1).unwrap();
+        still.clear_traffic();
+        still.place_ego(-2.6, 0.0).unwrap();
+        still
+            .place_social(Lane::Lower, 6.0 + CAR_LENGTH, 0.0, Trait::Aggressive, Driver::Idm, 0.0)
+            .unwrap();
+        assert_eq!(plan_action(&plans, &gaps, g, 0, &still), GO);
+        let bad = PlannerConfig {
+            library: PlanLibrary {
+                gap_go: vec![GapRule {
+                    speed: -1.0,
+                    margin_s: 1.0,
+                }],
+                ..PlanLibrary::default()
+            },
+            ..PlannerConfig::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]

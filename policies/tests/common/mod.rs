@@ -22,6 +22,7 @@ pub fn small(horizon: u32) -> PlannerConfig {
             creep_then_go: vec![],
             go_then_wait: vec![5],
             creep_then_wait: vec![],
+            gap_go: vec![],
         },
         ..PlannerConfig::default()
     }

@@ -8,7 +8,30 @@ use crate::drivers::{learned_social_set, social_set};
 use crate::eval::episodes::EpisodeSet;
 use anyhow::{Context, Result};
 use std::time::Instant;
+use tjunction_core::agents::plan::GapRule;
 use tjunction_core::agents::{CausalPlanner, PlanLibrary, PlannerConfig, Policy, Sampling};
+
+/// The gap rules of `--gap-go` (none: `none`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GapRules(pub Vec<GapRule>);
+
+/// Gap rules from `SPEED:MARGIN,...` (numbers, not negative) or `none`.
+fn parse_gap_rules(text: &str) -> Result<GapRules, String> {
+    if text.trim() == "none" {
+        return Ok(GapRules(Vec::new()));
+    }
+    let rule = |part: &str| {
+        let bad = || format!("`{part}`: a gap rule is SPEED:MARGIN, two numbers not negative (for example 0:1)");
+        let (speed, margin) = part.split_once(':').ok_or_else(bad)?;
+        let speed: f64 = speed.trim().parse().map_err(|_| bad())?;
+        let margin_s: f64 = margin.trim().parse().map_err(|_| bad())?;
+        if !(speed.is_finite() && speed >= 0.0 && margin_s.is_finite() && margin_s >= 0.0) {
+            return Err(bad());
+        }
+        Ok(GapRule { speed, margin_s })
+    };
+    text.split(',').map(rule).collect::<Result<Vec<_>, _>>().map(GapRules)
+}
 
 /// The causal planner's settings on the command line.
 #[derive(clap::Args, Clone, Debug, PartialEq)]
@@ -37,6 +60,9 @@ pub struct PlannerArgs {
     /// Causal planner: lengths (steps) of the creep-then-wait plans.
     #[arg(long, value_delimiter = ',', default_value = "10,20")]
     pub creep_then_wait: Vec<u32>,
+    /// Causal planner: plans that go under a gap rule, `SPEED:MARGIN` each, comma-separated (the fastest a car is taken to drive, m/s, unless faster now; the seconds to spare), for example `0:1,3:1`, or `none`. Default: none for `oracle --causal`, `0:1` for `ego-plan`
+    #[arg(long, value_name = "RULES", value_parser = parse_gap_rules)]
+    pub gap_go: Option<GapRules>,
     /// Causal planner: base of its own random draws (the futures it samples).
     #[arg(long, default_value_t = PlannerConfig::default().seed)]
     pub planner_seed: u64,
@@ -71,6 +97,10 @@ impl PlannerArgs {
                 creep_then_go: self.creep_then_go.clone(),
                 go_then_wait: self.go_then_wait.clone(),
                 creep_then_wait: self.creep_then_wait.clone(),
+                gap_go: match &self.gap_go {
+                    Some(GapRules(rules)) => rules.clone(),
+                    None => base.library.gap_go.clone(),
+                },
             },
             seed: self.planner_seed,
             verify_plans: self.verify_plans,
@@ -181,5 +211,41 @@ mod tests {
         let cli = Cli::try_parse_from(["x", "--verify-plans", "3"]).unwrap();
         let e = cli.planner.config().unwrap_err().to_string();
         assert!(e.contains("fresh future"), "{e}");
+    }
+
+    #[test]
+    fn gap_rules_parse_or_say_what_they_should_be() {
+        let rule = |speed, margin_s| GapRule { speed, margin_s };
+        let with_gap = PlannerConfig {
+            library: PlanLibrary {
+                gap_go: vec![rule(0.0, 1.0)],
+                ..PlanLibrary::default()
+            },
+            ..PlannerConfig::default()
+        };
+        let gaps = |args: &[&str], base: &PlannerConfig| {
+            let cli = Cli::try_parse_from(args).unwrap();
+            cli.planner.config_over(base).unwrap().library.gap_go
+        };
+        // Silent: the base's rules; `none`: none; a list: those.
+        assert_eq!(gaps(&["x"], &PlannerConfig::default()), vec![]);
+        assert_eq!(gaps(&["x"], &with_gap), vec![rule(0.0, 1.0)]);
+        assert_eq!(gaps(&["x", "--gap-go", "none"], &with_gap), vec![]);
+        assert_eq!(
+            gaps(&["x", "--gap-go", "3:0.5,0:2"], &with_gap),
+            vec![rule(3.0, 0.5), rule(0.0, 2.0)]
+        );
+        let described = Cli::try_parse_from(["x", "--gap-go", "0:1"])
+            .unwrap()
+            .planner
+            .config()
+            .unwrap()
+            .describe();
+        assert!(described.contains("go at a gap (cars at 0 m/s, 1 s)"), "{described}");
+        for bad in ["1", "a:1", "1:-1", "-2:1", "0:1,", "inf:1"] {
+            let arg = format!("--gap-go={bad}");
+            let e = Cli::try_parse_from(["x", arg.as_str()]).err().map(|e| e.to_string());
+            assert!(e.as_deref().is_some_and(|e| e.contains("SPEED:MARGIN")), "{bad}: {e:?}");
+        }
     }
 }

@@ -228,6 +228,7 @@ pub fn plan_episode(world: &World, social: Option<&dyn Policy>, library: &Librar
         let held_to_the_end = Plan {
             phases: trunk.prefix.clone(),
             then: trunk.hold,
+            gap: None,
         };
         let mut sim = start.copy()?;
         // The prefix, which may end the episode by itself.
@@ -252,7 +253,14 @@ pub fn plan_episode(world: &World, social: Option<&dyn Policy>, library: &Librar
                 let end = sim.copy()?.run_out(GO)?;
                 let mut phases = trunk.prefix.clone();
                 phases.push((trunk.hold, held));
-                if let Some(p) = search.consider(Plan { phases, then: GO }, end) {
+                if let Some(p) = search.consider(
+                    Plan {
+                        phases,
+                        then: GO,
+                        gap: None,
+                    },
+                    end,
+                ) {
                     return Ok(p);
                 }
             }
