@@ -6,6 +6,7 @@
 mod common;
 
 use common::checkpoints;
+use tjunction_core::agents::plan::GapRule;
 use tjunction_core::agents::{BetaFilter, BetaFilterConfig, CausalPlanner, PlannerConfig, Policy, Sampling, ego_plan};
 use tjunction_core::rng::derive_seed;
 use tjunction_core::sim::{BetaDist, MAX_SOCIAL, ScenarioConfig, SocialMix, World};
@@ -251,6 +252,26 @@ fn by_episode() -> BetaFilterConfig {
 fn with_episodes_of_one_kind_nothing_privileged_reaches_it_either() {
     let (mut pa, mut pb) = (plan_ego_with(by_episode()), plan_ego_with(by_episode()));
     assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);
+}
+
+#[test]
+fn with_a_gap_plan_nothing_privileged_reaches_it_either() {
+    // The gap rule reads the cars of each copy and of the real world: their
+    // positions and velocities only.
+    let gap = || {
+        let mut cfg = small();
+        cfg.library.gap_go = vec![GapRule {
+            speed: 0.0,
+            margin_s: 1.0,
+        }];
+        let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
+        ego_plan(cfg, BetaFilterConfig::default(), meta).unwrap()
+    };
+    let (mut pa, mut pb) = (gap(), gap());
+    assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);
+    let plans = pa.plans();
+    assert!(plans.last().is_some_and(|p| p.gap.is_some()));
+    assert_eq!(pa.last_scores(0).map(<[f64]>::len), Some(plans.len()));
 }
 
 #[test]
