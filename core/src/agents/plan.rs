@@ -20,12 +20,14 @@ pub fn action_name(a: u8) -> &'static str {
     }
 }
 
-/// A gap rule: a plan's actions other than `wait` become `wait` while the
-/// ego, short of a lane, could no longer stop before it and some car of
-/// that lane could reach the stretch the ego sweeps before the ego has left
-/// it (the [`super::shield::Shield`]'s check), a car taken to drive at
-/// `speed` m/s at most (or its present speed, if faster) and `margin_s`
-/// seconds to spare. It reads only the cars' positions and velocities.
+/// A gap rule: while the ego's box is short of the lower lane, a plan's
+/// actions other than `wait` become `wait` where the ego could no longer
+/// stop before that lane and some car of either lane could reach the
+/// stretch the ego sweeps through it before the ego has left it (the
+/// [`super::shield::Shield`]'s check), a car taken to drive at `speed` m/s
+/// at most (or its present speed, if faster), with `margin_s` seconds to
+/// spare; inside the lane the plan drives on. It reads only the cars'
+/// positions and velocities.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct GapRule {
     /// The fastest a car is taken to drive (m/s), unless it drives faster now.

@@ -21,9 +21,9 @@
 //! has ended by then).
 //!
 //! Plans under a gap rule ([`PlanLibrary::gap_go`], none by default) are
-//! not open-loop: [`Shield`]'s check holds their `go` short of a lane until
-//! no car of it could come, read in each copy from that copy's cars (and,
-//! driven, from the real ones). Among drivers of unknown β such a plan goes
+//! not open-loop: [`Shield`]'s check holds their `go` short of the lower
+//! lane until no car of either lane could come, read in each copy from that
+//! copy's cars (and, driven, from the real ones); once in, they drive on. Among drivers of unknown β such a plan goes
 //! in the futures whose cars let it and waits in the others, where an
 //! open-loop plan must be safe in every future at once. They share no steps.
 //!
@@ -79,6 +79,7 @@ use super::plan_score::Scoring;
 use super::shield::Shield;
 use super::{AgentError, Belief, Policy, Role, check_out};
 use crate::rng::derive_seed;
+use crate::sim::geometry::Lane;
 use crate::sim::{MAX_SOCIAL, Outcome, World};
 use serde::Serialize;
 
@@ -566,12 +567,15 @@ impl CausalPlanner {
 }
 
 /// The action of plan `p` at its step `t` in `world`: its own, or `wait`
-/// where its gap rule (`gaps[p]`) holds it back.
+/// where its gap rule (`gaps[p]`) holds it back short of the lower lane.
+/// Once the ego's box is in that lane it has committed (entering asked
+/// both lanes clear) and drives on: braking there, for a car that has
+/// moved since, would leave it standing in one lane or the other.
 fn plan_action(plans: &[Plan], gaps: &[Option<Shield>], p: usize, t: u32, world: &World) -> u8 {
     let a = plans[p].action(t);
     match &gaps[p] {
-        Some(shield) => shield.filter(world, a),
-        None => a,
+        Some(shield) if world.ego_path_state().s < shield.entry_s(Lane::Lower) => shield.filter(world, a),
+        _ => a,
     }
 }
 
@@ -684,7 +688,6 @@ mod tests {
     use super::*;
     use crate::agents::shield::Shield;
     use crate::sim::ScenarioConfig;
-    use crate::sim::geometry::Lane;
 
     #[test]
     fn from_rest_at_the_lanes_edge_go_crosses_within_the_default_horizon() {
@@ -770,6 +773,19 @@ mod tests {
             .place_social(Lane::Lower, 6.0 + CAR_LENGTH, 0.0, Trait::Aggressive, Driver::Idm, 0.0)
             .unwrap();
         assert_eq!(plan_action(&plans, &gaps, g, 0, &still), GO);
+        // Inside the lower lane it has committed: it drives on past a car
+        // coming in the upper lane, where the shield alone would brake.
+        // (Just short of the upper lane at 3 m/s, it could no longer stop before it.)
+        let up_s = Shield::default().entry_s(Lane::Upper) - 0.3;
+        assert!(up_s > Shield::default().entry_s(Lane::Lower));
+        let mut inside = World::new(ScenarioConfig::default(), 1).unwrap();
+        inside.clear_traffic();
+        inside.place_ego(up_s, 3.0).unwrap();
+        inside
+            .place_social(Lane::Upper, -4.0, 3.0, Trait::Aggressive, Driver::Idm, 0.0)
+            .unwrap();
+        assert_eq!(Shield::new(rule.speed, rule.margin_s).filter(&inside, GO), WAIT);
+        assert_eq!(plan_action(&plans, &gaps, g, 0, &inside), GO);
         let bad = PlannerConfig {
             library: PlanLibrary {
                 gap_go: vec![GapRule {
