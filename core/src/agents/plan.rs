@@ -1,6 +1,8 @@
-//! Open-loop plans of the ego: a few phases of one action each, then one
-//! action held. The planners (the clairvoyant `oracle` of the trainer crate
-//! and the [`super::planner::CausalPlanner`]) search libraries of them.
+//! Plans of the ego: a few phases of one action each, then one action
+//! held, open-loop unless a gap rule holds them back; and the causal
+//! planner's library of them. The planners (the clairvoyant `oracle` of the
+//! trainer crate and the [`super::planner::CausalPlanner`]) search
+//! libraries of them.
 
 use serde::Serialize;
 
@@ -121,6 +123,49 @@ impl Plan {
         } else {
             open
         }
+    }
+}
+
+/// Which open-loop plans the planner tries (lengths in steps): `go`,
+/// `creep`, `wait`, and the two-phase plans below.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlanLibrary {
+    /// Wait this long, then go.
+    pub wait_then_go: Vec<u32>,
+    /// Creep this long, then go.
+    pub creep_then_go: Vec<u32>,
+    /// Go this long, then wait.
+    pub go_then_wait: Vec<u32>,
+    /// Creep this long, then wait.
+    pub creep_then_wait: Vec<u32>,
+    /// `go` under each of these gap rules (see [`super::planner::CausalPlanner`]).
+    pub gap_go: Vec<GapRule>,
+}
+
+impl Default for PlanLibrary {
+    fn default() -> Self {
+        Self {
+            wait_then_go: vec![5, 10, 20, 40],
+            creep_then_go: vec![5, 10, 20],
+            go_then_wait: vec![5, 10, 20],
+            creep_then_wait: vec![10, 20],
+            gap_go: Vec::new(),
+        }
+    }
+}
+
+impl PlanLibrary {
+    /// The plans in order (ties go to the earlier one).
+    pub fn plans(&self) -> Vec<Plan> {
+        let mut v = vec![Plan::hold(GO)];
+        v.extend(self.creep_then_go.iter().map(|&n| Plan::two(CREEP, n, GO)));
+        v.extend(self.wait_then_go.iter().map(|&n| Plan::two(WAIT, n, GO)));
+        v.extend(self.go_then_wait.iter().map(|&n| Plan::two(GO, n, WAIT)));
+        v.extend(self.creep_then_wait.iter().map(|&n| Plan::two(CREEP, n, WAIT)));
+        v.push(Plan::hold(CREEP));
+        v.push(Plan::hold(WAIT));
+        v.extend(self.gap_go.iter().map(|&g| Plan::gap_go(g)));
+        v
     }
 }
 

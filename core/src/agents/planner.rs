@@ -74,7 +74,8 @@
 use super::beliefs::{self, Beliefs};
 use super::beta_filter::BetaFilter;
 use super::learned_social::LearnedSocial;
-use super::plan::{CREEP, GO, GapRule, Plan, WAIT};
+pub use super::plan::PlanLibrary;
+use super::plan::{Plan, WAIT};
 use super::plan_score::Scoring;
 use super::shield::Shield;
 use super::{AgentError, Belief, Policy, Role, check_out};
@@ -124,49 +125,6 @@ impl Default for PlannerConfig {
             verify_futures: 0,
             hold_short: true,
         }
-    }
-}
-
-/// Which open-loop plans the planner tries (lengths in steps): `go`,
-/// `creep`, `wait`, and the two-phase plans below.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct PlanLibrary {
-    /// Wait this long, then go.
-    pub wait_then_go: Vec<u32>,
-    /// Creep this long, then go.
-    pub creep_then_go: Vec<u32>,
-    /// Go this long, then wait.
-    pub go_then_wait: Vec<u32>,
-    /// Creep this long, then wait.
-    pub creep_then_wait: Vec<u32>,
-    /// `go` under each of these gap rules (see [`CausalPlanner`]).
-    pub gap_go: Vec<GapRule>,
-}
-
-impl Default for PlanLibrary {
-    fn default() -> Self {
-        Self {
-            wait_then_go: vec![5, 10, 20, 40],
-            creep_then_go: vec![5, 10, 20],
-            go_then_wait: vec![5, 10, 20],
-            creep_then_wait: vec![10, 20],
-            gap_go: Vec::new(),
-        }
-    }
-}
-
-impl PlanLibrary {
-    /// The plans in order (ties go to the earlier one).
-    pub fn plans(&self) -> Vec<Plan> {
-        let mut v = vec![Plan::hold(GO)];
-        v.extend(self.creep_then_go.iter().map(|&n| Plan::two(CREEP, n, GO)));
-        v.extend(self.wait_then_go.iter().map(|&n| Plan::two(WAIT, n, GO)));
-        v.extend(self.go_then_wait.iter().map(|&n| Plan::two(GO, n, WAIT)));
-        v.extend(self.creep_then_wait.iter().map(|&n| Plan::two(CREEP, n, WAIT)));
-        v.push(Plan::hold(CREEP));
-        v.push(Plan::hold(WAIT));
-        v.extend(self.gap_go.iter().map(|&g| Plan::gap_go(g)));
-        v
     }
 }
 
@@ -686,6 +644,7 @@ impl Policy for CausalPlanner {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::agents::plan::{CREEP, GO, GapRule};
     use crate::agents::shield::Shield;
     use crate::sim::ScenarioConfig;
 
