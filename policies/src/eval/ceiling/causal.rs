@@ -60,7 +60,7 @@ pub struct PlannerArgs {
     /// Causal planner: lengths (steps) of the creep-then-wait plans.
     #[arg(long, value_delimiter = ',', default_value = "10,20")]
     pub creep_then_wait: Vec<u32>,
-    /// Causal planner: plans that go under a gap rule, `SPEED:MARGIN` each, comma-separated (the fastest a car is taken to drive, m/s, unless faster now; the seconds to spare), for example `0:1,3:1`, or `none`. Default: none for `oracle --causal`, `0:1` for `ego-plan`
+    /// Causal planner: plans that go under a gap rule, `SPEED:MARGIN` each, comma-separated (the fastest a car is taken to drive, m/s, unless faster now; the seconds to spare), for example `0:1,3:1`, or `none` (the default)
     #[arg(long, value_name = "RULES", value_parser = parse_gap_rules)]
     pub gap_go: Option<GapRules>,
     /// Causal planner: base of its own random draws (the futures it samples).
