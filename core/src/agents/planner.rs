@@ -23,9 +23,10 @@
 //! Plans under a gap rule ([`PlanLibrary::gap_go`], none by default) are
 //! not open-loop: [`Shield`]'s check holds their `go` short of the lower
 //! lane until no car of either lane could come, read in each copy from that
-//! copy's cars (and, driven, from the real ones); once in, they drive on. Among drivers of unknown β such a plan goes
-//! in the futures whose cars let it and waits in the others, where an
-//! open-loop plan must be safe in every future at once. They share no steps.
+//! copy's cars (and, driven, from the real ones); once in, they drive on.
+//! Among drivers of unknown β such a plan goes in the futures whose cars
+//! let it and waits in the others, where an open-loop plan must be safe in
+//! every future at once. They share no steps.
 //!
 //! With [`PlannerConfig::verify_plans`] set, the few plans that scored
 //! best are scored again on [`PlannerConfig::verify_futures`] fresh
