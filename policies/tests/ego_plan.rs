@@ -89,8 +89,12 @@ fn plan_ego() -> CausalPlanner {
 }
 
 fn plan_ego_with(filter: BetaFilterConfig) -> CausalPlanner {
+    plan_ego_on(small(), filter)
+}
+
+fn plan_ego_on(cfg: PlannerConfig, filter: BetaFilterConfig) -> CausalPlanner {
     let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
-    ego_plan(small(), filter, meta).unwrap()
+    ego_plan(cfg, filter, meta).unwrap()
 }
 
 /// The filter with the family of drivers that do not see the ego.
@@ -264,8 +268,7 @@ fn with_a_gap_plan_nothing_privileged_reaches_it_either() {
             speed: 0.0,
             margin_s: 1.0,
         }];
-        let meta = load_social_net(&checkpoints(), "social_meta", "social_meta").unwrap();
-        ego_plan(cfg, BetaFilterConfig::default(), meta).unwrap()
+        plan_ego_on(cfg, BetaFilterConfig::default())
     };
     let (mut pa, mut pb) = (gap(), gap());
     assert_eq!(disagreements(&mut pa, &mut pb, 30), 0);

@@ -38,6 +38,13 @@ pub struct GapRule {
     pub margin_s: f64,
 }
 
+impl GapRule {
+    /// Whether its speed and margin are finite and not negative.
+    pub fn is_valid(&self) -> bool {
+        self.speed.is_finite() && self.speed >= 0.0 && self.margin_s.is_finite() && self.margin_s >= 0.0
+    }
+}
+
 /// A plan: each phase holds an action for so many steps, then `then`
 /// holds to the end; open-loop, unless a [`GapRule`] holds it back where
 /// a car could come (then its actions depend on the world it drives in).

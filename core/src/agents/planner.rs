@@ -76,7 +76,7 @@ use super::beliefs::{self, Beliefs};
 use super::beta_filter::BetaFilter;
 use super::learned_social::LearnedSocial;
 pub use super::plan::PlanLibrary;
-use super::plan::{Plan, WAIT};
+use super::plan::{GapRule, Plan, WAIT};
 use super::plan_score::Scoring;
 use super::shield::Shield;
 use super::{AgentError, Belief, Policy, Role, check_out};
@@ -148,10 +148,8 @@ impl PlannerConfig {
         if self.verify_plans > 0 && self.verify_futures == 0 {
             return bad("plans scored again need at least one fresh future");
         }
-        for g in &self.library.gap_go {
-            if !(g.speed.is_finite() && g.speed >= 0.0 && g.margin_s.is_finite() && g.margin_s >= 0.0) {
-                return bad("a gap rule's speed and margin must be finite and not negative");
-            }
+        if !self.library.gap_go.iter().all(GapRule::is_valid) {
+            return bad("a gap rule's speed and margin must be finite and not negative");
         }
         Ok(())
     }
@@ -244,10 +242,7 @@ impl CausalPlanner {
         cfg.validate()?;
         let plans = cfg.library.plans();
         let lead = leads(&plans, cfg.horizon);
-        let gaps = plans
-            .iter()
-            .map(|p| p.gap.map(|g| Shield::new(g.speed, g.margin_s)))
-            .collect();
+        let gaps = gap_checks(&plans);
         let scoring = Scoring::new(cfg.collision_cost, cfg.hold_short);
         Ok(Self {
             name: "causal".into(),
@@ -525,6 +520,14 @@ impl CausalPlanner {
     }
 }
 
+/// Per plan, the check of its gap rule, if it has one.
+fn gap_checks(plans: &[Plan]) -> Vec<Option<Shield>> {
+    plans
+        .iter()
+        .map(|p| p.gap.map(|g| Shield::new(g.speed, g.margin_s)))
+        .collect()
+}
+
 /// The action of plan `p` at its step `t` in `world`: its own, or `wait`
 /// where its gap rule (`gaps[p]`) holds it back short of the lower lane.
 /// Once the ego's box is in that lane it has committed (entering asked
@@ -645,7 +648,7 @@ impl Policy for CausalPlanner {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use crate::agents::plan::{CREEP, GO, GapRule};
+    use crate::agents::plan::{CREEP, GO};
     use crate::agents::shield::Shield;
     use crate::sim::ScenarioConfig;
 
@@ -712,10 +715,7 @@ mod tests {
         }
         // Without it, the open plans share as before.
         assert_eq!(&lead[..g * h as usize], &leads(&plans[..g], h)[..]);
-        let gaps: Vec<Option<Shield>> = plans
-            .iter()
-            .map(|p| p.gap.map(|r| Shield::new(r.speed, r.margin_s)))
-            .collect();
+        let gaps = gap_checks(&plans);
         let mut w = World::new(ScenarioConfig::default(), 1).unwrap();
         w.clear_traffic();
         w.place_ego(-2.6, 0.0).unwrap();

@@ -161,8 +161,15 @@ impl Shield {
             return action;
         }
         let e = world.ego_path_state();
-        // The lanes the ego's box has not entered yet.
-        let ahead: Vec<&Crossing> = self.crossings.iter().filter(|c| e.s < c.s_enter).collect();
+        // The lanes the ego's box has not entered yet: the crossings lie on
+        // the path in order, so they are the last ones (a slice, not a
+        // vector: the causal planner's gap plans ask this every copy-step).
+        let next = self
+            .crossings
+            .iter()
+            .position(|c| e.s < c.s_enter)
+            .unwrap_or(self.crossings.len());
+        let ahead = &self.crossings[next..];
         let Some(first) = ahead.first() else {
             return action;
         };
@@ -182,7 +189,7 @@ impl Shield {
         // before any car of its lane could be in it.
         let (mut s, mut v, mut t) = (e.s, e.v_s, 0.0);
         while s < goal_s() && t < 30.0 {
-            for c in &ahead {
+            for c in ahead {
                 if let Some((lo, hi)) = c.at(s)
                     && self.car_can_be_in(world, c.lane, lo, hi, t + self.margin_s)
                 {

@@ -23,12 +23,11 @@ fn parse_gap_rules(text: &str) -> Result<GapRules, String> {
     let rule = |part: &str| {
         let bad = || format!("`{part}`: a gap rule is SPEED:MARGIN, two numbers not negative (for example 0:1)");
         let (speed, margin) = part.split_once(':').ok_or_else(bad)?;
-        let speed: f64 = speed.trim().parse().map_err(|_| bad())?;
-        let margin_s: f64 = margin.trim().parse().map_err(|_| bad())?;
-        if !(speed.is_finite() && speed >= 0.0 && margin_s.is_finite() && margin_s >= 0.0) {
-            return Err(bad());
-        }
-        Ok(GapRule { speed, margin_s })
+        let rule = GapRule {
+            speed: speed.trim().parse().map_err(|_| bad())?,
+            margin_s: margin.trim().parse().map_err(|_| bad())?,
+        };
+        if rule.is_valid() { Ok(rule) } else { Err(bad()) }
     };
     text.split(',').map(rule).collect::<Result<Vec<_>, _>>().map(GapRules)
 }
